@@ -1,0 +1,8 @@
+"""FMU slave: hapticfmu.models.Plant1DOF."""
+
+from hapticfmu.models import Plant1DOF
+from hapticfmu_slave import ModelSlave
+
+
+class HapticPlant(ModelSlave):
+    model_class = Plant1DOF

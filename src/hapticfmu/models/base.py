@@ -1,0 +1,63 @@
+"""What every component model is, and the velocity estimate several of them share.
+
+Lifecycle of a component::
+
+    c = Model(Model.Params(...))   # parameters are fixed for the life of the object
+    c.reset(t0)                    # state to its initial value at the start time
+    loop over samples k:
+        y = c.outputs(t_k, u_k)    # pure: may be called any number of times
+        c.advance(t_k, dt, u_k)    # commit the sample at t_k, move the state to t_k + dt
+
+Inputs and outputs are plain tuples of floats ordered as ``INPUTS`` and ``OUTPUTS``. An output
+whose ``depends_on`` is empty is a function of the state only (the plant's position); the others
+are *direct feedthrough*: computed from the inputs at the same instant, as a sampled-data
+controller computes the force for [t_k, t_k+1) from the position sampled at t_k.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import ClassVar, Protocol
+
+from ..signals import Signal
+
+
+class Component(Protocol):
+    Params: ClassVar[type]
+    INPUTS: ClassVar[tuple[Signal, ...]]
+    OUTPUTS: ClassVar[tuple[Signal, ...]]
+    DESCRIPTION: ClassVar[str]
+
+    def reset(self, t0: float) -> None: ...
+
+    def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]: ...
+
+    def advance(self, t: float, dt: float, u: Sequence[float]) -> None: ...
+
+
+class VelocityEstimate:
+    """The velocity a sampled-data controller uses at t_k.
+
+    Either the measured velocity input as it is, or the backward difference of position
+    (x_k - x_{k-1}) / (t_k - t_{k-1}), which is what encoder-based devices compute; the
+    difference is 0 at the first sample, where there is no previous position.
+    """
+
+    def __init__(self, from_position: bool) -> None:
+        self.from_position = from_position
+        self.reset()
+
+    def reset(self) -> None:
+        self._x_prev = 0.0
+        self._dt_prev = 0.0
+
+    def value(self, x: float, v_measured: float) -> float:
+        if not self.from_position:
+            return v_measured
+        if self._dt_prev <= 0.0:
+            return 0.0
+        return (x - self._x_prev) / self._dt_prev
+
+    def commit(self, x: float, dt: float) -> None:
+        self._x_prev = x
+        self._dt_prev = dt

@@ -1,0 +1,50 @@
+"""The transparency controller C(s) = Bc + Kc/s of Eq. 13."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from ..signals import Signal, param
+from .base import VelocityEstimate
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    Bc: float = param(0.0, "N.s/m", "Velocity feedback gain")
+    Kc: float = param(0.0, "N/m", "Position feedback gain (the paper sets it to 0)")
+    velocity_from_position: bool = param(
+        False, "1", "Use the backward difference of x instead of the measured velocity"
+    )
+
+
+class Controller:
+    """Adds F_c = -(Bc v + Kc x) to the wall's force: F = F_in + F_c (Fig. 7: V(s) + C(s))."""
+
+    Params = ControllerParams
+    DESCRIPTION = "Transparency controller C(s) = Bc + Kc/s (Eq. 13), added to the wall force"
+    INPUTS = (
+        Signal("x", "input", "m", "Sampled handle position"),
+        Signal("v", "input", "m/s", "Sampled handle velocity"),
+        Signal("F_in", "input", "N", "Force from the virtual environment (the wall)"),
+    )
+    OUTPUTS = (
+        Signal("F", "output", "N", "Total force command F_in + F_c", depends_on=("x", "v", "F_in")),
+        Signal("F_c", "output", "N", "The controller's own force -(Bc v + Kc x)",
+               depends_on=("x", "v")),
+    )
+
+    def __init__(self, params: ControllerParams) -> None:
+        self.p = params
+        self._velocity = VelocityEstimate(params.velocity_from_position)
+
+    def reset(self, t0: float) -> None:
+        self._velocity.reset()
+
+    def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
+        x = u[0]
+        f_c = -self.p.Bc * self._velocity.value(x, u[1]) - self.p.Kc * x
+        return (u[2] + f_c, f_c)
+
+    def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
+        self._velocity.commit(u[0], dt)

@@ -1,0 +1,51 @@
+"""The virtual wall V(s) = (K + Bs)/s of Eq. 8, acting on the handle's motion."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from ..signals import Signal, param
+from .base import VelocityEstimate
+
+
+@dataclass(frozen=True)
+class VirtualWallParams:
+    K: float = param(200.0, "N/m", "Wall stiffness", min=0.0)
+    B: float = param(1.0, "N.s/m", "Wall damping")
+    x_w: float = param(0.0, "m", "Wall position")
+    unilateral: bool = param(False, "1", "Push only while x > x_w (else bilateral spring-damper)")
+    velocity_from_position: bool = param(
+        False, "1", "Use the backward difference of x instead of the measured velocity"
+    )
+
+
+class VirtualWall:
+    """F = -K (x - x_w) - B v; with ``unilateral`` only while the handle penetrates (x > x_w)."""
+
+    Params = VirtualWallParams
+    DESCRIPTION = "Virtual wall: spring-damper V(s) = (K + B s)/s (Eq. 8)"
+    INPUTS = (
+        Signal("x", "input", "m", "Sampled handle position"),
+        Signal("v", "input", "m/s", "Sampled handle velocity"),
+    )
+    OUTPUTS = (
+        Signal("F", "output", "N", "Wall force on the handle", depends_on=("x", "v")),
+    )
+
+    def __init__(self, params: VirtualWallParams) -> None:
+        self.p = params
+        self._velocity = VelocityEstimate(params.velocity_from_position)
+
+    def reset(self, t0: float) -> None:
+        self._velocity.reset()
+
+    def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
+        x = u[0]
+        penetration = x - self.p.x_w
+        if self.p.unilateral and penetration <= 0.0:
+            return (0.0,)
+        return (-self.p.K * penetration - self.p.B * self._velocity.value(x, u[1]),)
+
+    def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
+        self._velocity.commit(u[0], dt)

@@ -1,0 +1,71 @@
+"""The ZOH/DAC: samples the force command at its own period and holds it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from ..signals import Signal, param
+
+
+@dataclass(frozen=True)
+class ZohDacParams:
+    Ts: float = param(
+        0.0, "s", "Sample period; 0 samples at every communication step", min=0.0
+    )
+    bits: int = param(0, "1", "DAC resolution over [-range, range]; 0 is no quantization", min=0)
+    range: float = param(10.0, "N", "DAC full scale: outputs lie in [-range, range)", min=1e-12)
+    limit: float = param(0.0, "N", "Saturation of the force magnitude; 0 is no saturation", min=0.0)
+
+
+class ZohDac:
+    """Zero-order hold with optional saturation and a mid-tread quantizer.
+
+    At a sample instant t = t0 + n*Ts the output is the converted input at that instant (direct
+    feedthrough); between instants it holds the last sample. With Ts = 0 (or Ts equal to the
+    step) and no saturation or quantization it is the identity.
+    """
+
+    Params = ZohDacParams
+    DESCRIPTION = "Zero-order hold / DAC with optional saturation and quantization"
+    INPUTS = (Signal("F_in", "input", "N", "Force command to convert"),)
+    OUTPUTS = (
+        Signal("F", "output", "N", "Held actuator force command", depends_on=("F_in",)),
+    )
+
+    def __init__(self, params: ZohDacParams) -> None:
+        self.p = params
+        self._lsb = 2.0 * params.range / 2**params.bits if params.bits > 0 else 0.0
+        self.reset(0.0)
+
+    def reset(self, t0: float) -> None:
+        self._t0 = t0
+        self._n_next = 0  # index of the next sample instant t0 + n*Ts
+        self._held = 0.0
+
+    def convert(self, value: float) -> float:
+        p = self.p
+        if p.limit > 0.0:
+            value = min(max(value, -p.limit), p.limit)
+        if self._lsb > 0.0:
+            half = 2 ** (p.bits - 1)
+            level = min(max(round(value / self._lsb), -half), half - 1)
+            value = level * self._lsb
+        return value
+
+    def _is_sample_instant(self, t: float) -> bool:
+        if self.p.Ts <= 0.0:
+            return True
+        return t >= self._t0 + self._n_next * self.p.Ts - 1e-9 * self.p.Ts
+
+    def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
+        if self._is_sample_instant(t):
+            return (self.convert(u[0]),)
+        return (self._held,)
+
+    def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
+        if self._is_sample_instant(t):
+            self._held = self.convert(u[0])
+            if self.p.Ts > 0.0:
+                self._n_next = math.floor((t - self._t0) / self.p.Ts + 1e-9) + 1

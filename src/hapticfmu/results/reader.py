@@ -1,0 +1,99 @@
+"""Read a recorded run back into numpy arrays."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+
+
+class ResultsFileError(ValueError):
+    """The file is not a readable hapticfmu MCAP recording."""
+
+
+@dataclass
+class Recording(Mapping[str, np.ndarray]):
+    """Signals keyed ``"component.variable"`` [SI units], sampled at ``time`` [s]."""
+
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    time_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.signals[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.signals)
+
+    def __len__(self) -> int:
+        return len(self.signals)
+
+
+def _open(path: str | Path):
+    try:
+        return open(path, "rb")  # noqa: SIM115 - returned to a with block
+    except OSError as exc:
+        raise ResultsFileError(f"{path}: cannot open: {exc.strerror}") from None
+
+
+def read(path: str | Path) -> Recording:
+    """Read every component channel of a recording written by hapticfmu."""
+    columns: dict[str, list[float]] = {}
+    times: dict[str, list[int]] = {}
+    with _open(path) as f:
+        try:
+            reader = make_reader(f)
+            for _, channel, message in reader.iter_messages(log_time_order=True):
+                component = channel.topic.lstrip("/")
+                times.setdefault(component, []).append(message.log_time)
+                for name, value in json.loads(message.data).items():
+                    columns.setdefault(f"{component}.{name}", []).append(
+                        np.nan if value is None else value
+                    )
+            metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        except (McapError, json.JSONDecodeError, ValueError, EOFError) as exc:
+            raise ResultsFileError(f"{path}: not a readable MCAP recording: {exc}") from None
+    if not times:
+        return Recording(np.zeros(0), {}, metadata)
+    reference = next(iter(times.values()))
+    for component, t in times.items():
+        if t != reference:
+            raise ResultsFileError(f"{path}: channel '/{component}' has other times")
+    time_ns = np.asarray(reference, dtype=np.int64)
+    signals = {key: np.asarray(values, dtype=float) for key, values in columns.items()}
+    return Recording(time_ns / 1e9, signals, metadata, time_ns)
+
+
+def summarize(path: str | Path) -> dict:
+    """Channels with message counts, the time range, metadata and attachments of a file."""
+    with _open(path) as f:
+        try:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            if summary is None:
+                raise ResultsFileError(f"{path}: no summary section (file not finalized)")
+            stats = summary.statistics
+            counts = stats.channel_message_counts if stats else {}
+            channels = [
+                {"topic": ch.topic, "schema": summary.schemas[ch.schema_id].name,
+                 "messages": counts.get(ch_id, 0)}
+                for ch_id, ch in sorted(summary.channels.items())
+            ]
+            metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            attachments = [a.name for a in reader.iter_attachments()]
+        except McapError as exc:
+            raise ResultsFileError(f"{path}: not a readable MCAP file: {exc}") from None
+    return {
+        "channels": channels,
+        "messages": stats.message_count if stats else 0,
+        "start_ns": stats.message_start_time if stats else 0,
+        "end_ns": stats.message_end_time if stats else 0,
+        "metadata": metadata,
+        "attachments": attachments,
+    }

@@ -1,0 +1,14 @@
+"""orchestrator: the co-simulation master over fmpy, its scenarios, FMU builds and CLI.
+
+Python use::
+
+    from orchestrator import prepare, simulate, McapRecorder
+    system = prepare("paper-proposed", ["wall.K=500"])
+    result = simulate(system, [McapRecorder("run.mcap")])
+"""
+
+from .master import RunResult, simulate
+from .recorder import McapRecorder
+from .runner import prepare
+
+__all__ = ["McapRecorder", "RunResult", "prepare", "simulate"]

@@ -1,0 +1,160 @@
+"""Build the component FMUs with pythonfmu, into a content-addressed cache.
+
+An FMU is rebuilt only when something it is made of changes: its slave script, the adapter, the
+hapticfmu sources it bundles, this build code or the pythonfmu version. Each FMU bundles
+``hapticfmu/{__init__,signals}.py`` and ``hapticfmu/models`` so it runs wherever Python and numpy
+are present.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import importlib.resources
+import os
+import shutil
+import sys
+import tempfile
+import zipfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import hapticfmu
+from hapticfmu import models
+
+from . import model_description
+from .errors import BuildError
+
+# Built-in FMU key -> (slave script stem, model class). The key is what scenarios name.
+BUILTIN_FMUS: dict[str, tuple[str, type]] = {
+    "operator": ("hapticfmu_operator", models.Operator),
+    "plant": ("hapticfmu_plant", models.Plant1DOF),
+    "zoh": ("hapticfmu_zoh", models.ZohDac),
+    "dob": ("hapticfmu_dob", models.DisturbanceObserver),
+    "wall": ("hapticfmu_wall", models.VirtualWall),
+    "controller": ("hapticfmu_controller", models.Controller),
+}
+ADAPTER = "hapticfmu_slave.py"
+
+
+def fmu_sources_dir() -> Path:
+    """The slave scripts: inside the installed package, or fmus/ of a source checkout."""
+    packaged = Path(str(importlib.resources.files("orchestrator"))) / "fmus"
+    if packaged.is_dir():
+        return packaged
+    checkout = Path(__file__).resolve().parents[2] / "fmus"
+    if checkout.is_dir():
+        return checkout
+    raise BuildError(f"FMU slave scripts not found (looked in {packaged} and {checkout})")
+
+
+def cache_dir() -> Path:
+    """``$HAPTICFMU_CACHE``, else ``$XDG_CACHE_HOME/hapticfmu``, else ``~/.cache/hapticfmu``."""
+    if "HAPTICFMU_CACHE" in os.environ:
+        return Path(os.environ["HAPTICFMU_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "hapticfmu"
+
+
+def _bundled_sources() -> list[tuple[Path, str]]:
+    """(file, path inside the bundled package) for every hapticfmu file an FMU carries."""
+    root = Path(hapticfmu.__file__).parent
+    files = [root / "__init__.py", root / "signals.py", *sorted((root / "models").glob("*.py"))]
+    return [(f, f.relative_to(root).as_posix()) for f in files]
+
+
+def _digest(key: str) -> str:
+    import pythonfmu
+
+    script = fmu_sources_dir() / f"{BUILTIN_FMUS[key][0]}.py"
+    h = hashlib.sha256()
+    h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
+    parts = [script, fmu_sources_dir() / ADAPTER, Path(__file__), Path(model_description.__file__)]
+    parts += [f for f, _ in _bundled_sources()]
+    for part in parts:
+        h.update(part.name.encode())
+        h.update(part.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def model_identifier(key: str) -> str:
+    return "Haptic" + BUILTIN_FMUS[key][0].removeprefix("hapticfmu_").capitalize()
+
+
+@contextlib.contextmanager
+def _isolated_imports() -> Iterator[None]:
+    """pythonfmu imports the script and leaves its folder on sys.path: undo both."""
+    saved_path = list(sys.path)
+    saved_modules = set(sys.modules)
+    try:
+        yield
+    finally:
+        sys.path[:] = saved_path
+        for name in set(sys.modules) - saved_modules:
+            if name.startswith(("hapticfmu_", "pythonfmu_")):
+                del sys.modules[name]
+
+
+def _build_one(key: str, dest: Path) -> Path:
+    from pythonfmu.builder import FmuBuilder
+
+    stem, model_class = BUILTIN_FMUS[key]
+    with tempfile.TemporaryDirectory(prefix="hapticfmu-build-") as tmp:
+        staging = Path(tmp) / "hapticfmu"
+        for source, rel in _bundled_sources():
+            (staging / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, staging / rel)
+        adapter = Path(tmp) / ADAPTER
+        shutil.copy2(fmu_sources_dir() / ADAPTER, adapter)
+        script = Path(tmp) / "script" / f"{stem}.py"
+        script.parent.mkdir()
+        shutil.copy2(fmu_sources_dir() / f"{stem}.py", script)
+        raw = Path(tmp) / "raw.fmu"
+        sys.path.insert(0, tmp)  # the script imports the adapter at build time
+        with _isolated_imports():
+            FmuBuilder.build_FMU(script, dest=raw, project_files=[staging, adapter],
+                                 needsExecutionTool=False)
+        tool = f"hapticfmu {hapticfmu.__version__} (PythonFMU)"
+        out = dest / f"{model_identifier(key)}.fmu"
+        with zipfile.ZipFile(raw) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+            for item in src.infolist():
+                data = src.read(item)
+                if item.filename == "modelDescription.xml":
+                    data = model_description.decorate(data, model_class, tool)
+                dst.writestr(item.filename, data)
+        return out
+
+
+def ensure_fmu(key: str, cache: Path | None = None) -> Path:
+    """The path of the built FMU for ``key``, building it first if the cache lacks it."""
+    if key not in BUILTIN_FMUS:
+        raise BuildError(f"unknown built-in FMU '{key}' (known: {', '.join(BUILTIN_FMUS)})")
+    cache = cache or cache_dir()
+    final_dir = cache / "fmus" / f"{key}-{_digest(key)}"
+    path = final_dir / f"{model_identifier(key)}.fmu"
+    if path.is_file():
+        return path
+    cache.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{key}-", dir=cache))
+    try:
+        _build_one(key, staging)
+        final_dir.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            staging.rename(final_dir)  # atomic; loses only to a concurrent build of the same
+        except OSError:
+            if not path.is_file():
+                raise
+    except Exception as exc:  # noqa: BLE001 - any build failure becomes one named error
+        raise BuildError(f"building FMU '{key}' failed: {exc}") from exc
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return path
+
+
+def build_all(keys: Iterable[str] | None = None, out_dir: Path | None = None) -> dict[str, Path]:
+    """Ensure every FMU is built; with ``out_dir``, also copy them there."""
+    paths = {key: ensure_fmu(key) for key in (keys or BUILTIN_FMUS)}
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        paths = {key: Path(shutil.copy2(p, out_dir / p.name)) for key, p in paths.items()}
+    return paths

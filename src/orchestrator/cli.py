@@ -1,0 +1,151 @@
+"""The ``hapticfmu`` command line.
+
+Errors the user can fix are reported as one line on stderr, naming the culprit, with the exit
+codes of :data:`orchestrator.errors.EXIT_CODES`; ``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from collections.abc import Iterator
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from hapticfmu.results.reader import ResultsFileError
+
+from .errors import EXIT_CODES, HapticFmuError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="FMI 2.0 co-simulation of transparency-optimized haptic control (Kim et al.).\n\n"
+    "Exit codes: " + "; ".join(f"{code} {text}" for code, text in EXIT_CODES.items()),
+)
+out = Console(highlight=False, soft_wrap=True)
+err = Console(stderr=True, highlight=False, soft_wrap=True)
+_state = {"debug": False}
+
+
+class Master(str, Enum):
+    gauss_seidel = "gauss-seidel"
+    jacobi = "jacobi"
+
+
+@contextlib.contextmanager
+def _reported() -> Iterator[None]:
+    """Turn our errors into one line on stderr and their exit code."""
+    try:
+        yield
+    except (HapticFmuError, ResultsFileError) as exc:
+        if _state["debug"]:
+            raise
+        err.print(f"hapticfmu: error: {exc}", markup=False)
+        raise typer.Exit(getattr(exc, "exit_code", 2)) from None
+    except KeyboardInterrupt:
+        err.print("hapticfmu: interrupted", markup=False)
+        raise typer.Exit(130) from None
+
+
+@app.callback()
+def _options(
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+) -> None:
+    _state["debug"] = debug
+
+
+@app.command()
+def run(
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="Scenario file or built-in name (see `hapticfmu scenarios`).")] = None,
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="MCAP file to write [default: SCENARIO-NAME.mcap].")] = None,
+    assignments: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+    stop_time: Annotated[Optional[float], typer.Option(
+        "--stop-time", help="Stop time [s].")] = None,
+    master: Annotated[Optional[Master], typer.Option(
+        "--master", help="Master algorithm [default: the scenario's].")] = None,
+) -> None:
+    """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
+    from .recorder import McapRecorder
+    from .runner import prepare, run_system
+
+    with _reported():
+        system = prepare(scenario, assignments or [], stop_time=stop_time,
+                         master=master.value if master else None)
+        path = output or Path(f"{system.scenario.name}.mcap")
+        result = run_system(system, [McapRecorder(path)])
+        exp = system.experiment
+        rate = (result.end_time_ns * 1e-9 - exp.start_time) / max(result.loop_seconds, 1e-12)
+        out.print(
+            f"{system.scenario.name}: {result.steps} steps of {exp.step * 1e3:g} ms "
+            f"({exp.master}) in {result.wall_seconds:.2f} s; closed loop "
+            f"{result.loop_seconds:.2f} s = {rate:.1f}x real time"
+        )
+        shown = ("operator.F", "wall.F", "dob.d_hat", "plant.x", "plant.v")
+        finals = ", ".join(f"{k} = {result.final[k]:.6g}" for k in shown if k in result.final)
+        if finals:
+            out.print(f"final: {finals}")
+        out.print(f"results: {path}")
+
+
+@app.command()
+def build(
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="Also copy the FMUs into this directory.")] = None,
+) -> None:
+    """Build every component FMU (cached: unchanged sources are not rebuilt)."""
+    from .build import build_all
+
+    with _reported():
+        for key, path in build_all(out_dir=output).items():
+            out.print(f"{key:11s} {path}")
+
+
+@app.command()
+def scenarios() -> None:
+    """List the built-in scenarios."""
+    from .scenario import builtin_names, load_scenario
+
+    with _reported():
+        for name in builtin_names():
+            out.print(f"{name:16s} {load_scenario(name).spec.description}")
+
+
+@app.command()
+def inspect(
+    file: Annotated[Path, typer.Argument(help="An MCAP file written by `hapticfmu run`.")],
+) -> None:
+    """Show the channels, counts, time range and metadata of a results file."""
+    from hapticfmu.results import summarize
+
+    with _reported():
+        info = summarize(file)
+        table = Table("topic", "schema", "messages", title=str(file))
+        for ch in info["channels"]:
+            table.add_row(ch["topic"], ch["schema"], str(ch["messages"]))
+        out.print(table)
+        span = (info["end_ns"] - info["start_ns"]) * 1e-9
+        out.print(f"time: {info['start_ns'] * 1e-9:g} s to {info['end_ns'] * 1e-9:g} s "
+                  f"({span:g} s), {info['messages']} messages")
+        for name, data in info["metadata"].items():
+            out.print(f"[bold]{name}[/bold]")
+            for key, value in data.items():
+                out.print(f"  {key} = {value}", markup=False)
+        if info["attachments"]:
+            out.print("attachments: " + ", ".join(info["attachments"]))
+
+
+def main() -> None:
+    app(prog_name="hapticfmu")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

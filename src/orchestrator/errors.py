@@ -1,0 +1,46 @@
+"""One error root for the orchestrator; each leaf also subclasses a builtin and names its culprit.
+
+The CLI maps each leaf to a documented exit code (see ``EXIT_CODES``).
+"""
+
+from __future__ import annotations
+
+
+class HapticFmuError(Exception):
+    """Root of every error the orchestrator raises on purpose."""
+
+    exit_code = 1
+
+
+class ScenarioError(HapticFmuError, ValueError):
+    """The scenario (file, built-in name or --set override) is invalid."""
+
+    exit_code = 2
+
+
+class BuildError(HapticFmuError, RuntimeError):
+    """An FMU could not be built."""
+
+    exit_code = 3
+
+
+class FmuError(HapticFmuError, RuntimeError):
+    """An FMU failed to load, or a call into it returned an error status."""
+
+    exit_code = 3
+
+
+class DivergenceError(HapticFmuError, ArithmeticError):
+    """A signal became non-finite or left its configured bound."""
+
+    exit_code = 4
+
+
+EXIT_CODES = {
+    0: "success",
+    1: "internal error (a bug: please report it with the traceback from --debug)",
+    2: "invalid input: scenario, command-line value or results file",
+    3: "an FMU failed to build, load or step",
+    4: "the simulation diverged",
+    130: "interrupted (SIGINT)",
+}

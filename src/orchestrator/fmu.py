@@ -1,0 +1,169 @@
+"""One FMU instance, loaded through fmpy, with the raw FMI calls the master's hot path uses.
+
+Lifecycle: ``FmuInstance(component, workdir)`` extracts and loads the binary;
+``initialize(start, stop)`` instantiates, applies parameters and start values and leaves
+initialization mode; then ``real_port`` buffers are read and written with ``get``/``set`` and
+time advances with ``do_step``; ``close()`` terminates and frees, whatever state it is in.
+Every call that returns an error status raises :class:`FmuError` naming the component, the
+call, the status and the simulation time.
+"""
+
+from __future__ import annotations
+
+import sys
+import zipfile
+from collections.abc import Callable, Sequence
+from pathlib import Path, PurePosixPath
+
+from fmpy import calloc, free
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+)
+from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+
+from .errors import FmuError
+from .system import Component
+
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+LogSink = Callable[[str, int, str, str], None]  # (component, status, category, message)
+
+
+def safe_extract(fmu_path: Path, dest: Path) -> None:
+    """Extract an FMU archive, refusing members with absolute or '..' paths."""
+    try:
+        with zipfile.ZipFile(fmu_path) as archive:
+            for member in archive.namelist():
+                parts = PurePosixPath(member.replace("\\", "/")).parts
+                if member.startswith(("/", "\\")) or ".." in parts or ":" in member:
+                    raise FmuError(f"{fmu_path}: archive member '{member}' escapes the FMU")
+            archive.extractall(dest)
+    except zipfile.BadZipFile:
+        raise FmuError(f"{fmu_path}: not an FMU (not a zip archive)") from None
+
+
+class RealPort:
+    """Pre-built value-reference and value arrays for a fixed list of Real variables."""
+
+    def __init__(self, names: Sequence[str], vrs: Sequence[int]) -> None:
+        self.names = tuple(names)
+        self.n = len(vrs)
+        self.vr = (fmi2ValueReference * self.n)(*vrs)
+        self.values = (fmi2Real * self.n)()
+
+
+class FmuInstance:
+    def __init__(self, component: Component, workdir: Path, log_sink: LogSink) -> None:
+        self.component = component
+        self.name = component.name
+        md = component.model_description
+        unzipdir = workdir / component.name
+        safe_extract(component.fmu_path, unzipdir)
+        self._log_sink = log_sink
+        self._callbacks = self._make_callbacks()
+        try:
+            self.fmu = FMU2Slave(
+                guid=md.guid,
+                unzipDirectory=str(unzipdir),
+                modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName=component.name,
+            )
+        except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exception for a bad binary
+            raise FmuError(f"component '{self.name}': cannot load {component.fmu_path}: {exc}") \
+                from None
+        self._instantiated = False
+        dll = self.fmu.dll
+        self._set_real = dll.fmi2SetReal
+        self._get_real = dll.fmi2GetReal
+        self._do_step = dll.fmi2DoStep
+        self.time = 0.0
+
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        def logger(env, instance, status, category, message):
+            self._log_sink(self.name, status, (category or b"").decode(errors="replace"),
+                           (message or b"").decode(errors="replace"))
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        return callbacks
+
+    def _fail(self, call: str, status: int) -> FmuError:
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else "illegal status"
+        return FmuError(
+            f"component '{self.name}': {call} returned {label} at t = {self.time:.9g} s"
+        )
+
+    def _guard(self, call: str, fn: Callable[[], object]) -> None:
+        try:
+            fn()
+        except Exception as exc:  # noqa: BLE001 - fmpy's FMICallException and ctypes errors
+            status = getattr(exc, "status", 3)
+            raise self._fail(call, status) from None
+
+    def initialize(self, start_time: float, stop_time: float) -> None:
+        c = self.component
+        self.time = start_time
+        self._guard("fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=self._callbacks))
+        self._instantiated = True
+        self._forget_slave_module()
+        self._guard("fmi2SetupExperiment",
+                    lambda: self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time))
+        self._apply(c.parameters)
+        self._guard("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+        self._apply(c.input_starts)
+        self._guard("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+
+    def _forget_slave_module(self) -> None:
+        """pythonfmu 0.7.0 crashes in fmi2Instantiate when its script module is already
+        imported; our slaves drop it in setupExperiment, this covers other pythonfmu FMUs and
+        hosts that instantiate several before setting any up."""
+        marker = Path(self.fmu.unzipDirectory) / "resources" / "slavemodule.txt"
+        if marker.is_file():
+            sys.modules.pop(marker.read_text().strip(), None)
+
+    def _apply(self, values: dict[str, bool | int | float]) -> None:
+        for name, value in values.items():
+            var = self.component.variables[name]
+            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
+                      "Boolean": self.fmu.setBoolean}[var.type]
+            self._guard(f"fmi2Set{var.type}({name})",
+                        lambda s=setter, v=value: s([var.valueReference], [v]))
+
+    def real_port(self, names: Sequence[str]) -> RealPort:
+        return RealPort(names, [self.component.variables[n].valueReference for n in names])
+
+    def set(self, port: RealPort) -> None:
+        status = self._set_real(self.fmu.component, port.vr, port.n, port.values)
+        if status > 1:
+            raise self._fail("fmi2SetReal", status)
+
+    def get(self, port: RealPort) -> None:
+        status = self._get_real(self.fmu.component, port.vr, port.n, port.values)
+        if status > 1:
+            raise self._fail("fmi2GetReal", status)
+
+    def do_step(self, t: float, h: float) -> None:
+        self.time = t
+        status = self._do_step(self.fmu.component, t, h, 1)
+        if status > 1:
+            raise self._fail("fmi2DoStep", status)
+
+    def close(self) -> None:
+        """Terminate and free the instance and unload the library; never raises."""
+        try:
+            if self._instantiated:
+                try:
+                    self.fmu.terminate()
+                except Exception:  # noqa: BLE001 - an instance that failed may refuse
+                    pass
+                self._instantiated = False
+                self.fmu.freeInstance()  # also unloads the library
+            else:
+                self.fmu.freeLibrary()
+        except Exception:  # noqa: BLE001
+            pass

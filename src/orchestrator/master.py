@@ -1,0 +1,238 @@
+"""The fixed-step co-simulation master: Gauss-Seidel (default) or Jacobi.
+
+At every communication point t_k = t0 + k h the master first *resolves* the outputs, then records
+them, then steps every FMU over [t_k, t_k + h):
+
+- Gauss-Seidel: components are resolved in dependency order (``System.evaluation_order``): each
+  gets the inputs its outputs depend on directly from components already resolved at t_k, then
+  its outputs are read. The force held over [t_k, t_k+1) is therefore computed from the position
+  sampled at t_k: a true ZOH with no extra delay, the exact sampled-data loop.
+- Jacobi: all outputs are read first, with the inputs as set at t_{k-1}, then all inputs are
+  set (what common engines such as libcosim do). Each direct-feedthrough component on a path adds
+  exactly one step h of delay: wall -> plant passes wall, controller, dob and zoh, so the wall
+  force applied over [t_k, t_k+1) is computed from x_{k-4}; state outputs (plant.x) and
+  time-only sources (operator.F) add none.
+
+Time is the integer step index k; floats appear only at the FMI boundary.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from .errors import DivergenceError, FmuError
+from .fmu import FmuInstance, RealPort
+from .system import System
+
+
+@dataclass
+class LogMessage:
+    component: str
+    status: int
+    category: str
+    message: str
+    time_ns: int
+
+
+@dataclass
+class RunResult:
+    steps: int  # communication steps completed
+    end_time_ns: int
+    outcome: str  # "completed", or the error that stopped the run
+    wall_seconds: float = 0.0
+    loop_seconds: float = 0.0
+    final: dict[str, float] = field(default_factory=dict)
+    log: list[LogMessage] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Channel:
+    component: str
+    port: RealPort  # the component's Real outputs, refreshed at every communication point
+
+
+class Observer(Protocol):
+    """Sees every resolved communication point. Lifecycle: start, record..., finish."""
+
+    def start(self, system: System, channels: Sequence[Channel], step_ns: int) -> None: ...
+
+    def record(self, k: int, time_ns: int) -> None: ...
+
+    def finish(self, result: RunResult) -> None: ...
+
+
+class _Loop:
+    """The resolved plan of one run: instances, ports and the copies between them."""
+
+    def __init__(self, system: System, instances: dict[str, FmuInstance]) -> None:
+        self.instances = instances
+        self.outputs = {
+            name: inst.real_port(self._real(system, name, system.components[name].outputs))
+            for name, inst in instances.items()
+        }
+        order = system.evaluation_order
+        position = {name: i for i, name in enumerate(order)}
+        by_dst: dict[str, list] = {name: [] for name in order}
+        for c in system.connections:
+            by_dst[c.dst].append(c)
+        self.gs_plan = []  # (instance, input port, copies, output port) in evaluation order
+        self.late = []  # (instance, port, copies): inputs whose sources resolve later
+        self.jacobi_inputs = []
+        for name in order:
+            comp = system.components[name]
+            early = [c for c in by_dst[name]
+                     if comp.feedthrough and position[c.src] < position[name]]
+            late = [c for c in by_dst[name] if c not in early]
+            inst = instances[name]
+            self.gs_plan.append((inst, *self._port(inst, early), self.outputs[name]))
+            if late:
+                self.late.append((inst, *self._port(inst, late)))
+            if by_dst[name]:
+                self.jacobi_inputs.append((inst, *self._port(inst, by_dst[name])))
+
+    @staticmethod
+    def _real(system: System, name: str, names: Sequence[str]) -> list[str]:
+        variables = system.components[name].variables
+        return [n for n in names if variables[n].type == "Real"]
+
+    def _port(self, inst: FmuInstance, connections) -> tuple[RealPort | None, list]:
+        if not connections:
+            return None, []
+        port = inst.real_port([c.dst_var for c in connections])
+        copies = []
+        for i, c in enumerate(connections):
+            src = self.outputs[c.src]
+            copies.append((port.values, i, src.values, src.names.index(c.src_var)))
+        return port, copies
+
+    def resolve_gauss_seidel(self) -> None:
+        for inst, port, copies, out in self.gs_plan:
+            if port is not None:
+                for dst, i, src, j in copies:
+                    dst[i] = src[j]
+                inst.set(port)
+            inst.get(out)
+        for inst, port, copies in self.late:
+            for dst, i, src, j in copies:
+                dst[i] = src[j]
+            inst.set(port)
+
+    def resolve_jacobi(self) -> None:
+        for inst, _, _, out in self.gs_plan:
+            inst.get(out)
+        for inst, port, copies in self.jacobi_inputs:
+            for dst, i, src, j in copies:
+                dst[i] = src[j]
+            inst.set(port)
+
+    def check_finite(self, t: float) -> None:
+        for name, port in self.outputs.items():
+            if not math.isfinite(sum(port.values)):
+                bad = next(n for n, v in zip(port.names, port.values) if not math.isfinite(v))
+                raise DivergenceError(
+                    f"component '{name}': output '{bad}' is not finite at t = {t:.9g} s"
+                )
+
+
+def simulate(system: System, observers: Sequence[Observer] = ()) -> RunResult:
+    """Run ``system`` to its stop time; observers see every point, and ``finish`` always runs.
+
+    Raises the error that stopped the run (FmuError, DivergenceError, KeyboardInterrupt) after
+    the observers have finished with the steps completed so far.
+    """
+    exp = system.experiment
+    step_ns = round(exp.step * 1e9)
+    start_ns = round(exp.start_time * 1e9)
+    n_steps = math.floor((exp.stop_time - exp.start_time) / exp.step + 1e-9)
+    h = exp.step
+    log: list[LogMessage] = []
+    result = RunResult(steps=0, end_time_ns=start_ns, outcome="completed", log=log)
+    wall_start = time.perf_counter()
+    instances: dict[str, FmuInstance] = {}
+    started: list[Observer] = []
+    current_ns = [start_ns]
+
+    def sink(component: str, status: int, category: str, message: str) -> None:
+        log.append(LogMessage(component, status, category, message, current_ns[0]))
+
+    try:
+        with tempfile.TemporaryDirectory(prefix="hapticfmu-run-") as workdir:
+            try:
+                for name, comp in system.components.items():
+                    instances[name] = FmuInstance(comp, Path(workdir), sink)
+                for inst in instances.values():
+                    inst.initialize(exp.start_time, exp.stop_time)
+                loop = _Loop(system, instances)
+                resolve = (loop.resolve_jacobi if exp.master == "jacobi"
+                           else loop.resolve_gauss_seidel)
+                channels = [Channel(name, port) for name, port in loop.outputs.items()]
+                for obs in observers:
+                    obs.start(system, channels, step_ns)
+                    started.append(obs)
+                stepping = list(instances.values())
+                loop_start = time.perf_counter()
+                k = 0
+                while True:
+                    t = exp.start_time + k * h
+                    current_ns[0] = start_ns + k * step_ns
+                    resolve()
+                    loop.check_finite(t)
+                    for obs in started:
+                        obs.record(k, current_ns[0])
+                    result.steps = k
+                    result.end_time_ns = current_ns[0]
+                    if k == n_steps:
+                        break
+                    for inst in stepping:
+                        inst.do_step(t, h)
+                    k += 1
+                result.loop_seconds = time.perf_counter() - loop_start
+                result.final = {
+                    f"{name}.{n}": v for name, port in loop.outputs.items()
+                    for n, v in zip(port.names, port.values)
+                }
+            finally:
+                for inst in instances.values():
+                    inst.close()
+    except BaseException as exc:
+        result.outcome = f"{type(exc).__name__}: {exc}"
+        raise
+    finally:
+        result.wall_seconds = time.perf_counter() - wall_start
+        for obs in started:
+            obs.finish(result)
+    return result
+
+
+
+
+class ArrayRecorder:
+    """Keeps every resolved point in memory: ``arrays()`` gives ``{"comp.var": ndarray}``."""
+
+    def start(self, system: System, channels: Sequence[Channel], step_ns: int) -> None:
+        self._channels = list(channels)
+        self._rows: list[tuple[float, ...]] = []
+        self.time_ns: list[int] = []
+
+    def record(self, k: int, time_ns: int) -> None:
+        self.time_ns.append(time_ns)
+        row: tuple[float, ...] = ()
+        for ch in self._channels:
+            row += tuple(ch.port.values)
+        self._rows.append(row)
+
+    def finish(self, result: RunResult) -> None:
+        pass
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        keys = [f"{ch.component}.{n}" for ch in self._channels for n in ch.port.names]
+        table = np.array(self._rows, dtype=float).reshape(len(self._rows), len(keys))
+        return {key: table[:, i].copy() for i, key in enumerate(keys)}

@@ -1,0 +1,212 @@
+"""Scenario files (TOML): what to simulate. Loading, ``extends``, ``--set`` overrides, schema.
+
+A scenario names its components (an FMU each, built-in key or a path to a .fmu file, with
+parameter values), its connections (an output -> the inputs it drives) and the experiment
+(start/stop time, step, master algorithm). ``extends = "NAME-OR-PATH"`` starts from another
+scenario and overrides it table by table. Everything here is about the file; whether the
+variables exist is checked against the FMUs in :mod:`orchestrator.system`.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt
+from pydantic import ValidationError
+
+from .errors import ScenarioError
+
+BUILTIN_DIR = Path(__file__).parent / "scenarios"
+DEFAULT_SCENARIO = "paper-proposed"
+
+ParameterValue = StrictBool | StrictInt | StrictFloat
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ComponentSpec(_Strict):
+    fmu: str = Field(description="Built-in FMU key (see `hapticfmu build`) or path to a .fmu")
+    parameters: dict[str, ParameterValue] = {}
+    inputs: dict[str, StrictFloat | StrictInt] = Field(
+        default={}, description="Start values of inputs that no connection drives"
+    )
+
+
+class ExperimentSpec(_Strict):
+    start_time: float = 0.0
+    stop_time: float
+    step: float = Field(gt=0.0, description="Base communication step [s]")
+    master: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
+
+
+class ScenarioSpec(_Strict):
+    name: str
+    description: str = ""
+    experiment: ExperimentSpec
+    components: dict[str, ComponentSpec]
+    connections: dict[str, list[str]] = {}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario file, with where it came from (for messages and relative paths)."""
+
+    spec: ScenarioSpec
+    source: str  # the file path or "built-in NAME", for messages
+    base_dir: Path  # relative FMU paths resolve against it
+    text: str  # the file as written, recorded with the results
+    overridden: frozenset[str] = field(default_factory=frozenset)  # "comp.param" set by --set
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+
+def builtin_names() -> list[str]:
+    return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
+
+
+def _resolve(ref: str | Path, relative_to: Path | None = None) -> tuple[Path, str]:
+    path = Path(ref)
+    if relative_to is not None and not path.is_absolute():
+        candidate = relative_to / path
+        if candidate.is_file():
+            return candidate, str(candidate)
+    if path.is_file():
+        return path, str(path)
+    builtin = BUILTIN_DIR / f"{ref}.toml"
+    if isinstance(ref, str) and "/" not in ref and builtin.is_file():
+        return builtin, f"built-in scenario '{ref}'"
+    raise ScenarioError(
+        f"unknown scenario '{ref}': no such file, and not a built-in "
+        f"(built-in: {', '.join(builtin_names())})"
+    )
+
+
+def _parse_toml(path: Path, source: str) -> tuple[dict[str, Any], str]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{source}: cannot read: {exc}") from None
+    try:
+        return tomllib.loads(text), text
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: TOML syntax error: {exc}") from None
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    merged = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def _load_data(path: Path, source: str, chain: tuple[Path, ...]) -> dict[str, Any]:
+    if path.resolve() in chain:
+        raise ScenarioError(f"{source}: 'extends' forms a cycle")
+    data, _ = _parse_toml(path, source)
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data
+    if not isinstance(parent, str):
+        raise ScenarioError(f"{source}: 'extends' must be a scenario name or path")
+    parent_path, parent_source = _resolve(parent, relative_to=path.parent)
+    base = _load_data(parent_path, parent_source, (*chain, path.resolve()))
+    return _merge(base, data)
+
+
+def _line_of(text: str, key: str) -> str:
+    """' (line N)' for the first line that defines ``key``, or '' if it is not found."""
+    pattern = re.compile(rf'^\s*"?{re.escape(key)}"?\s*=|[{{,]\s*{re.escape(key)}\s*=', re.M)
+    match = pattern.search(text)
+    return f" (line {text.count(chr(10), 0, match.start()) + 1})" if match else ""
+
+
+def _schema_error(source: str, text: str, exc: ValidationError) -> ScenarioError:
+    err = exc.errors()[0]
+    loc = ".".join(str(part) for part in err["loc"])
+    line = _line_of(text, str(err["loc"][-1])) if err["loc"] else ""
+    if err["type"] == "extra_forbidden":
+        message = f"unknown key '{loc}'"
+    elif err["type"] == "missing":
+        message = f"missing key '{loc}'"
+    else:
+        message = f"'{loc}': {err['msg']} (got {err.get('input')!r})"
+    return ScenarioError(f"{source}{line}: {message}")
+
+
+def load_scenario(ref: str | Path | None = None) -> Scenario:
+    """Load a scenario by file path or built-in name (``None``: the default scenario)."""
+    path, source = _resolve(ref if ref is not None else DEFAULT_SCENARIO)
+    data = _load_data(path, source, ())
+    text = path.read_text(encoding="utf-8")
+    try:
+        spec = ScenarioSpec.model_validate(data)
+    except ValidationError as exc:
+        raise _schema_error(source, text, exc) from None
+    return Scenario(spec=spec, source=source, base_dir=path.parent, text=text)
+
+
+def parse_value(text: str) -> bool | int | float:
+    """A --set value: true/false, an integer or a float."""
+    lowered = text.strip().lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    raise ValueError(f"'{text}' is not a number or true/false")
+
+
+def with_overrides(scenario: Scenario, assignments: list[str]) -> Scenario:
+    """Apply ``comp.param=value`` assignments (the CLI's --set) to the parameters."""
+    components = {name: dict(c.parameters) for name, c in scenario.spec.components.items()}
+    overridden = set(scenario.overridden)
+    for assignment in assignments:
+        target, sep, raw = assignment.partition("=")
+        comp, dot, param = target.strip().partition(".")
+        if not sep or not dot or not comp or not param:
+            raise ScenarioError(f"--set {assignment}: expected COMPONENT.PARAMETER=VALUE")
+        if comp not in components:
+            raise ScenarioError(
+                f"--set {assignment}: unknown component '{comp}' in {scenario.source} "
+                f"(components: {', '.join(components)})"
+            )
+        try:
+            components[comp][param] = parse_value(raw)
+        except ValueError as exc:
+            raise ScenarioError(f"--set {assignment}: {exc}") from None
+        overridden.add(f"{comp}.{param}")
+    new_components = {
+        name: c.model_copy(update={"parameters": components[name]})
+        for name, c in scenario.spec.components.items()
+    }
+    spec = scenario.spec.model_copy(update={"components": new_components})
+    return Scenario(spec, scenario.source, scenario.base_dir, scenario.text, frozenset(overridden))
+
+
+def with_experiment(scenario: Scenario, **changes: Any) -> Scenario:
+    """The scenario with experiment settings replaced (the CLI's --stop-time, --master)."""
+    changes = {k: v for k, v in changes.items() if v is not None}
+    if not changes:
+        return scenario
+    try:
+        experiment = ExperimentSpec.model_validate(
+            {**scenario.spec.experiment.model_dump(), **changes}
+        )
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise ScenarioError(f"--{str(err['loc'][0]).replace('_', '-')}: {err['msg']}") from None
+    spec = scenario.spec.model_copy(update={"experiment": experiment})
+    return Scenario(spec, scenario.source, scenario.base_dir, scenario.text, scenario.overridden)

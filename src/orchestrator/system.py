@@ -1,0 +1,228 @@
+"""The validated system: a scenario checked against the model descriptions of its FMUs.
+
+Everything a run needs is resolved here, once, by name: each variable's value reference and
+type, each connection from an output to an input, the start values, and the Gauss-Seidel
+evaluation order derived from the outputs' declared direct dependencies. Errors name
+``component.variable`` and the scenario they come from.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from graphlib import CycleError, TopologicalSorter
+from pathlib import Path
+
+from fmpy import read_model_description
+from fmpy.model_description import ModelDescription, ScalarVariable
+
+from . import build
+from .errors import FmuError, ScenarioError
+from .scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Component:
+    name: str
+    fmu_path: Path
+    model_description: ModelDescription
+    variables: dict[str, ScalarVariable]
+    parameters: dict[str, bool | int | float]  # values the scenario sets
+    input_starts: dict[str, float]  # start values of the unconnected inputs
+    outputs: tuple[str, ...]
+    inputs: tuple[str, ...]
+    feedthrough: frozenset[str]  # inputs some output depends on directly
+
+
+@dataclass(frozen=True)
+class Connection:
+    src: str  # component name
+    src_var: str
+    dst: str
+    dst_var: str
+
+    def __str__(self) -> str:
+        return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
+
+
+@dataclass(frozen=True)
+class System:
+    scenario: Scenario
+    components: dict[str, Component]
+    connections: tuple[Connection, ...]
+    evaluation_order: tuple[str, ...]  # outputs are resolved in this order (Gauss-Seidel)
+
+    @property
+    def experiment(self):
+        return self.scenario.spec.experiment
+
+
+def _resolve_fmu(scenario: Scenario, comp: str, ref: str) -> Path:
+    if ref in build.BUILTIN_FMUS:
+        return build.ensure_fmu(ref)
+    path = Path(ref)
+    if not path.is_absolute():
+        path = scenario.base_dir / path
+    if not path.is_file():
+        raise ScenarioError(
+            f"{scenario.source}: component '{comp}': fmu '{ref}' is neither a built-in FMU "
+            f"({', '.join(build.BUILTIN_FMUS)}) nor an existing file"
+        )
+    return path
+
+
+def _read_description(comp: str, path: Path) -> ModelDescription:
+    try:
+        md = read_model_description(str(path))
+    except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds for a bad archive
+        raise FmuError(f"component '{comp}': cannot read {path}: {exc}") from None
+    if md.coSimulation is None:
+        raise FmuError(f"component '{comp}': {path} is not a co-simulation FMU")
+    return md
+
+
+def _cast_parameter(scenario: Scenario, comp: str, var: ScalarVariable, value):
+    origin = " (from --set)" if f"{comp}.{var.name}" in scenario.overridden else ""
+    where = f"{scenario.source}: parameter '{comp}.{var.name}'{origin}"
+    if var.type == "Boolean":
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{where} is Boolean, got {value!r}")
+        return value
+    if isinstance(value, bool):
+        raise ScenarioError(f"{where} is {var.type}, got {value!r}")
+    if var.type == "Integer":
+        if not float(value).is_integer():
+            raise ScenarioError(f"{where} is Integer, got {value!r}")
+        value = int(value)
+    elif var.type == "Real":
+        value = float(value)
+    else:
+        raise ScenarioError(f"{where} has unsupported type {var.type}")
+    if not math.isfinite(value):
+        raise ScenarioError(f"{where} must be finite, got {value!r}")
+    low = float(var.min) if var.min is not None else -math.inf
+    high = float(var.max) if var.max is not None else math.inf
+    if not low <= value <= high:
+        raise ScenarioError(f"{where} = {value!r} is outside [{var.min}, {var.max}]")
+    return value
+
+
+def _component(scenario: Scenario, name: str) -> Component:
+    spec = scenario.spec.components[name]
+    path = _resolve_fmu(scenario, name, spec.fmu)
+    md = _read_description(name, path)
+    variables = {v.name: v for v in md.modelVariables}
+    parameters = {}
+    for pname, value in spec.parameters.items():
+        var = variables.get(pname)
+        if var is None or var.causality != "parameter":
+            known = ", ".join(v.name for v in md.modelVariables if v.causality == "parameter")
+            origin = " (from --set)" if f"{name}.{pname}" in scenario.overridden else ""
+            raise ScenarioError(
+                f"{scenario.source}: component '{name}' has no parameter '{pname}'{origin} "
+                f"(parameters: {known})"
+            )
+        parameters[pname] = _cast_parameter(scenario, name, var, value)
+    inputs = tuple(v.name for v in md.modelVariables if v.causality == "input")
+    outputs = tuple(v.name for v in md.modelVariables if v.causality == "output")
+    for iname in spec.inputs:
+        if iname not in inputs:
+            raise ScenarioError(
+                f"{scenario.source}: component '{name}' has no input '{iname}' "
+                f"(inputs: {', '.join(inputs)})"
+            )
+    feedthrough: set[str] = set()
+    for unknown in md.outputs:
+        deps = unknown.dependencies
+        if deps is None:  # undeclared: FMI says it may depend on every input
+            feedthrough.update(inputs)
+        else:
+            feedthrough.update(d.name for d in deps if d.causality == "input")
+    return Component(name, path, md, variables, parameters, dict(spec.inputs), outputs, inputs,
+                     frozenset(feedthrough))
+
+
+def _endpoint(scenario: Scenario, components: dict[str, Component], ref: str, role: str):
+    comp, dot, var = ref.partition(".")
+    if not dot or comp not in components:
+        raise ScenarioError(
+            f"{scenario.source}: connection {role} '{ref}': unknown component '{comp}' "
+            f"(components: {', '.join(components)})"
+        )
+    c = components[comp]
+    wanted = "output" if role == "source" else "input"
+    names = c.outputs if wanted == "output" else c.inputs
+    if var not in c.variables:
+        raise ScenarioError(
+            f"{scenario.source}: connection {role} '{ref}': component '{comp}' has no variable "
+            f"'{var}' ({wanted}s: {', '.join(names)})"
+        )
+    if var not in names:
+        raise ScenarioError(
+            f"{scenario.source}: connection {role} '{ref}' is a {c.variables[var].causality}, "
+            f"not an {wanted}"
+        )
+    return comp, var
+
+
+def _connections(scenario: Scenario, components: dict[str, Component]) -> tuple[Connection, ...]:
+    driven: dict[tuple[str, str], str] = {}
+    result = []
+    for src_ref, dst_refs in scenario.spec.connections.items():
+        src, src_var = _endpoint(scenario, components, src_ref, "source")
+        for dst_ref in dst_refs:
+            dst, dst_var = _endpoint(scenario, components, dst_ref, "destination")
+            if (dst, dst_var) in driven:
+                raise ScenarioError(
+                    f"{scenario.source}: input '{dst_ref}' is driven twice "
+                    f"(by '{driven[(dst, dst_var)]}' and '{src_ref}')"
+                )
+            src_type = components[src].variables[src_var].type
+            dst_type = components[dst].variables[dst_var].type
+            if src_type != dst_type:
+                raise ScenarioError(
+                    f"{scenario.source}: connection '{src_ref}' -> '{dst_ref}' joins "
+                    f"{src_type} to {dst_type}"
+                )
+            driven[(dst, dst_var)] = src_ref
+            result.append(Connection(src, src_var, dst, dst_var))
+    return tuple(result)
+
+
+def _evaluation_order(scenario, components, connections) -> tuple[str, ...]:
+    graph: dict[str, set[str]] = {name: set() for name in components}
+    for c in connections:
+        if c.dst_var in components[c.dst].feedthrough:
+            graph[c.dst].add(c.src)
+    try:
+        return tuple(TopologicalSorter(graph).static_order())
+    except CycleError as exc:
+        cycle = " -> ".join(exc.args[1][::-1])
+        raise ScenarioError(
+            f"{scenario.source}: algebraic loop through direct feedthrough: {cycle}"
+        ) from None
+
+
+def build_system(scenario: Scenario) -> System:
+    """Check ``scenario`` against its FMUs and resolve everything a run needs."""
+    exp = scenario.spec.experiment
+    if not exp.stop_time > exp.start_time:
+        raise ScenarioError(
+            f"{scenario.source}: experiment.stop_time ({exp.stop_time}) must be greater than "
+            f"start_time ({exp.start_time})"
+        )
+    step_ns = exp.step * 1e9
+    if abs(step_ns - round(step_ns)) > 1e-6 * max(1.0, step_ns):
+        raise ScenarioError(f"{scenario.source}: experiment.step ({exp.step}) must be whole ns")
+    if not scenario.spec.components:
+        raise ScenarioError(f"{scenario.source}: no components")
+    components = {name: _component(scenario, name) for name in scenario.spec.components}
+    connections = _connections(scenario, components)
+    for c in connections:
+        if c.dst_var in components[c.dst].input_starts:
+            raise ScenarioError(
+                f"{scenario.source}: input '{c.dst}.{c.dst_var}' has a start value in "
+                f"[components.{c.dst}.inputs] but is also driven by '{c.src}.{c.src_var}'"
+            )
+    order = _evaluation_order(scenario, components, connections)
+    return System(scenario, components, connections, order)

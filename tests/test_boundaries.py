@@ -1,0 +1,33 @@
+"""Import boundaries of the layers (DESIGN.md): checked on the source, so a violation fails."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+def _imports(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+@pytest.mark.parametrize("path", sorted((SRC / "hapticfmu" / "models").glob("*.py")),
+                         ids=lambda p: p.name)
+def test_models_are_pure_numerics(path):
+    # Models run inside the FMUs: only the standard library (and numpy) may be imported.
+    allowed = {"__future__", "math", "dataclasses", "collections", "typing", "numpy"}
+    assert _imports(path) <= allowed
+
+
+@pytest.mark.parametrize("path", sorted((SRC / "hapticfmu").rglob("*.py")), ids=str)
+def test_hapticfmu_never_imports_fmi_code_or_the_orchestrator(path):
+    assert not _imports(path) & {"fmpy", "pythonfmu", "orchestrator"}

@@ -1,0 +1,61 @@
+"""The built FMUs: valid model descriptions, and each facade equal to its model."""
+
+from __future__ import annotations
+
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from orchestrator.build import BUILTIN_FMUS, ensure_fmu
+
+
+@pytest.mark.parametrize("key", sorted(BUILTIN_FMUS))
+def test_fmpy_validate_reports_no_problem(fmus, key):
+    assert validate_fmu(str(fmus[key])) == []
+
+
+@pytest.mark.parametrize("key", sorted(BUILTIN_FMUS))
+def test_every_real_variable_has_a_unit_and_description(fmus, key):
+    md = read_model_description(str(fmus[key]))
+    assert md.coSimulation.needsExecutionTool is False
+    for var in md.modelVariables:
+        assert var.description, var.name
+        if var.type == "Real":
+            assert var.unit, var.name
+    units = {u.name for u in md.unitDefinitions}
+    assert {v.unit for v in md.modelVariables if v.unit} <= units
+
+
+def test_plant_outputs_depend_on_no_input_so_the_loop_has_no_algebraic_loop(fmus):
+    md = read_model_description(str(fmus["plant"]))
+    assert [u.dependencies for u in md.outputs] == [[], []]
+    wall = read_model_description(str(fmus["wall"]))
+    assert [d.name for d in wall.outputs[0].dependencies] == ["x", "v"]
+
+
+def test_build_is_cached_when_nothing_changed(fmus):
+    path = fmus["plant"]
+    stamp = path.stat().st_mtime_ns
+    assert ensure_fmu("plant") == path
+    assert path.stat().st_mtime_ns == stamp
+
+
+def test_fmu_bundles_the_model_sources(fmus):
+    names = zipfile.ZipFile(fmus["dob"]).namelist()
+    assert "resources/hapticfmu/models/dob.py" in names
+    assert "resources/hapticfmu_slave.py" in names
+
+
+def test_plant_fmu_through_fmpy_equals_the_analytic_step(fmus):
+    result = simulate_fmu(str(fmus["plant"]), stop_time=2.0, step_size=1e-3, output_interval=1e-3,
+                          start_values={"F_h": 1.0, "load": -0.25, "m": 0.6576, "b": 1.566})
+    t = result["time"]
+    a = 1.566 / 0.6576
+    force = 0.75
+    v = force / 1.566 * (1 - np.exp(-a * t))
+    x = force / 1.566 * (t - (1 - np.exp(-a * t)) / a)
+    np.testing.assert_allclose(result["v"], v, atol=1e-12)
+    np.testing.assert_allclose(result["x"], x, atol=1e-12)
