@@ -53,3 +53,43 @@ def simulate_scenario(fmus):
         return recorder.arrays(), np.asarray(recorder.time_ns) * 1e-9, result
 
     return run
+
+
+HERE = Path(__file__).parent
+
+
+@pytest.fixture(scope="session")
+def faulty_fmu(tmp_path_factory) -> Path:
+    """The test-only fault-injection FMU, built by pythonfmu's own command line."""
+    out = tmp_path_factory.mktemp("faulty-fmu")
+    subprocess.run(
+        [sys.executable, "-m", "pythonfmu", "build", "-f",
+         str(HERE / "fmus" / "hapticfmu_faulty.py"), "-d", str(out), "--no-external-tool"],
+        check=True, capture_output=True, cwd=out,
+    )
+    return out / "HapticFaulty.fmu"
+
+
+@pytest.fixture
+def fault_scenario(tmp_path, faulty_fmu):
+    """Write paper-typical with the faulty FMU between the DOB and the ZOH."""
+
+    def write(mode: int, fail_time: float = 0.5, extra: str = "", name: str = "fault") -> Path:
+        path = tmp_path / f"{name}.toml"
+        path.write_text(f"""extends = "paper-typical"
+name = "{name}"
+
+[experiment]
+stop_time = 1.0
+{extra}
+[components.fault]
+fmu = "{faulty_fmu}"
+parameters = {{ mode = {mode}, fail_time = {fail_time} }}
+
+[connections]
+"dob.F" = ["fault.u"]
+"fault.y" = ["zoh.F_in"]
+""")
+        return path
+
+    return write

@@ -62,7 +62,7 @@ def test_toml_syntax_error_names_file_and_line(run_cli, tmp_path):
 
 @pytest.mark.parametrize("assignment, fragments", [
     ("walls.K=1", ("walls", "components:")),
-    ("wall.stiffness=1", ("wall", "stiffness", "(from --set)", "parameters: K")),
+    ("wall.stiffness=1", ("--set wall.stiffness", "no parameter", "parameters: K")),
     ("wall.K=abc", ("wall.K=abc", "'abc' is not a number")),
     ("wallK", ("expected COMPONENT.PARAMETER=VALUE",)),
     ("dob.order=2.5", ("dob.order", "Integer")),

@@ -9,11 +9,11 @@ import pytest
 M, B_DEV, K, B_WALL, T = 0.6576, 1.566, 200.0, 1.0, 1e-3
 
 
-def exact_typical_loop(n_points: int, F_h: float = 2.0, wall_delay: int = 0):
+def exact_typical_loop(n_points: int, F_h: float = 2.0, wall_delay: int = 0, period: float = T):
     """x_k, v_k, F_wall_k of the paper's typical loop, discretized exactly (ZOH) by
     python-control; the wall force computed from the sample ``wall_delay`` steps back."""
     plant = control.ss([[0, 1], [0, -B_DEV / M]], [[0], [1 / M]], np.eye(2), [[0], [0]])
-    d = plant.sample(T, method="zoh")
+    d = plant.sample(period, method="zoh")
     Ad, Bd = np.asarray(d.A), np.asarray(d.B)[:, 0]
     z = np.zeros((n_points, 2))
     wall = np.zeros(n_points)
@@ -86,3 +86,19 @@ def test_gauss_seidel_result_is_independent_of_component_declaration_order(simul
     b, _, _ = simulate_scenario(str(path), stop_time=0.5)
     for key in a:
         np.testing.assert_array_equal(a[key], b[key])
+
+
+def test_multi_rate_controller_at_2ms_equals_the_exact_2ms_sampled_loop(simulate_scenario,
+                                                                        tmp_path):
+    """The plant steps at 1 ms, everything else at 2 ms: between its samples the controller
+    holds its force, so the plant sees the exact 2 ms sampled-data loop."""
+    path = tmp_path / "multirate.toml"
+    path.write_text('extends = "paper-typical"\n' + "".join(
+        f"[components.{c}]\nstep = 0.002\n" for c in ("operator", "wall", "controller",
+                                                         "dob", "zoh")))
+    y, t, result = simulate_scenario(str(path), "plant.load=0", stop_time=1.0)
+    assert len(t) == 1001
+    x, v, wall = exact_typical_loop(501, period=2e-3)
+    np.testing.assert_allclose(y["plant.x"][::2], x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(y["wall.F"][::2], wall, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(y["wall.F"][1::2], y["wall.F"][:-1:2])  # held in between

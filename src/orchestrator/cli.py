@@ -72,6 +72,10 @@ def run(
         "--stop-time", help="Stop time [s].")] = None,
     master: Annotated[Optional[Master], typer.Option(
         "--master", help="Master algorithm [default: the scenario's].")] = None,
+    keep_partial: Annotated[bool, typer.Option(
+        "--keep-partial/--no-keep-partial",
+        help="On failure or interrupt, still replace the output with the finalized file of the "
+             "steps completed (else leave an existing output untouched).")] = True,
 ) -> None:
     """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
     from .recorder import McapRecorder
@@ -80,8 +84,11 @@ def run(
     with _reported():
         system = prepare(scenario, assignments or [], stop_time=stop_time,
                          master=master.value if master else None)
+        _warn(system)
         path = output or Path(f"{system.scenario.name}.mcap")
-        result = run_system(system, [McapRecorder(path)])
+        with _stop_on_signals() as (stop, reason):
+            result = run_system(system, [McapRecorder(path, keep_partial=keep_partial)],
+                                stop=stop, stop_reason=reason)
         exp = system.experiment
         rate = (result.end_time_ns * 1e-9 - exp.start_time) / max(result.loop_seconds, 1e-12)
         out.print(
@@ -94,6 +101,26 @@ def run(
         if finals:
             out.print(f"final: {finals}")
         out.print(f"results: {path}")
+
+
+@app.command()
+def check(
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="Scenario file or built-in name.")] = None,
+    assignments: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+) -> None:
+    """Validate a scenario against its FMUs without running it."""
+    from .runner import prepare
+
+    with _reported():
+        system = prepare(scenario, assignments or [])
+        _warn(system)
+        exp = system.experiment
+        out.print(f"{system.scenario.source}: ok: {len(system.components)} components, "
+                  f"{len(system.connections)} connections, {exp.master}, step "
+                  f"{exp.step:g} s, {exp.start_time:g} to {exp.stop_time:g} s; "
+                  f"evaluation order {' -> '.join(system.evaluation_order)}")
 
 
 @app.command()
@@ -141,6 +168,36 @@ def inspect(
                 out.print(f"  {key} = {value}", markup=False)
         if info["attachments"]:
             out.print("attachments: " + ", ".join(info["attachments"]))
+
+
+def _warn(system) -> None:
+    for warning in system.warnings:
+        err.print(f"hapticfmu: warning: {warning}", markup=False)
+
+
+@contextlib.contextmanager
+def _stop_on_signals():
+    """SIGINT/SIGTERM ask the run to stop at the end of the current step."""
+    import signal
+    import threading
+
+    from .errors import Interrupted
+
+    stop = threading.Event()
+    received = {"name": "SIGINT", "code": 130}
+    codes = {signal.SIGINT: ("SIGINT", 130), signal.SIGTERM: ("SIGTERM", 143)}
+
+    def handler(signum, frame):
+        if not stop.is_set():
+            received["name"], received["code"] = codes[signum]
+            stop.set()
+
+    previous = {sig: signal.signal(sig, handler) for sig in codes}
+    try:
+        yield stop, lambda: Interrupted(received["name"], received["code"])
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 def main() -> None:

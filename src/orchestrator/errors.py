@@ -36,11 +36,29 @@ class DivergenceError(HapticFmuError, ArithmeticError):
     exit_code = 4
 
 
+class Interrupted(HapticFmuError):
+    """The run was stopped by a signal (SIGINT, SIGTERM) at the end of a step."""
+
+    def __init__(self, signal_name: str, exit_code: int) -> None:
+        super().__init__(f"interrupted by {signal_name}")
+        self.exit_code = exit_code
+
+
+def outcome_of(exc: BaseException | None) -> str:
+    """How a run ended, as recorded in the results: 'completed' or 'KIND: message'."""
+    if exc is None:
+        return "completed"
+    kind = {FmuError: "fmu-error", DivergenceError: "diverged", Interrupted: "interrupted",
+            KeyboardInterrupt: "interrupted"}.get(type(exc), "error")
+    return f"{kind}: {exc}" if str(exc) else kind
+
+
 EXIT_CODES = {
     0: "success",
     1: "internal error (a bug: please report it with the traceback from --debug)",
     2: "invalid input: scenario, command-line value or results file",
     3: "an FMU failed to build, load or step",
     4: "the simulation diverged",
-    130: "interrupted (SIGINT)",
+    130: "interrupted by SIGINT (Ctrl-C)",
+    143: "interrupted by SIGTERM",
 }

@@ -11,9 +11,8 @@ call, the status and the simulation time.
 from __future__ import annotations
 
 import sys
-import zipfile
 from collections.abc import Callable, Sequence
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 
 from fmpy import calloc, free
 from fmpy.fmi2 import (
@@ -25,24 +24,12 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 
+from .archive import safe_extract
 from .errors import FmuError
 from .system import Component
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 LogSink = Callable[[str, int, str, str], None]  # (component, status, category, message)
-
-
-def safe_extract(fmu_path: Path, dest: Path) -> None:
-    """Extract an FMU archive, refusing members with absolute or '..' paths."""
-    try:
-        with zipfile.ZipFile(fmu_path) as archive:
-            for member in archive.namelist():
-                parts = PurePosixPath(member.replace("\\", "/")).parts
-                if member.startswith(("/", "\\")) or ".." in parts or ":" in member:
-                    raise FmuError(f"{fmu_path}: archive member '{member}' escapes the FMU")
-            archive.extractall(dest)
-    except zipfile.BadZipFile:
-        raise FmuError(f"{fmu_path}: not an FMU (not a zip archive)") from None
 
 
 class RealPort:
@@ -63,6 +50,7 @@ class FmuInstance:
         unzipdir = workdir / component.name
         safe_extract(component.fmu_path, unzipdir)
         self._log_sink = log_sink
+        self.last_problem = ""  # the last warning or error the FMU logged, on one line
         self._callbacks = self._make_callbacks()
         try:
             self.fmu = FMU2Slave(
@@ -75,6 +63,7 @@ class FmuInstance:
             raise FmuError(f"component '{self.name}': cannot load {component.fmu_path}: {exc}") \
                 from None
         self._instantiated = False
+        self._worst_status = 0
         dll = self.fmu.dll
         self._set_real = dll.fmi2SetReal
         self._get_real = dll.fmi2GetReal
@@ -83,8 +72,10 @@ class FmuInstance:
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
         def logger(env, instance, status, category, message):
-            self._log_sink(self.name, status, (category or b"").decode(errors="replace"),
-                           (message or b"").decode(errors="replace"))
+            text = (message or b"").decode(errors="replace")
+            if status >= 1:
+                self.last_problem = " ".join(text.split())
+            self._log_sink(self.name, status, (category or b"").decode(errors="replace"), text)
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -93,9 +84,11 @@ class FmuInstance:
         return callbacks
 
     def _fail(self, call: str, status: int) -> FmuError:
+        self._worst_status = max(self._worst_status, status)
         label = _STATUS[status] if 0 <= status < len(_STATUS) else "illegal status"
+        said = f": {self.last_problem[:300]}" if self.last_problem else ""
         return FmuError(
-            f"component '{self.name}': {call} returned {label} at t = {self.time:.9g} s"
+            f"component '{self.name}': {call} returned {label} at t = {self.time:.9g} s{said}"
         )
 
     def _guard(self, call: str, fn: Callable[[], object]) -> None:
@@ -104,11 +97,14 @@ class FmuInstance:
         except Exception as exc:  # noqa: BLE001 - fmpy's FMICallException and ctypes errors
             status = getattr(exc, "status", 3)
             raise self._fail(call, status) from None
+        if self.fmu.component is None and call == "fmi2Instantiate":
+            raise self._fail(call, 3)
 
     def initialize(self, start_time: float, stop_time: float) -> None:
         c = self.component
         self.time = start_time
-        self._guard("fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=self._callbacks))
+        self._guard("fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=self._callbacks,
+                                                         loggingOn=True))
         self._instantiated = True
         self._forget_slave_module()
         self._guard("fmi2SetupExperiment",
@@ -152,15 +148,24 @@ class FmuInstance:
         status = self._do_step(self.fmu.component, t, h, 1)
         if status > 1:
             raise self._fail("fmi2DoStep", status)
+        self.time = t + h
 
     def close(self) -> None:
-        """Terminate and free the instance and unload the library; never raises."""
+        """Terminate and free the instance and unload the library; never raises.
+
+        FMI 2 allows no call at all after fmi2Fatal (pythonfmu has then released its Python
+        object, and fmi2Terminate would crash the process), and only fmi2FreeInstance after
+        fmi2Error: such an instance is left as it is, its library loaded.
+        """
+        if self._worst_status >= 4:
+            return
         try:
             if self._instantiated:
-                try:
-                    self.fmu.terminate()
-                except Exception:  # noqa: BLE001 - an instance that failed may refuse
-                    pass
+                if self._worst_status < 3:
+                    try:
+                        self.fmu.terminate()
+                    except Exception:  # noqa: BLE001 - an instance that failed may refuse
+                        pass
                 self._instantiated = False
                 self.fmu.freeInstance()  # also unloads the library
             else:

@@ -21,14 +21,14 @@ from __future__ import annotations
 import math
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from .errors import DivergenceError, FmuError
+from .errors import DivergenceError, HapticFmuError, outcome_of
 from .fmu import FmuInstance, RealPort
 from .system import System
 
@@ -44,9 +44,9 @@ class LogMessage:
 
 @dataclass
 class RunResult:
-    steps: int  # communication steps completed
-    end_time_ns: int
-    outcome: str  # "completed", or the error that stopped the run
+    steps: int  # base steps completed: points t_0 .. t_steps were resolved and recorded
+    end_time_ns: int  # time of the last recorded point
+    outcome: str  # "completed", or "KIND: message" for what stopped the run
     wall_seconds: float = 0.0
     loop_seconds: float = 0.0
     final: dict[str, float] = field(default_factory=dict)
@@ -70,7 +70,11 @@ class Observer(Protocol):
 
 
 class _Loop:
-    """The resolved plan of one run: instances, ports and the copies between them."""
+    """The resolved plan of one run: instances, ports and the copies between them.
+
+    Plan entries carry the component's decimation n: it is resolved and stepped (by n*h) only
+    at base steps k with k % n == 0, and holds its outputs in between (multi-rate).
+    """
 
     def __init__(self, system: System, instances: dict[str, FmuInstance]) -> None:
         self.instances = instances
@@ -83,20 +87,29 @@ class _Loop:
         by_dst: dict[str, list] = {name: [] for name in order}
         for c in system.connections:
             by_dst[c.dst].append(c)
-        self.gs_plan = []  # (instance, input port, copies, output port) in evaluation order
-        self.late = []  # (instance, port, copies): inputs whose sources resolve later
+        self.gs_plan = []  # (n, instance, input port, copies, output port) in evaluation order
+        self.late = []  # (n, instance, port, copies): inputs whose sources resolve later
         self.jacobi_inputs = []
+        self.stepping = []  # (n, instance)
         for name in order:
             comp = system.components[name]
+            n = comp.decimation
             early = [c for c in by_dst[name]
                      if comp.feedthrough and position[c.src] < position[name]]
             late = [c for c in by_dst[name] if c not in early]
             inst = instances[name]
-            self.gs_plan.append((inst, *self._port(inst, early), self.outputs[name]))
+            self.gs_plan.append((n, inst, *self._port(inst, early), self.outputs[name]))
             if late:
-                self.late.append((inst, *self._port(inst, late)))
+                self.late.append((n, inst, *self._port(inst, late)))
             if by_dst[name]:
-                self.jacobi_inputs.append((inst, *self._port(inst, by_dst[name])))
+                self.jacobi_inputs.append((n, inst, *self._port(inst, by_dst[name])))
+            self.stepping.append((n, inst))
+        # checked in evaluation order, so a NaN is blamed on the component that produced it
+        self.checked = [(name, self.outputs[name]) for name in order]
+        self.bounds = [
+            (comp, var, limit, self.outputs[comp].values, self.outputs[comp].names.index(var))
+            for comp, var, limit in system.bounds
+        ]
 
     @staticmethod
     def _real(system: System, name: str, names: Sequence[str]) -> list[str]:
@@ -113,40 +126,75 @@ class _Loop:
             copies.append((port.values, i, src.values, src.names.index(c.src_var)))
         return port, copies
 
-    def resolve_gauss_seidel(self) -> None:
-        for inst, port, copies, out in self.gs_plan:
+    def resolve_gauss_seidel(self, k: int) -> None:
+        for n, inst, port, copies, out in self.gs_plan:
+            if k % n:
+                continue
             if port is not None:
                 for dst, i, src, j in copies:
                     dst[i] = src[j]
                 inst.set(port)
             inst.get(out)
-        for inst, port, copies in self.late:
+        for n, inst, port, copies in self.late:
+            if k % n:
+                continue
             for dst, i, src, j in copies:
                 dst[i] = src[j]
             inst.set(port)
 
-    def resolve_jacobi(self) -> None:
-        for inst, _, _, out in self.gs_plan:
-            inst.get(out)
-        for inst, port, copies in self.jacobi_inputs:
+    def resolve_jacobi(self, k: int) -> None:
+        for n, inst, _, _, out in self.gs_plan:
+            if not k % n:
+                inst.get(out)
+        for n, inst, port, copies in self.jacobi_inputs:
+            if k % n:
+                continue
             for dst, i, src, j in copies:
                 dst[i] = src[j]
             inst.set(port)
 
-    def check_finite(self, t: float) -> None:
-        for name, port in self.outputs.items():
-            if not math.isfinite(sum(port.values)):
-                bad = next(n for n, v in zip(port.names, port.values) if not math.isfinite(v))
+    def step(self, k: int, t: float, h: float) -> None:
+        for n, inst in self.stepping:
+            if not k % n:
+                inst.do_step(t, n * h)
+
+    def check(self, t: float, bound: float) -> None:
+        """Raise DivergenceError if an output is non-finite or beyond its bound at t."""
+        for name, port in self.checked:
+            values = port.values
+            if not math.isfinite(sum(values)) or (values and max(map(abs, values)) > bound):
+                for var, v in zip(port.names, values):
+                    if not math.isfinite(v):
+                        raise DivergenceError(
+                            f"component '{name}': output '{var}' = {v} at t = {t:.9g} s")
+                    if abs(v) > bound:
+                        raise DivergenceError(
+                            f"component '{name}': output '{var}' = {v:.6g} exceeds the "
+                            f"divergence bound {bound:g} at t = {t:.9g} s")
+        for comp, var, limit, values, j in self.bounds:
+            if abs(values[j]) > limit:
                 raise DivergenceError(
-                    f"component '{name}': output '{bad}' is not finite at t = {t:.9g} s"
-                )
+                    f"component '{comp}': output '{var}' = {values[j]:.6g} exceeds its bound "
+                    f"{limit:g} at t = {t:.9g} s")
 
 
-def simulate(system: System, observers: Sequence[Observer] = ()) -> RunResult:
+class StopRequest(Protocol):
+    """What tells a run to stop at the end of the current step (a threading.Event fits)."""
+
+    def is_set(self) -> bool: ...
+
+
+def simulate(
+    system: System,
+    observers: Sequence[Observer] = (),
+    stop: StopRequest | None = None,
+    stop_reason: Callable[[], HapticFmuError] | None = None,
+) -> RunResult:
     """Run ``system`` to its stop time; observers see every point, and ``finish`` always runs.
 
-    Raises the error that stopped the run (FmuError, DivergenceError, KeyboardInterrupt) after
-    the observers have finished with the steps completed so far.
+    When ``stop`` is set the run ends after the current step, raising ``stop_reason()``.
+    Raises the error that stopped the run (FmuError, DivergenceError, Interrupted) after the
+    observers have finished with every point resolved so far.
     """
     exp = system.experiment
     step_ns = round(exp.step * 1e9)
@@ -177,22 +225,23 @@ def simulate(system: System, observers: Sequence[Observer] = ()) -> RunResult:
                 for obs in observers:
                     obs.start(system, channels, step_ns)
                     started.append(obs)
-                stepping = list(instances.values())
+                bound = exp.divergence_bound
                 loop_start = time.perf_counter()
                 k = 0
                 while True:
                     t = exp.start_time + k * h
                     current_ns[0] = start_ns + k * step_ns
-                    resolve()
-                    loop.check_finite(t)
+                    resolve(k)
+                    loop.check(t, bound)
                     for obs in started:
                         obs.record(k, current_ns[0])
                     result.steps = k
                     result.end_time_ns = current_ns[0]
                     if k == n_steps:
                         break
-                    for inst in stepping:
-                        inst.do_step(t, h)
+                    if stop is not None and stop.is_set():
+                        raise stop_reason() if stop_reason else KeyboardInterrupt()
+                    loop.step(k, t, h)
                     k += 1
                 result.loop_seconds = time.perf_counter() - loop_start
                 result.final = {
@@ -203,15 +252,13 @@ def simulate(system: System, observers: Sequence[Observer] = ()) -> RunResult:
                 for inst in instances.values():
                     inst.close()
     except BaseException as exc:
-        result.outcome = f"{type(exc).__name__}: {exc}"
+        result.outcome = outcome_of(exc)
         raise
     finally:
         result.wall_seconds = time.perf_counter() - wall_start
         for obs in started:
             obs.finish(result)
     return result
-
-
 
 
 class ArrayRecorder:

@@ -79,14 +79,19 @@ def decorate(xml_bytes: bytes, model_class: type, generation_tool: str) -> bytes
         row = rows[var.get("name")]
         var.set("description", row.description)
         typed = var.find("Real")
+        number = _format_number
+        if typed is not None:
+            typed.set("unit", row.unit)
+            used_units.add(row.unit)
+        else:
+            typed = var.find("Integer")
+            number = lambda value: str(int(value))  # noqa: E731
         if typed is None:
             continue
-        typed.set("unit", row.unit)
-        used_units.add(row.unit)
         if row.min is not None:
-            typed.set("min", _format_number(row.min))
+            typed.set("min", number(row.min))
         if row.max is not None:
-            typed.set("max", _format_number(row.max))
+            typed.set("max", number(row.max))
     for stale in ("UnitDefinitions", "ModelStructure"):
         for node in root.findall(stale):
             root.remove(node)

@@ -43,8 +43,12 @@ def all_parameters(system: System) -> dict[str, str]:
 class McapRecorder:
     """Records each component's outputs on channel ``/<component>`` (see hapticfmu.results)."""
 
-    def __init__(self, path: str | Path, command_line: Sequence[str] | None = None) -> None:
+    def __init__(self, path: str | Path, command_line: Sequence[str] | None = None,
+                 keep_partial: bool = True) -> None:
+        """``keep_partial``: a run that fails still replaces ``path`` with the finalized file of
+        the points it completed; else a failed run leaves ``path`` as it was."""
         self.path = Path(path)
+        self.keep_partial = keep_partial
         self.command_line = list(command_line if command_line is not None else sys.argv)
         self._writer: RecordingWriter | None = None
         self._rows: list[tuple[int, object]] = []
@@ -102,4 +106,4 @@ class McapRecorder:
             "fmu_guids": " ".join(f"{n}={c.model_description.guid}"
                                   for n, c in system.components.items()),
         })
-        self._writer.close()
+        self._writer.close(keep=self.keep_partial or result.outcome == "completed")

@@ -23,5 +23,5 @@ def prepare(
     return build_system(loaded)
 
 
-def run_system(system: System, observers: Sequence[Observer] = ()) -> RunResult:
-    return simulate(system, observers)
+def run_system(system: System, observers: Sequence[Observer] = (), **stop) -> RunResult:
+    return simulate(system, observers, **stop)

@@ -36,6 +36,9 @@ class ComponentSpec(_Strict):
     inputs: dict[str, StrictFloat | StrictInt] = Field(
         default={}, description="Start values of inputs that no connection drives"
     )
+    step: float | None = Field(
+        default=None, gt=0.0, description="Own step [s]: an integer multiple of the base step"
+    )
 
 
 class ExperimentSpec(_Strict):
@@ -43,6 +46,12 @@ class ExperimentSpec(_Strict):
     stop_time: float
     step: float = Field(gt=0.0, description="Base communication step [s]")
     master: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
+    divergence_bound: float = Field(
+        default=1e6, gt=0.0, description="Stop when any output's magnitude exceeds this"
+    )
+    bounds: dict[str, float] = Field(
+        default={}, description="Tighter bounds on single outputs, 'component.variable' = limit"
+    )
 
 
 class ScenarioSpec(_Strict):
@@ -124,17 +133,27 @@ def _load_data(path: Path, source: str, chain: tuple[Path, ...]) -> dict[str, An
     return _merge(base, data)
 
 
-def _line_of(text: str, key: str) -> str:
-    """' (line N)' for the first line that defines ``key``, or '' if it is not found."""
-    pattern = re.compile(rf'^\s*"?{re.escape(key)}"?\s*=|[{{,]\s*{re.escape(key)}\s*=', re.M)
-    match = pattern.search(text)
-    return f" (line {text.count(chr(10), 0, match.start()) + 1})" if match else ""
+def line_of(text: str, key: str, after: str = "", literal: bool = False) -> str:
+    """' (line N)' for where ``key`` is defined (after the first ``after``), or ''.
+
+    With ``literal`` the first occurrence of the text ``key`` itself is found.
+    """
+    start = text.find(after) if after else 0
+    if start < 0:
+        return ""
+    if literal:
+        pos = text.find(key, start)
+    else:
+        pattern = re.compile(rf'(^\s*|[{{,]\s*)"?{re.escape(key)}"?\s*=', re.M)
+        match = pattern.search(text, start)
+        pos = match.start() if match else -1
+    return f" (line {text.count(chr(10), 0, pos) + 1})" if pos >= 0 else ""
 
 
 def _schema_error(source: str, text: str, exc: ValidationError) -> ScenarioError:
     err = exc.errors()[0]
     loc = ".".join(str(part) for part in err["loc"])
-    line = _line_of(text, str(err["loc"][-1])) if err["loc"] else ""
+    line = line_of(text, str(err["loc"][-1])) if err["loc"] else ""
     if err["type"] == "extra_forbidden":
         message = f"unknown key '{loc}'"
     elif err["type"] == "missing":

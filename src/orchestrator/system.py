@@ -17,8 +17,9 @@ from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from . import build
+from .archive import check_archive
 from .errors import FmuError, ScenarioError
-from .scenario import Scenario
+from .scenario import Scenario, line_of
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,7 @@ class Component:
     outputs: tuple[str, ...]
     inputs: tuple[str, ...]
     feedthrough: frozenset[str]  # inputs some output depends on directly
+    decimation: int = 1  # steps every `decimation` base steps (multi-rate)
 
 
 @dataclass(frozen=True)
@@ -51,10 +53,16 @@ class System:
     components: dict[str, Component]
     connections: tuple[Connection, ...]
     evaluation_order: tuple[str, ...]  # outputs are resolved in this order (Gauss-Seidel)
+    bounds: tuple[tuple[str, str, float], ...] = ()  # (component, output, limit)
+    warnings: tuple[str, ...] = ()
 
     @property
     def experiment(self):
         return self.scenario.spec.experiment
+
+
+def _line(scenario: Scenario, key: str, after: str = "", literal: bool = False) -> str:
+    return line_of(scenario.text, key, after, literal)
 
 
 def _resolve_fmu(scenario: Scenario, comp: str, ref: str) -> Path:
@@ -65,13 +73,18 @@ def _resolve_fmu(scenario: Scenario, comp: str, ref: str) -> Path:
         path = scenario.base_dir / path
     if not path.is_file():
         raise ScenarioError(
-            f"{scenario.source}: component '{comp}': fmu '{ref}' is neither a built-in FMU "
+            f"{scenario.source}{_line(scenario, 'fmu', f'[components.{comp}]')}: "
+            f"component '{comp}': fmu '{ref}' is neither a built-in FMU "
             f"({', '.join(build.BUILTIN_FMUS)}) nor an existing file"
         )
     return path
 
 
 def _read_description(comp: str, path: Path) -> ModelDescription:
+    try:
+        check_archive(path)
+    except FmuError as exc:
+        raise FmuError(f"component '{comp}': {exc}") from None
     try:
         md = read_model_description(str(path))
     except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds for a bad archive
@@ -82,8 +95,11 @@ def _read_description(comp: str, path: Path) -> ModelDescription:
 
 
 def _cast_parameter(scenario: Scenario, comp: str, var: ScalarVariable, value):
-    origin = " (from --set)" if f"{comp}.{var.name}" in scenario.overridden else ""
-    where = f"{scenario.source}: parameter '{comp}.{var.name}'{origin}"
+    if f"{comp}.{var.name}" in scenario.overridden:
+        where = f"--set {comp}.{var.name}={value!r}: parameter '{comp}.{var.name}'"
+    else:
+        line = _line(scenario, var.name, f"[components.{comp}]")
+        where = f"{scenario.source}{line}: parameter '{comp}.{var.name}'"
     if var.type == "Boolean":
         if not isinstance(value, bool):
             raise ScenarioError(f"{where} is Boolean, got {value!r}")
@@ -117,10 +133,12 @@ def _component(scenario: Scenario, name: str) -> Component:
         var = variables.get(pname)
         if var is None or var.causality != "parameter":
             known = ", ".join(v.name for v in md.modelVariables if v.causality == "parameter")
-            origin = " (from --set)" if f"{name}.{pname}" in scenario.overridden else ""
+            if f"{name}.{pname}" in scenario.overridden:
+                where = f"--set {name}.{pname}=...: {scenario.source}"
+            else:
+                where = f"{scenario.source}{_line(scenario, pname, f'[components.{name}]')}"
             raise ScenarioError(
-                f"{scenario.source}: component '{name}' has no parameter '{pname}'{origin} "
-                f"(parameters: {known})"
+                f"{where}: component '{name}' has no parameter '{pname}' (parameters: {known})"
             )
         parameters[pname] = _cast_parameter(scenario, name, var, value)
     inputs = tuple(v.name for v in md.modelVariables if v.causality == "input")
@@ -128,7 +146,8 @@ def _component(scenario: Scenario, name: str) -> Component:
     for iname in spec.inputs:
         if iname not in inputs:
             raise ScenarioError(
-                f"{scenario.source}: component '{name}' has no input '{iname}' "
+                f"{scenario.source}{_line(scenario, iname, f'[components.{name}]')}: "
+                f"component '{name}' has no input '{iname}' "
                 f"(inputs: {', '.join(inputs)})"
             )
     feedthrough: set[str] = set()
@@ -139,14 +158,15 @@ def _component(scenario: Scenario, name: str) -> Component:
         else:
             feedthrough.update(d.name for d in deps if d.causality == "input")
     return Component(name, path, md, variables, parameters, dict(spec.inputs), outputs, inputs,
-                     frozenset(feedthrough))
+                     frozenset(feedthrough), _decimation(scenario, name))
 
 
 def _endpoint(scenario: Scenario, components: dict[str, Component], ref: str, role: str):
     comp, dot, var = ref.partition(".")
+    where = f"{scenario.source}{_line(scenario, f'{chr(34)}{ref}{chr(34)}', literal=True)}"
     if not dot or comp not in components:
         raise ScenarioError(
-            f"{scenario.source}: connection {role} '{ref}': unknown component '{comp}' "
+            f"{where}: connection {role} '{ref}': unknown component '{comp}' "
             f"(components: {', '.join(components)})"
         )
     c = components[comp]
@@ -154,13 +174,13 @@ def _endpoint(scenario: Scenario, components: dict[str, Component], ref: str, ro
     names = c.outputs if wanted == "output" else c.inputs
     if var not in c.variables:
         raise ScenarioError(
-            f"{scenario.source}: connection {role} '{ref}': component '{comp}' has no variable "
+            f"{where}: connection {role} '{ref}': component '{comp}' has no variable "
             f"'{var}' ({wanted}s: {', '.join(names)})"
         )
     if var not in names:
         raise ScenarioError(
-            f"{scenario.source}: connection {role} '{ref}' is a {c.variables[var].causality}, "
-            f"not an {wanted}"
+            f"{where}: connection {role} '{ref}' has causality "
+            f"'{c.variables[var].causality}', not '{wanted}'"
         )
     return comp, var
 
@@ -174,15 +194,17 @@ def _connections(scenario: Scenario, components: dict[str, Component]) -> tuple[
             dst, dst_var = _endpoint(scenario, components, dst_ref, "destination")
             if (dst, dst_var) in driven:
                 raise ScenarioError(
-                    f"{scenario.source}: input '{dst_ref}' is driven twice "
+                    f"{scenario.source}{_line(scenario, src_ref, literal=True)}: "
+                    f"input '{dst_ref}' is driven twice "
                     f"(by '{driven[(dst, dst_var)]}' and '{src_ref}')"
                 )
             src_type = components[src].variables[src_var].type
             dst_type = components[dst].variables[dst_var].type
-            if src_type != dst_type:
+            if src_type != dst_type or src_type != "Real":
                 raise ScenarioError(
-                    f"{scenario.source}: connection '{src_ref}' -> '{dst_ref}' joins "
-                    f"{src_type} to {dst_type}"
+                    f"{scenario.source}{_line(scenario, src_ref, literal=True)}: connection "
+                    f"'{src_ref}' -> '{dst_ref}' joins {src_type} to {dst_type} "
+                    f"(connections carry Real values)"
                 )
             driven[(dst, dst_var)] = src_ref
             result.append(Connection(src, src_var, dst, dst_var))
@@ -191,16 +213,60 @@ def _connections(scenario: Scenario, components: dict[str, Component]) -> tuple[
 
 def _evaluation_order(scenario, components, connections) -> tuple[str, ...]:
     graph: dict[str, set[str]] = {name: set() for name in components}
+    feeding: dict[tuple[str, str], Connection] = {}
     for c in connections:
         if c.dst_var in components[c.dst].feedthrough:
             graph[c.dst].add(c.src)
+            feeding[(c.src, c.dst)] = c
     try:
         return tuple(TopologicalSorter(graph).static_order())
     except CycleError as exc:
-        cycle = " -> ".join(exc.args[1][::-1])
+        nodes = exc.args[1]  # each node feeds the next
+        cycle = ", ".join(str(feeding[(a, b)]) for a, b in zip(nodes, nodes[1:]))
         raise ScenarioError(
-            f"{scenario.source}: algebraic loop through direct feedthrough: {cycle}"
+            f"{scenario.source}: algebraic loop (a cycle of direct feedthrough): {cycle}"
         ) from None
+
+
+def _decimation(scenario: Scenario, name: str) -> int:
+    own = scenario.spec.components[name].step
+    base = scenario.spec.experiment.step
+    if own is None:
+        return 1
+    ratio = own / base
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ScenarioError(
+            f"{scenario.source}{_line(scenario, 'step')}: component '{name}': step {own} s is "
+            f"not an integer multiple of the base step {base} s"
+        )
+    return round(ratio)
+
+
+def _bounds(scenario: Scenario, components: dict[str, Component]):
+    result = []
+    for ref, limit in scenario.spec.experiment.bounds.items():
+        comp, _, var = ref.partition(".")
+        if comp not in components or var not in components[comp].outputs:
+            raise ScenarioError(
+                f"{scenario.source}{_line(scenario, ref)}: experiment.bounds: '{ref}' is not "
+                f"an output of any component"
+            )
+        if not limit > 0.0:
+            raise ScenarioError(f"{scenario.source}: experiment.bounds: '{ref}' must be > 0")
+        result.append((comp, var, float(limit)))
+    return tuple(result)
+
+
+def _unconnected_inputs(components, connections) -> tuple[str, ...]:
+    driven = {(c.dst, c.dst_var) for c in connections}
+    warnings = []
+    for name, comp in components.items():
+        for var in comp.inputs:
+            if (name, var) not in driven and var not in comp.input_starts:
+                start = comp.variables[var].start
+                warnings.append(f"input '{name}.{var}' is not connected; it keeps its start "
+                                f"value {start}")
+    return tuple(warnings)
 
 
 def build_system(scenario: Scenario) -> System:
@@ -208,12 +274,13 @@ def build_system(scenario: Scenario) -> System:
     exp = scenario.spec.experiment
     if not exp.stop_time > exp.start_time:
         raise ScenarioError(
-            f"{scenario.source}: experiment.stop_time ({exp.stop_time}) must be greater than "
+            f"{scenario.source}{_line(scenario, 'stop_time')}: experiment.stop_time ({exp.stop_time}) must be greater than "
             f"start_time ({exp.start_time})"
         )
     step_ns = exp.step * 1e9
     if abs(step_ns - round(step_ns)) > 1e-6 * max(1.0, step_ns):
-        raise ScenarioError(f"{scenario.source}: experiment.step ({exp.step}) must be whole ns")
+        raise ScenarioError(f"{scenario.source}{_line(scenario, 'step')}: experiment.step "
+                            f"({exp.step} s) must be a whole number of nanoseconds")
     if not scenario.spec.components:
         raise ScenarioError(f"{scenario.source}: no components")
     components = {name: _component(scenario, name) for name in scenario.spec.components}
@@ -225,4 +292,5 @@ def build_system(scenario: Scenario) -> System:
                 f"[components.{c.dst}.inputs] but is also driven by '{c.src}.{c.src_var}'"
             )
     order = _evaluation_order(scenario, components, connections)
-    return System(scenario, components, connections, order)
+    return System(scenario, components, connections, order, _bounds(scenario, components),
+                  _unconnected_inputs(components, connections))

@@ -14,6 +14,7 @@ from types import TracebackType
 
 from mcap.writer import CompressionType, Writer
 
+from .reader import ResultsFileError
 from .schema import MESSAGE_ENCODING, SCHEMA_ENCODING, message_template, output_schema
 
 
@@ -23,7 +24,10 @@ class RecordingWriter:
     def __init__(self, path: str | Path, library: str) -> None:
         self.path = Path(path)
         self._partial = self.path.with_name(self.path.name + ".partial")
-        self._file = open(self._partial, "wb")  # noqa: SIM115 - closed in close()
+        try:
+            self._file = open(self._partial, "wb")  # noqa: SIM115 - closed in close()
+        except OSError as exc:
+            raise ResultsFileError(f"{self.path}: cannot write: {exc.strerror}") from None
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library=library)
         self._templates: dict[int, str] = {}
@@ -53,15 +57,21 @@ class RecordingWriter:
         self._writer.add_attachment(create_time=time_ns, log_time=time_ns, name=name,
                                     media_type=media_type, data=data)
 
-    def close(self) -> None:
-        """Write the summary and move the file into place. Idempotent."""
+    def close(self, keep: bool = True) -> None:
+        """Write the summary, then move the file into place (``keep``) or delete it. Idempotent.
+
+        With ``keep=False`` an existing file at the target path is left as it was.
+        """
         if self._file.closed:
             return
         try:
             self._writer.finish()
         finally:
             self._file.close()
-        os.replace(self._partial, self.path)
+            if keep:
+                os.replace(self._partial, self.path)
+            else:
+                self._partial.unlink(missing_ok=True)
 
     def __enter__(self) -> RecordingWriter:
         return self

@@ -1,0 +1,37 @@
+"""FMU archives: checked before use, extracted only inside the directory given."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path, PurePosixPath
+
+from .errors import FmuError
+
+
+def _escapes(member: str) -> bool:
+    name = member.replace("\\", "/")
+    return name.startswith("/") or ":" in name or ".." in PurePosixPath(name).parts
+
+
+def check_archive(fmu_path: Path) -> list[str]:
+    """The member names of an FMU; refuses a non-zip and members that escape the archive."""
+    try:
+        with zipfile.ZipFile(fmu_path) as archive:
+            names = archive.namelist()
+    except zipfile.BadZipFile:
+        raise FmuError(f"{fmu_path}: not an FMU (not a zip archive)") from None
+    except OSError as exc:
+        raise FmuError(f"{fmu_path}: cannot read: {exc.strerror}") from None
+    for member in names:
+        if _escapes(member):
+            raise FmuError(f"{fmu_path}: archive member '{member}' escapes the FMU (refused)")
+    if "modelDescription.xml" not in names:
+        raise FmuError(f"{fmu_path}: not an FMU (no modelDescription.xml)")
+    return names
+
+
+def safe_extract(fmu_path: Path, dest: Path) -> None:
+    """Extract a checked FMU archive into ``dest``."""
+    check_archive(fmu_path)
+    with zipfile.ZipFile(fmu_path) as archive:
+        archive.extractall(dest)

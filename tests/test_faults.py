@@ -1,0 +1,174 @@
+"""Faults while running, signals and atomic results, through the CLI in a subprocess."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+
+import pytest
+from mcap.reader import make_reader
+
+from hapticfmu.results import read, summarize
+
+
+def _one_line(proc, code, *fragments):
+    assert proc.returncode == code, (proc.returncode, proc.stdout, proc.stderr)
+    lines = [ln for ln in proc.stderr.strip().splitlines() if "warning:" not in ln]
+    assert len(lines) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+    return lines[0]
+
+
+def _points(path):
+    info = summarize(path)
+    counts = {ch["topic"]: ch["messages"] for ch in info["channels"]}
+    assert len(set(counts.values())) == 1, counts  # every channel has every point
+    run = info["metadata"]["hapticfmu.run"]
+    return next(iter(counts.values())), run
+
+
+@pytest.mark.parametrize("mode, fail_time, status", [
+    (1, 0.5, "returned discard at t = 0.5 s"),
+    (2, 0.25, "returned fatal at t = 0.25 s"),
+    (5, 0.5, "fmi2GetReal returned fatal at t = 0.501 s"),
+])
+def test_fmu_failure_stops_the_run_and_keeps_every_completed_step(
+        run_cli, fault_scenario, tmp_path, mode, fail_time, status):
+    out = tmp_path / "run.mcap"
+    proc = run_cli("run", str(fault_scenario(mode, fail_time)), "-o", str(out))
+    _one_line(proc, 3, "component 'fault'", status)
+    points, run = _points(out)
+    assert run["outcome"].startswith("fmu-error: component 'fault'")
+    # The step from t = fail_time failed: points t_0 .. fail_time were recorded (mode 5 fails
+    # while resolving the point after it).
+    expected = round(fail_time / 1e-3) + 1
+    assert points == expected == int(run["steps_completed"]) + 1
+    rec = read(out)
+    assert len(rec.time) == points
+
+
+def test_fmu_exception_message_reaches_the_user(run_cli, fault_scenario, tmp_path):
+    proc = run_cli("run", str(fault_scenario(2, 0.1)), "-o", str(tmp_path / "r.mcap"))
+    _one_line(proc, 3, "injected fault at t=0.1")
+
+
+@pytest.mark.parametrize("mode, expected", [
+    (3, "output 'y' = nan at t = 0.501 s"),
+    (4, "exceeds the divergence bound 1e+06 at t = 0.501 s"),
+])
+def test_divergence_is_caught_within_one_step(run_cli, fault_scenario, tmp_path, mode, expected):
+    out = tmp_path / "run.mcap"
+    proc = run_cli("run", str(fault_scenario(mode, 0.5)), "-o", str(out))
+    _one_line(proc, 4, "component 'fault'", expected)
+    points, run = _points(out)
+    assert points == 501  # t_0 .. 0.5 s; the non-finite point 0.501 s is not recorded
+    assert run["outcome"].startswith("diverged:")
+
+
+def test_unstable_wall_diverges_with_exit_code_4(run_cli, tmp_path):
+    out = tmp_path / "unstable.mcap"
+    proc = run_cli("run", "paper-typical", "--set", "wall.K=2e5", "-o", str(out))
+    _one_line(proc, 4, "exceeds the divergence bound")
+    points, run = _points(out)
+    assert 10 < points < 5001
+    assert run["outcome"].startswith("diverged")
+
+
+def test_a_per_signal_bound(run_cli, fault_scenario, tmp_path):
+    path = fault_scenario(0, extra='bounds = { "plant.x" = 0.005 }\n')
+    proc = run_cli("run", str(path), "-o", str(tmp_path / "b.mcap"))
+    _one_line(proc, 4, "output 'x'", "exceeds its bound 0.005")
+
+
+def test_type_mismatch_is_refused(run_cli, fault_scenario):
+    path = fault_scenario(0)
+    path.write_text(path.read_text() + '"fault.count" = ["plant.F_h"]\n'
+                    .replace('"fault.count"', '"fault.count"'))
+    text = path.read_text().replace('"operator.F" = ["plant.F_h", "dob.F_h"]', "")
+    path.write_text(text.replace('"fault.y" = ["zoh.F_in"]',
+                                 '"fault.y" = ["zoh.F_in"]\n"operator.F" = ["dob.F_h"]'))
+    _one_line(run_cli("check", str(path)), 2, "fault.count", "Integer to Real")
+
+
+def _start_long_run(out, tmp_path):
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "orchestrator.cli", "run", "paper-proposed", "--stop-time",
+         "1000", "-o", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )
+    partial = out.with_name(out.name + ".partial")
+    deadline = time.monotonic() + 60
+    while not partial.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # some steps into the run
+    return proc
+
+
+@pytest.mark.parametrize("sig, code, name", [(signal.SIGINT, 130, "SIGINT"),
+                                             (signal.SIGTERM, 143, "SIGTERM")])
+def test_signal_stops_at_the_end_of_a_step_and_finalizes_the_file(fmus, tmp_path, sig, code,
+                                                                  name):
+    out = tmp_path / "long.mcap"
+    proc = _start_long_run(out, tmp_path)
+    proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == code, stderr
+    assert "Traceback" not in stderr and name in stderr
+    points, run = _points(out)
+    assert run["outcome"] == f"interrupted: interrupted by {name}"
+    assert points == int(run["steps_completed"]) + 1 > 10
+    with open(out, "rb") as f:  # summary and indexes present: the file was finalized
+        summary = make_reader(f).get_summary()
+        assert summary is not None and summary.chunk_indexes
+    assert not out.with_name(out.name + ".partial").exists()
+    assert not list(tmp_path.glob("hapticfmu-run-*"))  # extraction directory removed
+
+
+def test_failed_run_replaces_output_only_with_keep_partial(run_cli, fault_scenario, tmp_path):
+    out = tmp_path / "result.mcap"
+    out.write_bytes(b"previous result")
+    proc = run_cli("run", str(fault_scenario(2, 0.2)), "-o", str(out), "--no-keep-partial")
+    assert proc.returncode == 3
+    assert out.read_bytes() == b"previous result"
+    assert not list(tmp_path.glob("*.partial"))
+    proc = run_cli("run", str(fault_scenario(2, 0.2)), "-o", str(out))
+    assert proc.returncode == 3
+    assert _points(out)[0] == 201
+
+
+def test_fmu_archive_escaping_its_directory_is_refused(run_cli, fmus, tmp_path):
+    evil = tmp_path / "evil.fmu"
+    with zipfile.ZipFile(fmus["wall"]) as src, zipfile.ZipFile(evil, "w") as dst:
+        for item in src.infolist():
+            dst.writestr(item, src.read(item))
+        dst.writestr("../escaped.txt", "outside")
+    scenario = tmp_path / "evil.toml"
+    scenario.write_text('extends = "paper-typical"\n[components.wall]\nfmu = "evil.fmu"\n')
+    _one_line(run_cli("run", str(scenario), "-o", str(tmp_path / "e.mcap")), 3,
+              "'../escaped.txt' escapes the FMU")
+    assert not (tmp_path.parent / "escaped.txt").exists()
+
+
+def test_fmu_that_is_not_a_zip(run_cli, tmp_path):
+    (tmp_path / "fake.fmu").write_text("not a zip")
+    scenario = tmp_path / "fake.toml"
+    scenario.write_text('extends = "paper-typical"\n[components.wall]\nfmu = "fake.fmu"\n')
+    _one_line(run_cli("check", str(scenario)), 3, "fake.fmu", "not a zip archive")
+
+
+def test_unwritable_output(run_cli, tmp_path):
+    _one_line(run_cli("run", "--stop-time", "0.01", "-o", str(tmp_path / "no" / "r.mcap")), 2,
+              "cannot write")
+
+
+def test_check_validates_without_running(run_cli, tmp_path):
+    proc = run_cli("check", "paper-proposed", cwd=tmp_path)
+    assert proc.returncode == 0 and "ok" in proc.stdout
+    assert not list(tmp_path.iterdir())
