@@ -70,12 +70,34 @@ def faulty_fmu(tmp_path_factory) -> Path:
     return out / "HapticFaulty.fmu"
 
 
+@pytest.fixture(scope="session")
+def error_fmu(tmp_path_factory) -> Path:
+    """A C FMU (compiled here with gcc) whose fmi2DoStep returns fmi2Error at fail_time."""
+    import zipfile
+
+    import fmpy
+
+    out = tmp_path_factory.mktemp("error-fmu")
+    library = out / "HapticError.so"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-I", str(headers), "-o", str(library),
+                    str(HERE / "fmus" / "error_fmu.c")], check=True, capture_output=True)
+    fmu = out / "HapticError.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        archive.write(HERE / "fmus" / "error_fmu.xml", "modelDescription.xml")
+        archive.write(library, "binaries/linux64/HapticError.so")
+    return fmu
+
+
 @pytest.fixture
 def fault_scenario(tmp_path, faulty_fmu):
     """Write paper-typical with the faulty FMU between the DOB and the ZOH."""
 
-    def write(mode: int, fail_time: float = 0.5, extra: str = "", name: str = "fault") -> Path:
+    def write(mode: int, fail_time: float = 0.5, extra: str = "", name: str = "fault",
+              fmu: Path | None = None) -> Path:
         path = tmp_path / f"{name}.toml"
+        parameters = f"mode = {mode}, fail_time = {fail_time}" if fmu is None \
+            else f"fail_time = {fail_time}"
         path.write_text(f"""extends = "paper-typical"
 name = "{name}"
 
@@ -83,8 +105,8 @@ name = "{name}"
 stop_time = 1.0
 {extra}
 [components.fault]
-fmu = "{faulty_fmu}"
-parameters = {{ mode = {mode}, fail_time = {fail_time} }}
+fmu = "{fmu or faulty_fmu}"
+parameters = {{ {parameters} }}
 
 [connections]
 "dob.F" = ["fault.u"]

@@ -172,3 +172,12 @@ def test_check_validates_without_running(run_cli, tmp_path):
     proc = run_cli("check", "paper-proposed", cwd=tmp_path)
     assert proc.returncode == 0 and "ok" in proc.stdout
     assert not list(tmp_path.iterdir())
+
+
+def test_fmi2_error_from_a_c_fmu(run_cli, error_fmu, fault_scenario, tmp_path):
+    path = fault_scenario(0, fail_time=0.3, fmu=error_fmu)
+    out = tmp_path / "err.mcap"
+    _one_line(run_cli("run", str(path), "-o", str(out)), 3,
+              "component 'fault'", "fmi2DoStep returned error at t = 0.3 s", "injected fmi2Error")
+    points, run = _points(out)
+    assert points == 301 and run["outcome"].startswith("fmu-error")
