@@ -53,6 +53,27 @@ class ModelSlave(Fmi2Slave):
             self._register(row, Fmi2Causality.output, Fmi2Variability.continuous,
                            Fmi2Initial.calculated, getter=self._output_getter(i), setter=None)
 
+        by_name = {var.name: vr for vr, var in self.vars.items()}
+        self._input_slot = {by_name[row.name]: i for i, row in enumerate(cls.INPUTS)}
+        self._output_slot = {by_name[row.name]: i for i, row in enumerate(cls.OUTPUTS)}
+
+    # The hot path: one dict lookup per value instead of pythonfmu's per-variable dispatch.
+    def set_real(self, vrs, values):
+        slots = self._input_slot
+        u = self._u
+        for vr, value in zip(vrs, values):
+            i = slots.get(vr)
+            if i is None:
+                super().set_real([vr], [value])
+            else:
+                u[i] = value
+        self._y_valid = False
+
+    def get_real(self, vrs):
+        slots = self._output_slot
+        y = self._outputs()
+        return [y[slots[vr]] if vr in slots else float(self.vars[vr].getter()) for vr in vrs]
+
     def _register(self, row, causality, variability, initial, getter, setter):
         var_type = _VARIABLE_TYPES[row.type]
         if row.type != "Real":
