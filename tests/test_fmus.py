@@ -59,3 +59,40 @@ def test_plant_fmu_through_fmpy_equals_the_analytic_step(fmus):
     x = force / 1.566 * (t - (1 - np.exp(-a * t)) / a)
     np.testing.assert_allclose(result["v"], v, atol=1e-12)
     np.testing.assert_allclose(result["x"], x, atol=1e-12)
+
+
+@pytest.mark.parametrize("key", sorted(BUILTIN_FMUS))
+def test_each_fmu_is_a_thin_facade_over_its_model(fmus, key, tmp_path):
+    """Driven with the same random inputs, the FMU's outputs equal the model's, bit for bit."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    from hapticfmu.signals import parameter_signals
+
+    model_class = BUILTIN_FMUS[key][1]
+    md = read_model_description(str(fmus[key]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmus[key]), tmp_path),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=key)
+    params = {row.name: row.start for row in parameter_signals(model_class.Params)}
+    model = model_class(model_class.Params(**params))
+    model.reset(0.0)
+    rng = np.random.default_rng(7)
+    inputs = [row.name for row in model_class.INPUTS]
+    outputs = [row.name for row in model_class.OUTPUTS]
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        h = 1e-3
+        for k in range(50):
+            u = list(rng.normal(size=len(inputs)))
+            if inputs:
+                fmu.setReal([vr[n] for n in inputs], u)
+            assert fmu.getReal([vr[n] for n in outputs]) == list(model.outputs(k * h, u))
+            fmu.doStep(k * h, h)
+            model.advance(k * h, h, u)
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
