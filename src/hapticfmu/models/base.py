@@ -19,7 +19,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import ClassVar, Protocol
 
-from ..signals import Signal
+from ..signals import Signal, param
+
+# Inputs and the option shared by every sampled-data component that acts on the handle's motion.
+SAMPLED_POSITION = Signal("x", "input", "m", "Sampled handle position")
+SAMPLED_VELOCITY = Signal("v", "input", "m/s", "Sampled handle velocity")
+
+
+def velocity_option() -> bool:
+    """The ``velocity_from_position`` parameter field (see :class:`VelocityEstimate`)."""
+    return param(False, "1", "Use the backward difference of x instead of the measured velocity")
 
 
 class Component(Protocol):

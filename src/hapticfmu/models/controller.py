@@ -6,16 +6,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..signals import Signal, param
-from .base import VelocityEstimate
+from .base import SAMPLED_POSITION, SAMPLED_VELOCITY, VelocityEstimate, velocity_option
 
 
 @dataclass(frozen=True)
 class ControllerParams:
     Bc: float = param(0.0, "N.s/m", "Velocity feedback gain")
     Kc: float = param(0.0, "N/m", "Position feedback gain (the paper sets it to 0)")
-    velocity_from_position: bool = param(
-        False, "1", "Use the backward difference of x instead of the measured velocity"
-    )
+    velocity_from_position: bool = velocity_option()
 
 
 class Controller:
@@ -24,8 +22,8 @@ class Controller:
     Params = ControllerParams
     DESCRIPTION = "Transparency controller C(s) = Bc + Kc/s (Eq. 13), added to the wall force"
     INPUTS = (
-        Signal("x", "input", "m", "Sampled handle position"),
-        Signal("v", "input", "m/s", "Sampled handle velocity"),
+        SAMPLED_POSITION,
+        SAMPLED_VELOCITY,
         Signal("F_in", "input", "N", "Force from the virtual environment (the wall)"),
     )
     OUTPUTS = (

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..signals import Signal, param
-from .base import VelocityEstimate
+from .base import SAMPLED_POSITION, SAMPLED_VELOCITY, VelocityEstimate, velocity_option
 
 
 @dataclass(frozen=True)
@@ -19,9 +19,7 @@ class DobParams:
     )
     order: int = param(2, "1", "Order of Q: number of identical first-order sections", min=1, max=8)
     enabled: bool = param(True, "1", "Subtract the estimate from the command (else only observe)")
-    velocity_from_position: bool = param(
-        False, "1", "Use the backward difference of x instead of the measured velocity"
-    )
+    velocity_from_position: bool = velocity_option()
 
 
 class DisturbanceObserver:
@@ -45,8 +43,8 @@ class DisturbanceObserver:
     DESCRIPTION = "Disturbance observer: nominal inverse M_n s + B_n with low-pass Q (Fig. 2)"
     INPUTS = (
         Signal("F_cmd", "input", "N", "Force command from the controller"),
-        Signal("v", "input", "m/s", "Sampled handle velocity"),
-        Signal("x", "input", "m", "Sampled handle position (for the backward difference)"),
+        SAMPLED_VELOCITY,
+        SAMPLED_POSITION,
         Signal("F_h", "input", "N", "Operator force measured by the handle's force sensor"),
     )
     OUTPUTS = (

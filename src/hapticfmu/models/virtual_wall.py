@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..signals import Signal, param
-from .base import VelocityEstimate
+from .base import SAMPLED_POSITION, SAMPLED_VELOCITY, VelocityEstimate, velocity_option
 
 
 @dataclass(frozen=True)
@@ -15,9 +15,7 @@ class VirtualWallParams:
     B: float = param(1.0, "N.s/m", "Wall damping")
     x_w: float = param(0.0, "m", "Wall position")
     unilateral: bool = param(False, "1", "Push only while x > x_w (else bilateral spring-damper)")
-    velocity_from_position: bool = param(
-        False, "1", "Use the backward difference of x instead of the measured velocity"
-    )
+    velocity_from_position: bool = velocity_option()
 
 
 class VirtualWall:
@@ -26,8 +24,8 @@ class VirtualWall:
     Params = VirtualWallParams
     DESCRIPTION = "Virtual wall: spring-damper V(s) = (K + B s)/s (Eq. 8)"
     INPUTS = (
-        Signal("x", "input", "m", "Sampled handle position"),
-        Signal("v", "input", "m/s", "Sampled handle velocity"),
+        SAMPLED_POSITION,
+        SAMPLED_VELOCITY,
     )
     OUTPUTS = (
         Signal("F", "output", "N", "Wall force on the handle", depends_on=("x", "v")),
