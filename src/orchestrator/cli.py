@@ -65,13 +65,13 @@ def run(
     scenario: Annotated[Optional[str], typer.Argument(
         help="Scenario file or built-in name (see `hapticfmu scenarios`).")] = None,
     output: Annotated[Optional[Path], typer.Option(
-        "-o", "--output", help="MCAP file to write [default: SCENARIO-NAME.mcap].")] = None,
+        "-o", "--output", help="MCAP file to write (default: SCENARIO-NAME.mcap).")] = None,
     assignments: Annotated[Optional[list[str]], typer.Option(
         "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
     stop_time: Annotated[Optional[float], typer.Option(
-        "--stop-time", help="Stop time [s].")] = None,
+        "--stop-time", help="Stop time in seconds (default: the scenario's).")] = None,
     master: Annotated[Optional[Master], typer.Option(
-        "--master", help="Master algorithm [default: the scenario's].")] = None,
+        "--master", help="Master algorithm (default: the scenario's).")] = None,
     keep_partial: Annotated[bool, typer.Option(
         "--keep-partial/--no-keep-partial",
         help="On failure or interrupt, still replace the output with the finalized file of the "
