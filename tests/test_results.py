@@ -48,7 +48,7 @@ def test_mcap_layout_one_channel_per_component_with_units(simulate_scenario, tmp
     assert "scenario/paper-typical.toml" in info["attachments"]
 
 
-def test_reading_a_non_mcap_file_is_a_clear_error(tmp_path):
+def test_reading_a_non_mcap_file_names_the_file(tmp_path):
     bad = tmp_path / "bad.mcap"
     bad.write_text("not mcap")
     with pytest.raises(ResultsFileError, match="bad.mcap"):
