@@ -34,22 +34,28 @@ def main() -> None:
     system = prepare(None)  # builds the FMUs if the cache lacks them
     steps = round((system.experiment.stop_time - system.experiment.start_time)
                   / system.experiment.step)
-    bare, recorded, cli = [], [], []
+    runs: dict[str, list[float]] = {k: [] for k in ("bare", "rec", "bare_all", "rec_all", "cli")}
     with tempfile.TemporaryDirectory() as tmp:
         tmpdir = Path(tmp)
         for _ in range(args.repeat):
-            bare.append(simulate(system).loop_seconds)
-            recorded.append(simulate(system, [McapRecorder(tmpdir / "r.mcap")]).loop_seconds)
-            cli.append(cli_seconds(tmpdir))
-    b, r, c = (statistics.median(x) for x in (bare, recorded, cli))
+            for key, observers in (("bare", []), ("rec", [McapRecorder(tmpdir / "r.mcap")])):
+                start = time.perf_counter()
+                result = simulate(system, observers)
+                runs[f"{key}_all"].append(time.perf_counter() - start)
+                runs[key].append(result.loop_seconds)
+            runs["cli"].append(cli_seconds(tmpdir))
+    m = {key: statistics.median(values) for key, values in runs.items()}
     sim = system.experiment.stop_time - system.experiment.start_time
     print(f"scenario {system.scenario.name}: {steps} steps, median of {args.repeat}")
-    print(f"hapticfmu run (CLI, warm cache) : {c:7.3f} s wall")
-    print(f"closed loop, no recording      : {b:7.3f} s = {b / steps * 1e6:6.1f} us/step "
-          f"= {sim / b:5.1f}x real time")
-    print(f"closed loop, MCAP recording    : {r:7.3f} s = {r / steps * 1e6:6.1f} us/step "
-          f"= {sim / r:5.1f}x real time")
-    print(f"recording overhead             : {r / b - 1:7.1%} of the closed loop")
+    print(f"hapticfmu run (CLI, warm cache)   : {m['cli']:7.3f} s wall")
+    for label, key in (("closed loop, no recording", "bare"), ("closed loop, MCAP recording", "rec")):
+        t = m[key]
+        print(f"{label:34s}: {t:7.3f} s = {t / steps * 1e6:6.1f} us/step = {sim / t:5.1f}x "
+              f"real time")
+    print(f"recording overhead, closed loop   : {m['rec'] / m['bare'] - 1:7.1%}")
+    print(f"recording overhead, whole simulate: {m['rec_all'] / m['bare_all'] - 1:7.1%} "
+          f"(incl. starting the recorder and finalizing the file: "
+          f"{m['bare_all']:.3f} s vs {m['rec_all']:.3f} s)")
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -27,7 +28,7 @@ def _one_line(proc, code, *fragments):
 
 def _points(path):
     info = summarize(path)
-    counts = {ch["topic"]: ch["messages"] for ch in info["channels"]}
+    counts = {ch["topic"]: ch["messages"] for ch in info["channels"] if ch["topic"] != "/log"}
     assert len(set(counts.values())) == 1, counts  # every channel has every point
     run = info["metadata"]["hapticfmu.run"]
     return next(iter(counts.values())), run
@@ -53,9 +54,31 @@ def test_fmu_failure_stops_the_run_and_keeps_every_completed_step(
     assert len(rec.time) == points
 
 
-def test_fmu_exception_message_reaches_the_user(run_cli, fault_scenario, tmp_path):
-    proc = run_cli("run", str(fault_scenario(2, 0.1)), "-o", str(tmp_path / "r.mcap"))
+def _log_messages(path):
+    with open(path, "rb") as f:
+        return [(m.log_time, json.loads(m.data)) for _, _, m in
+                make_reader(f).iter_messages(topics=["/log"])]
+
+
+def test_fmu_exception_message_reaches_the_user_and_the_log_channel(run_cli, fault_scenario,
+                                                                    tmp_path):
+    out = tmp_path / "r.mcap"
+    proc = run_cli("run", str(fault_scenario(2, 0.1)), "-o", str(out))
     _one_line(proc, 3, "injected fault at t=0.1")
+    (log_time, entry), = _log_messages(out)
+    assert log_time == 100_000_000 and entry["name"] == "fault"
+    assert entry["level"] == 5 and "injected fault at t=0.1" in entry["message"]
+    assert entry["timestamp"] == {"sec": 0, "nsec": 100_000_000}
+
+
+def test_fmu_log_messages_are_recorded_in_time_order(run_cli, fault_scenario, tmp_path):
+    out = tmp_path / "r.mcap"
+    run_cli("run", str(fault_scenario(1, 0.2)), "-o", str(out))
+    (log_time, entry), = _log_messages(out)
+    assert entry["message"] == "injected discard" and entry["level"] == 2
+    with open(out, "rb") as f:
+        times = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
+    assert times == sorted(times)  # written in non-decreasing log_time
 
 
 @pytest.mark.parametrize("mode, expected", [

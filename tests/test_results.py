@@ -33,8 +33,8 @@ def test_mcap_layout_one_channel_per_component_with_units(simulate_scenario, tmp
     simulate_scenario("paper-typical", stop_time=0.01, observers=[McapRecorder(path)])
     info = summarize(path)
     topics = {ch["topic"]: ch["messages"] for ch in info["channels"]}
-    assert topics == {f"/{c}": 11 for c in
-                      ("operator", "plant", "zoh", "dob", "wall", "controller")}
+    assert topics == {**{f"/{c}": 11 for c in
+                         ("operator", "plant", "zoh", "dob", "wall", "controller")}, "/log": 0}
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()

@@ -17,7 +17,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from hapticfmu.results.reader import ResultsFileError
+from hapticfmu.results.errors import ResultsFileError
 
 from .errors import EXIT_CODES, HapticFmuError
 

@@ -10,6 +10,7 @@ call, the status and the simulation time.
 
 from __future__ import annotations
 
+import ctypes
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -35,11 +36,15 @@ LogSink = Callable[[str, int, str, str], None]  # (component, status, category, 
 class RealPort:
     """Pre-built value-reference and value arrays for a fixed list of Real variables."""
 
-    def __init__(self, names: Sequence[str], vrs: Sequence[int]) -> None:
+    def __init__(self, names: Sequence[str], vrs: Sequence[int], buffer=None, offset: int = 0):
+        """With ``buffer``, the values live in that ctypes array from ``offset`` on."""
         self.names = tuple(names)
         self.n = len(vrs)
         self.vr = (fmi2ValueReference * self.n)(*vrs)
-        self.values = (fmi2Real * self.n)()
+        if buffer is None:
+            self.values = (fmi2Real * self.n)()
+        else:
+            self.values = (fmi2Real * self.n).from_buffer(buffer, offset * ctypes.sizeof(fmi2Real))
 
 
 class FmuInstance:
@@ -130,8 +135,9 @@ class FmuInstance:
             self._guard(f"fmi2Set{var.type}({name})",
                         lambda s=setter, v=value: s([var.valueReference], [v]))
 
-    def real_port(self, names: Sequence[str]) -> RealPort:
-        return RealPort(names, [self.component.variables[n].valueReference for n in names])
+    def real_port(self, names: Sequence[str], buffer=None, offset: int = 0) -> RealPort:
+        vrs = [self.component.variables[n].valueReference for n in names]
+        return RealPort(names, vrs, buffer, offset)
 
     def set(self, port: RealPort) -> None:
         status = self._set_real(self.fmu.component, port.vr, port.n, port.values)

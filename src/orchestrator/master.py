@@ -18,6 +18,7 @@ Time is the integer step index k; floats appear only at the FMI boundary.
 
 from __future__ import annotations
 
+import ctypes
 import math
 import tempfile
 import time
@@ -29,6 +30,8 @@ from typing import Protocol
 import numpy as np
 
 from .errors import DivergenceError, HapticFmuError, outcome_of
+from fmpy.fmi2 import fmi2Real
+
 from .fmu import FmuInstance, RealPort
 from .system import System
 
@@ -57,12 +60,28 @@ class RunResult:
 class Channel:
     component: str
     port: RealPort  # the component's Real outputs, refreshed at every communication point
+    offset: int  # where they start in Signals.values
+
+
+@dataclass(frozen=True)
+class Signals:
+    """Every Real output of every component, in one contiguous array the FMUs write into.
+
+    ``values`` holds the point just resolved; ``channels`` say which slice is whose; ``log``
+    grows as FMUs log messages.
+    """
+
+    values: ctypes.Array
+    channels: tuple[Channel, ...]
+    log: list[LogMessage]
+    start_ns: int
+    step_ns: int
 
 
 class Observer(Protocol):
     """Sees every resolved communication point. Lifecycle: start, record..., finish."""
 
-    def start(self, system: System, channels: Sequence[Channel], step_ns: int) -> None: ...
+    def start(self, system: System, signals: Signals) -> None: ...
 
     def record(self, k: int, time_ns: int) -> None: ...
 
@@ -78,10 +97,17 @@ class _Loop:
 
     def __init__(self, system: System, instances: dict[str, FmuInstance]) -> None:
         self.instances = instances
-        self.outputs = {
-            name: inst.real_port(self._real(system, name, system.components[name].outputs))
-            for name, inst in instances.items()
-        }
+        names = {name: self._real(system, name, system.components[name].outputs)
+                 for name in instances}
+        self.signals = (fmi2Real * sum(len(n) for n in names.values()))()
+        self.outputs = {}
+        self.channels = []
+        offset = 0
+        for name, inst in instances.items():
+            port = inst.real_port(names[name], self.signals, offset)
+            self.outputs[name] = port
+            self.channels.append(Channel(name, port, offset))
+            offset += port.n
         order = system.evaluation_order
         position = {name: i for i, name in enumerate(order)}
         by_dst: dict[str, list] = {name: [] for name in order}
@@ -221,9 +247,9 @@ def simulate(
                 loop = _Loop(system, instances)
                 resolve = (loop.resolve_jacobi if exp.master == "jacobi"
                            else loop.resolve_gauss_seidel)
-                channels = [Channel(name, port) for name, port in loop.outputs.items()]
+                signals = Signals(loop.signals, tuple(loop.channels), log, start_ns, step_ns)
                 for obs in observers:
-                    obs.start(system, channels, step_ns)
+                    obs.start(system, signals)
                     started.append(obs)
                 bound = exp.divergence_bound
                 loop_start = time.perf_counter()
@@ -253,28 +279,38 @@ def simulate(
                     inst.close()
     except BaseException as exc:
         result.outcome = outcome_of(exc)
-        raise
-    finally:
         result.wall_seconds = time.perf_counter() - wall_start
-        for obs in started:
-            obs.finish(result)
+        _finish(started, result)
+        raise
+    result.wall_seconds = time.perf_counter() - wall_start
+    _finish(started, result, raise_errors=True)
     return result
+
+
+def _finish(observers: Sequence[Observer], result: RunResult, raise_errors: bool = False) -> None:
+    """Finish every observer; an observer's own error surfaces only if the run succeeded."""
+    first: BaseException | None = None
+    for obs in observers:
+        try:
+            obs.finish(result)
+        except Exception as exc:  # noqa: BLE001 - the others must still finish
+            first = first or exc
+    if first is not None and raise_errors:
+        raise first
 
 
 class ArrayRecorder:
     """Keeps every resolved point in memory: ``arrays()`` gives ``{"comp.var": ndarray}``."""
 
-    def start(self, system: System, channels: Sequence[Channel], step_ns: int) -> None:
-        self._channels = list(channels)
+    def start(self, system: System, signals: Signals) -> None:
+        self._signals = signals
+        self._channels = list(signals.channels)
         self._rows: list[tuple[float, ...]] = []
         self.time_ns: list[int] = []
 
     def record(self, k: int, time_ns: int) -> None:
         self.time_ns.append(time_ns)
-        row: tuple[float, ...] = ()
-        for ch in self._channels:
-            row += tuple(ch.port.values)
-        self._rows.append(row)
+        self._rows.append(tuple(self._signals.values))
 
     def finish(self, result: RunResult) -> None:
         pass

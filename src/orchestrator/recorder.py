@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import base64
+import ctypes
 import datetime
+import fnmatch
+import subprocess
 import sys
 import zipfile
 from collections.abc import Sequence
@@ -10,10 +14,12 @@ from importlib.metadata import version
 from pathlib import Path
 
 import hapticfmu
-from hapticfmu.results import RecordingWriter
-from hapticfmu.results.schema import PARAMETERS_METADATA, RUN_METADATA
+from hapticfmu.results import frames
+from hapticfmu.results.errors import ResultsFileError
+from hapticfmu.results.schema import LEVEL_OF_FMI_STATUS, PARAMETERS_METADATA
 
-from .master import Channel, RunResult
+from .errors import ScenarioError
+from .master import RunResult, Signals
 from .system import System
 
 
@@ -40,70 +46,184 @@ def all_parameters(system: System) -> dict[str, str]:
     return values
 
 
+def _enlarge_pipe(fd: int) -> None:
+    """Let the pipe hold ~1 MB (Linux), so the run never waits for the recorder to start."""
+    import fcntl
+
+    try:
+        fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, 1 << 20)
+    except (AttributeError, OSError):
+        pass  # not Linux, or above /proc/sys/fs/pipe-max-size: the default size works, slower
+
+
 class McapRecorder:
-    """Records each component's outputs on channel ``/<component>`` (see hapticfmu.results)."""
+    """Records each component's outputs on channel ``/<component>`` (see hapticfmu.results).
+
+    The run process only copies the signal vector into a block per point; a recording process
+    (``hapticfmu.results.sink``) encodes and writes the MCAP file on the other core.
+    ``record``: patterns of ``component.variable`` to keep (fnmatch, e.g. ``plant.*``; default
+    all); ``every``: record every N-th point (the last point of a completed run always).
+    """
+
+    ROWS_PER_BLOCK = 256
 
     def __init__(self, path: str | Path, command_line: Sequence[str] | None = None,
-                 keep_partial: bool = True) -> None:
+                 keep_partial: bool = True, record: Sequence[str] | None = None,
+                 every: int = 1) -> None:
         """``keep_partial``: a run that fails still replaces ``path`` with the finalized file of
         the points it completed; else a failed run leaves ``path`` as it was."""
+        if every < 1:
+            raise ScenarioError(f"--record-every must be at least 1, got {every}")
         self.path = Path(path)
-        self.keep_partial = keep_partial
         self.command_line = list(command_line if command_line is not None else sys.argv)
-        self._writer: RecordingWriter | None = None
-        self._rows: list[tuple[int, object]] = []
+        self.keep_partial = keep_partial
+        self.patterns = [p.strip() for item in (record or ["*"]) for p in item.split(",")
+                         if p.strip()]
+        self.every = every
+        self._proc: subprocess.Popen | None = None
 
-    def start(self, system: System, channels: Sequence[Channel], step_ns: int) -> None:
-        self._system = system
-        self._step_ns = step_ns
-        self._started = _now()
-        w = self._writer = RecordingWriter(self.path, library=f"hapticfmu {hapticfmu.__version__}")
-        for ch in channels:
+    def _fields(self, system: System, signals: Signals) -> list[dict]:
+        channels, matched = [], set()
+        for ch in signals.channels:
             comp = system.components[ch.component]
-            md = comp.model_description
             fields = []
-            for name in ch.port.names:
-                var = comp.variables[name]
-                fields.append((name, var.unit or "", var.description or ""))
-            channel_id = w.add_channel(f"/{ch.component}", f"hapticfmu.{md.modelName}", fields)
-            self._rows.append((channel_id, ch.port.values))
-        w.add_metadata(PARAMETERS_METADATA, all_parameters(system))
+            for i, name in enumerate(ch.port.names):
+                hits = [p for p in self.patterns if fnmatch.fnmatchcase(f"{ch.component}.{name}", p)]
+                if hits:
+                    matched.update(hits)
+                    var = comp.variables[name]
+                    fields.append({"name": name, "unit": var.unit or "",
+                                   "description": var.description or "",
+                                   "index": ch.offset + i})
+            if fields:
+                channels.append({"topic": f"/{ch.component}", "fields": fields,
+                                 "schema_name": f"hapticfmu.{comp.model_description.modelName}"})
+        unmatched = [p for p in self.patterns if p not in matched]
+        if unmatched:
+            raise ScenarioError(f"--record {','.join(unmatched)}: matches no output "
+                                f"(outputs are COMPONENT.VARIABLE, e.g. plant.x)")
+        return channels
+
+    def start(self, system: System, signals: Signals) -> None:
+        self._system = system
+        self._signals = signals
+        self._started = _now()
+        channels = self._fields(system, signals)
         scenario = system.scenario
-        w.add_attachment(f"scenario/{scenario.name}.toml", "application/toml",
-                         scenario.text.encode())
+        attachments = [(f"scenario/{scenario.name}.toml", "application/toml",
+                        scenario.text.encode())]
         for name, comp in system.components.items():
             with zipfile.ZipFile(comp.fmu_path) as fmu:
-                w.add_attachment(f"fmu/{name}/modelDescription.xml", "application/xml",
-                                 fmu.read("modelDescription.xml"))
+                attachments.append((f"fmu/{name}/modelDescription.xml", "application/xml",
+                                    fmu.read("modelDescription.xml")))
+        header = {
+            "library": f"hapticfmu {hapticfmu.__version__}",
+            "start_ns": signals.start_ns, "step_ns": signals.step_ns,
+            "row_width": 1 + len(signals.values), "channels": channels,
+            "metadata": {PARAMETERS_METADATA: all_parameters(system)},
+            "attachments": [{"name": n, "media_type": m, "data": base64.b64encode(d).decode()}
+                            for n, m, d in attachments],
+        }
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "hapticfmu.results.sink", str(self.path)],
+            stdin=subprocess.PIPE, stderr=subprocess.PIPE,
+        )
+        _enlarge_pipe(self._proc.stdin.fileno())
+        self._send(frames.encode_json(frames.HEADER, header))
+        width = 1 + len(signals.values)
+        self._width_bytes = width * 8
+        self._block = (ctypes.c_double * (self.ROWS_PER_BLOCK * width))()
+        self._block_address = ctypes.addressof(self._block)
+        self._signals_address = ctypes.addressof(signals.values)
+        self._signals_bytes = len(signals.values) * 8
+        self._rows = 0
+        self._last_k = -1
+        self._logs_sent = 0
+
+    def _send(self, data: bytes) -> None:
+        try:
+            self._proc.stdin.write(data)
+        except (BrokenPipeError, OSError):
+            raise ResultsFileError(f"{self.path}: the recording process died: "
+                                   f"{self._proc_error()}") from None
+
+    def _proc_error(self) -> str:
+        self._proc.wait(timeout=30)
+        text = self._proc.stderr.read().decode(errors="replace").strip().splitlines()
+        return text[-1] if text else f"exit status {self._proc.returncode}"
+
+    def _flush(self) -> None:
+        if self._rows:
+            payload = bytes(memoryview(self._block).cast("B")[: self._rows * self._width_bytes])
+            self._send(frames.encode(frames.BLOCK, payload))
+            self._rows = 0
+
+    def _send_logs(self) -> None:
+        log = self._signals.log
+        if len(log) > self._logs_sent:
+            self._flush()
+            entries = [{"time_ns": m.time_ns, "level": LEVEL_OF_FMI_STATUS[min(m.status, 5)],
+                        "name": m.component, "message": m.message}
+                       for m in log[self._logs_sent:]]
+            self._logs_sent = len(log)
+            self._send(frames.encode_json(frames.LOG, entries))
 
     def record(self, k: int, time_ns: int) -> None:
-        write = self._writer.write
-        for channel_id, values in self._rows:
-            write(channel_id, k, time_ns, tuple(values))
+        if k % self.every:
+            return
+        if len(self._signals.log) > self._logs_sent:
+            self._send_logs()
+        address = self._block_address + self._rows * self._width_bytes
+        self._block[self._rows * (self._width_bytes // 8)] = k
+        ctypes.memmove(address + 8, self._signals_address, self._signals_bytes)
+        self._last_k = k
+        self._rows += 1
+        if self._rows == self.ROWS_PER_BLOCK:
+            self._flush()
 
     def finish(self, result: RunResult) -> None:
-        if self._writer is None:
+        if self._proc is None:
             return
         system = self._system
         exp = system.experiment
-        self._writer.add_metadata(RUN_METADATA, {
+        completed = result.outcome == "completed"
+        if completed and self._last_k != result.steps:
+            self.every, every = 1, self.every
+            self.record(result.steps, result.end_time_ns)  # the final point, always
+            self.every = every
+        self._flush()
+        self._send_logs()
+        metadata = {
             "scenario": system.scenario.name,
             "scenario_source": system.scenario.source,
             "master": exp.master,
             "start_time_s": repr(exp.start_time),
             "stop_time_s": repr(exp.stop_time),
-            "step_ns": str(self._step_ns),
+            "step_ns": str(self._signals.step_ns),
+            "component_steps_ns": " ".join(
+                f"{n}={c.decimation * self._signals.step_ns}"
+                for n, c in system.components.items()),
             "steps_completed": str(result.steps),
             "end_time_ns": str(result.end_time_ns),
             "outcome": result.outcome,
+            "record": ",".join(self.patterns),
+            "record_every": str(self.every),
             "wall_clock_start": self._started,
             "wall_clock_end": _now(),
             "command_line": " ".join(self.command_line),
             "hapticfmu": hapticfmu.__version__,
             "fmpy": version("fmpy"),
             "pythonfmu": version("pythonfmu"),
+            "mcap": version("mcap"),
             "python": sys.version.split()[0],
             "fmu_guids": " ".join(f"{n}={c.model_description.guid}"
                                   for n, c in system.components.items()),
-        })
-        self._writer.close(keep=self.keep_partial or result.outcome == "completed")
+        }
+        keep = self.keep_partial or completed
+        self._send(frames.encode_json(frames.FINISH, {"metadata": metadata, "keep": keep}))
+        proc, self._proc = self._proc, None
+        proc.stdin.close()
+        if proc.wait(timeout=600) != 0:
+            self._proc = proc
+            raise ResultsFileError(f"{self.path}: the recording process failed: "
+                                   f"{self._proc_error()}")

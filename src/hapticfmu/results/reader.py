@@ -11,19 +11,30 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
+from .errors import ResultsFileError
+from .schema import LOG_SCHEMA_NAME
 
-class ResultsFileError(ValueError):
-    """The file is not a readable hapticfmu MCAP recording."""
+
+@dataclass(frozen=True)
+class LogEntry:
+    time_ns: int
+    level: int  # foxglove.Log level: 2 info, 3 warning, 4 error, 5 fatal
+    name: str  # the component
+    message: str
 
 
 @dataclass
 class Recording(Mapping[str, np.ndarray]):
-    """Signals keyed ``"component.variable"`` [SI units], sampled at ``time`` [s]."""
+    """Signals keyed ``"component.variable"`` [SI units], sampled at ``time`` [s].
+
+    For pandas: ``pandas.DataFrame(rec.signals, index=rec.time)``.
+    """
 
     time: np.ndarray
     signals: dict[str, np.ndarray]
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     time_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    log: list[LogEntry] = field(default_factory=list)  # the FMUs' log messages
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.signals[key]
@@ -46,10 +57,16 @@ def read(path: str | Path) -> Recording:
     """Read every component channel of a recording written by hapticfmu."""
     columns: dict[str, list[float]] = {}
     times: dict[str, list[int]] = {}
+    log: list[LogEntry] = []
     with _open(path) as f:
         try:
             reader = make_reader(f)
-            for _, channel, message in reader.iter_messages(log_time_order=True):
+            for schema, channel, message in reader.iter_messages(log_time_order=True):
+                if schema is not None and schema.name == LOG_SCHEMA_NAME:
+                    entry = json.loads(message.data)
+                    log.append(LogEntry(message.log_time, entry["level"], entry["name"],
+                                        entry["message"]))
+                    continue
                 component = channel.topic.lstrip("/")
                 times.setdefault(component, []).append(message.log_time)
                 for name, value in json.loads(message.data).items():
@@ -60,14 +77,14 @@ def read(path: str | Path) -> Recording:
         except (McapError, json.JSONDecodeError, ValueError, EOFError) as exc:
             raise ResultsFileError(f"{path}: not a readable MCAP recording: {exc}") from None
     if not times:
-        return Recording(np.zeros(0), {}, metadata)
+        return Recording(np.zeros(0), {}, metadata, log=log)
     reference = next(iter(times.values()))
     for component, t in times.items():
         if t != reference:
             raise ResultsFileError(f"{path}: channel '/{component}' has other times")
     time_ns = np.asarray(reference, dtype=np.int64)
     signals = {key: np.asarray(values, dtype=float) for key, values in columns.items()}
-    return Recording(time_ns / 1e9, signals, metadata, time_ns)
+    return Recording(time_ns / 1e9, signals, metadata, time_ns, log)
 
 
 def summarize(path: str | Path) -> dict:

@@ -40,3 +40,28 @@ def message_template(field_names: Sequence[str]) -> str:
     """A %-template that renders the fields' floats as JSON; repr round-trips every float."""
     body = ",".join(f'"{name}":%r' for name in field_names)
     return "{" + body + "}"
+
+
+LOG_SCHEMA_NAME = "foxglove.Log"
+# foxglove.Log levels; FMI statuses map onto them (see LEVEL_OF_FMI_STATUS).
+LOG_LEVELS = {"UNKNOWN": 0, "DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
+LEVEL_OF_FMI_STATUS = (2, 3, 3, 4, 5, 2)  # ok, warning, discard, error, fatal, pending
+
+
+def log_schema() -> bytes:
+    """Foxglove's foxglove.Log message as a JSON schema."""
+    schema = {
+        "title": LOG_SCHEMA_NAME,
+        "type": "object",
+        "properties": {
+            "timestamp": {"type": "object", "properties": {
+                "sec": {"type": "integer", "minimum": 0},
+                "nsec": {"type": "integer", "minimum": 0}}},
+            "level": {"type": "integer", "description": "0 unknown .. 5 fatal"},
+            "message": {"type": "string"},
+            "name": {"type": "string", "description": "The component that logged it"},
+            "file": {"type": "string"},
+            "line": {"type": "integer", "minimum": 0},
+        },
+    }
+    return json.dumps(schema, separators=(",", ":")).encode()

@@ -7,6 +7,8 @@ finalized file (summary and indexes present) holding every point recorded.
 
 from __future__ import annotations
 
+import json
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -14,8 +16,15 @@ from types import TracebackType
 
 from mcap.writer import CompressionType, Writer
 
-from .reader import ResultsFileError
-from .schema import MESSAGE_ENCODING, SCHEMA_ENCODING, message_template, output_schema
+from .errors import ResultsFileError
+from .schema import (
+    LOG_SCHEMA_NAME,
+    MESSAGE_ENCODING,
+    SCHEMA_ENCODING,
+    log_schema,
+    message_template,
+    output_schema,
+)
 
 
 class RecordingWriter:
@@ -31,7 +40,11 @@ class RecordingWriter:
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library=library)
         self._templates: dict[int, str] = {}
+        self._fields: dict[int, list[str]] = {}
+        self._log_channel = -1
+        self._log_count = 0
         self.message_count = 0
+        self.non_finite_count = 0
 
     def add_channel(self, topic: str, schema_name: str,
                     fields: Sequence[tuple[str, str, str]]) -> int:
@@ -42,13 +55,46 @@ class RecordingWriter:
             topic=topic, message_encoding=MESSAGE_ENCODING, schema_id=schema_id
         )
         self._templates[channel_id] = message_template([name for name, _, _ in fields])
+        self._fields[channel_id] = [name for name, _, _ in fields]
         return channel_id
 
     def write(self, channel_id: int, sequence: int, time_ns: int, values: tuple) -> None:
-        data = (self._templates[channel_id] % values).encode()
+        if math.isfinite(sum(values)):
+            data = (self._templates[channel_id] % values).encode()
+        else:  # JSON has no NaN or Infinity: write null, and count it
+            data = self._with_nulls(channel_id, values)
         self._writer.add_message(channel_id, log_time=time_ns, data=data,
                                  publish_time=time_ns, sequence=sequence)
         self.message_count += 1
+
+    def _with_nulls(self, channel_id: int, values: tuple) -> bytes:
+        cleaned = []
+        for v in values:
+            if math.isfinite(v):
+                cleaned.append(v)
+            else:
+                cleaned.append(None)
+                self.non_finite_count += 1
+        return json.dumps(dict(zip(self._fields[channel_id], cleaned))).encode()
+
+    def add_log_channel(self, topic: str = "/log") -> int:
+        """A channel of foxglove.Log messages (Foxglove's Log panel shows it)."""
+        schema_id = self._writer.register_schema(
+            name=LOG_SCHEMA_NAME, encoding=SCHEMA_ENCODING, data=log_schema()
+        )
+        self._log_channel = self._writer.register_channel(
+            topic=topic, message_encoding=MESSAGE_ENCODING, schema_id=schema_id
+        )
+        return self._log_channel
+
+    def write_log(self, time_ns: int, level: int, name: str, message: str) -> None:
+        data = json.dumps({
+            "timestamp": {"sec": time_ns // 1_000_000_000, "nsec": time_ns % 1_000_000_000},
+            "level": level, "message": message, "name": name, "file": "", "line": 0,
+        }).encode()
+        self._writer.add_message(self._log_channel, log_time=time_ns, data=data,
+                                 publish_time=time_ns, sequence=self._log_count)
+        self._log_count += 1
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         self._writer.add_metadata(name, {k: str(v) for k, v in data.items()})

@@ -1,0 +1,95 @@
+"""The recording process: reads frames (see :mod:`.frames`) on stdin and writes the MCAP file.
+
+Run as ``python -m hapticfmu.results.sink PATH``. Encoding JSON and the mcap writer cost about
+as much as the FMI calls of a step; doing them here, on the other core, keeps them off the
+closed loop. It ignores SIGINT and SIGTERM (a Ctrl-C reaches the whole process group): the run
+process decides when to stop. If the run process dies without the finish frame, the file is
+still finalized with every row received, and its outcome says so.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import signal
+import sys
+from array import array
+from pathlib import Path
+
+from .frames import BLOCK, FINISH, HEADER, LOG, read_frame
+from .schema import RUN_METADATA
+from .writer import RecordingWriter
+
+
+class _Plan:
+    def __init__(self, writer: RecordingWriter, header: dict) -> None:
+        self.start_ns = header["start_ns"]
+        self.step_ns = header["step_ns"]
+        self.width = header["row_width"]
+        self.channels = []
+        for ch in header["channels"]:
+            fields = [(f["name"], f["unit"], f["description"]) for f in ch["fields"]]
+            channel_id = writer.add_channel(ch["topic"], ch["schema_name"], fields)
+            self.channels.append((channel_id, [1 + f["index"] for f in ch["fields"]]))
+        writer.add_log_channel()
+        for name, data in header["metadata"].items():
+            writer.add_metadata(name, data)
+        for att in header["attachments"]:
+            writer.add_attachment(att["name"], att["media_type"], base64.b64decode(att["data"]))
+
+    def write_rows(self, writer: RecordingWriter, payload: bytes) -> int:
+        rows = array("d")
+        rows.frombytes(payload)
+        width = self.width
+        write = writer.write
+        n = len(rows) // width
+        for r in range(n):
+            base = r * width
+            k = int(rows[base])
+            time_ns = self.start_ns + k * self.step_ns
+            for channel_id, indices in self.channels:
+                write(channel_id, k, time_ns, tuple([rows[base + i] for i in indices]))
+        return n
+
+
+def run(path: Path, stream) -> int:
+    frame = read_frame(stream)
+    if frame is None or frame[0] != HEADER:
+        print("hapticfmu recorder: no header frame", file=sys.stderr)
+        return 2
+    header = json.loads(frame[1])
+    writer = RecordingWriter(path, library=header["library"])
+    plan = _Plan(writer, header)
+    rows = 0
+    while (frame := read_frame(stream)) is not None:
+        kind, payload = frame
+        if kind == BLOCK:
+            rows += plan.write_rows(writer, payload)
+        elif kind == LOG:
+            for entry in json.loads(payload):
+                writer.write_log(entry["time_ns"], entry["level"], entry["name"],
+                                 entry["message"])
+        elif kind == FINISH:
+            finish = json.loads(payload)
+            run_metadata = dict(finish["metadata"])
+            run_metadata["non_finite_values"] = str(writer.non_finite_count)
+            writer.add_metadata(RUN_METADATA, run_metadata)
+            writer.close(keep=finish["keep"])
+            return 0
+    writer.add_metadata(RUN_METADATA, {
+        "outcome": "recorder-lost-run: the run process ended without finishing the file",
+        "rows_received": str(rows),
+        "non_finite_values": str(writer.non_finite_count),
+    })
+    writer.close(keep=True)
+    return 1
+
+
+def main() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    sys.exit(run(Path(sys.argv[1]), sys.stdin.buffer))
+
+
+if __name__ == "__main__":
+    main()
