@@ -10,6 +10,25 @@ from pathlib import Path
 import pytest
 
 
+def pytest_sessionfinish(session, exitstatus):
+    session.config.stash[_EXIT_STATUS] = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """Leave without the interpreter's teardown, as the CLI does (see orchestrator.cli.main):
+    the tests load pythonfmu FMUs in this process, whose libraries can abort at exit after the
+    summary has been printed, turning a green run red."""
+    status = config.stash.get(_EXIT_STATUS, None)
+    if status is not None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+
+
+_EXIT_STATUS = pytest.StashKey[int]()
+
+
 @pytest.fixture(scope="session", autouse=True)
 def fmu_cache(tmp_path_factory) -> Path:
     """A build cache private to this test run, shared by in-process and CLI tests."""
@@ -115,3 +134,27 @@ parameters = {{ {parameters} }}
         return path
 
     return write
+
+
+@pytest.fixture(scope="session")
+def mcap_js(tmp_path_factory):
+    """Read an MCAP file with the TypeScript implementation (@mcap/core, from the npm registry)."""
+    import json
+    import shutil
+
+    if shutil.which("node") is None or shutil.which("npm") is None:
+        pytest.skip("node and npm are needed for the independent MCAP reader")
+    where = tmp_path_factory.mktemp("mcap-js")
+    subprocess.run(["npm", "install", "--no-audit", "--no-fund", "--silent", "@mcap/core@2",
+                    "@mcap/support@1", "@mcap/nodejs@1"], cwd=where, check=True,
+                   capture_output=True, timeout=600)
+    script = where / "read_mcap.mjs"
+    shutil.copy(HERE / "interop" / "read_mcap.mjs", script)
+
+    def read(path: Path, step_ns: int = 1_000_000) -> dict:
+        proc = subprocess.run(["node", str(script), str(path), str(step_ns)], cwd=where,
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        return json.loads(proc.stdout)
+
+    return read

@@ -7,6 +7,7 @@ codes of :data:`orchestrator.errors.EXIT_CODES`; ``--debug`` shows the traceback
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 from collections.abc import Iterator
 from enum import Enum
@@ -72,6 +73,11 @@ def run(
         "--stop-time", help="Stop time in seconds (default: the scenario's).")] = None,
     master: Annotated[Optional[Master], typer.Option(
         "--master", help="Master algorithm (default: the scenario's).")] = None,
+    record: Annotated[Optional[list[str]], typer.Option(
+        "--record", help="Record only these outputs: COMPONENT.VARIABLE patterns, comma "
+        "separated or repeated, e.g. 'plant.*,wall.F' (default: every output).")] = None,
+    record_every: Annotated[int, typer.Option(
+        "--record-every", min=1, help="Record every N-th step (the last point always).")] = 1,
     keep_partial: Annotated[bool, typer.Option(
         "--keep-partial/--no-keep-partial",
         help="On failure or interrupt, still replace the output with the finalized file of the "
@@ -87,8 +93,9 @@ def run(
         _warn(system)
         path = output or Path(f"{system.scenario.name}.mcap")
         with _stop_on_signals() as (stop, reason):
-            result = run_system(system, [McapRecorder(path, keep_partial=keep_partial)],
-                                stop=stop, stop_reason=reason)
+            recorder = McapRecorder(path, keep_partial=keep_partial, record=record,
+                                    every=record_every)
+            result = run_system(system, [recorder], stop=stop, stop_reason=reason)
         exp = system.experiment
         rate = (result.end_time_ns * 1e-9 - exp.start_time) / max(result.loop_seconds, 1e-12)
         out.print(
@@ -155,11 +162,15 @@ def inspect(
 
     with _reported():
         info = summarize(file)
-        table = Table("topic", "schema", "messages", title=str(file))
-        for ch in info["channels"]:
-            table.add_row(ch["topic"], ch["schema"], str(ch["messages"]))
-        out.print(table)
         span = (info["end_ns"] - info["start_ns"]) * 1e-9
+        table = Table("topic", "schema", "messages", "rate [Hz]", title=str(file))
+        for ch in info["channels"]:
+            rate = f"{(ch['messages'] - 1) / span:.6g}" if span > 0 and ch["messages"] > 1 else "-"
+            table.add_row(ch["topic"], ch["schema"], str(ch["messages"]), rate)
+        out.print(table)
+        run = info["metadata"].get("hapticfmu.run", {})
+        if run:
+            out.print(f"outcome: {run.get('outcome', '?')}", markup=False)
         out.print(f"time: {info['start_ns'] * 1e-9:g} s to {info['end_ns'] * 1e-9:g} s "
                   f"({span:g} s), {info['messages']} messages")
         for name, data in info["metadata"].items():
@@ -200,8 +211,55 @@ def _stop_on_signals():
             signal.signal(sig, old)
 
 
+@app.command()
+def export(
+    file: Annotated[Path, typer.Argument(help="An MCAP file written by `hapticfmu run`.")],
+    csv_dir: Annotated[Path, typer.Option("--csv", help="Write one CSV per component here.")],
+) -> None:
+    """Export a results file as CSV tables (one per component, plus log.csv)."""
+    from hapticfmu.results import read
+    from hapticfmu.results.export import to_csv
+
+    with _reported():
+        for path in to_csv(read(file), csv_dir):
+            out.print(str(path))
+
+
+@app.command()
+def plot(
+    file: Annotated[Path, typer.Argument(help="An MCAP file written by `hapticfmu run`.")],
+    signals: Annotated[Optional[list[str]], typer.Argument(
+        help="COMPONENT.VARIABLE patterns (default: plant.x and the forces).")] = None,
+    output: Annotated[Path, typer.Option("-o", "--output", help="PNG to write.")] = Path(
+        "plot.png"),
+) -> None:
+    """Plot recorded signals against time, one axis per unit."""
+    from hapticfmu.results import read
+    from hapticfmu.results.export import plot as plot_signals
+    from hapticfmu.results.export import select
+
+    with _reported():
+        rec = read(file)
+        patterns = signals or ["plant.x", "operator.F", "wall.F", "zoh.F", "dob.d_hat"]
+        if not signals:
+            patterns = [p for p in patterns if p in rec]
+        keys = select(rec, patterns)
+        title = rec.metadata.get("hapticfmu.run", {}).get("scenario", file.stem)
+        out.print(str(plot_signals(rec, keys, output, title)))
+
+
 def main() -> None:
-    app(prog_name="hapticfmu")
+    try:
+        app(prog_name="hapticfmu")
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    # pythonfmu 0.7.0's libraries sometimes corrupt the heap in their teardown at process exit
+    # (an abort after all work is done: seen here, and PITFALLS.md). Everything of ours is
+    # closed by now (results finalized, FMUs freed, recorder waited for), so skip the teardown.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +36,7 @@ class Recording(Mapping[str, np.ndarray]):
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     time_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     log: list[LogEntry] = field(default_factory=list)  # the FMUs' log messages
+    units: dict[str, str] = field(default_factory=dict)  # "comp.var" -> unit, from the schemas
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.signals[key]
@@ -58,6 +60,7 @@ def read(path: str | Path) -> Recording:
     columns: dict[str, list[float]] = {}
     times: dict[str, list[int]] = {}
     log: list[LogEntry] = []
+    units: dict[str, str] = {}
     with _open(path) as f:
         try:
             reader = make_reader(f)
@@ -68,6 +71,8 @@ def read(path: str | Path) -> Recording:
                                         entry["message"]))
                     continue
                 component = channel.topic.lstrip("/")
+                if component not in times and schema is not None:
+                    units.update(_units(component, schema.data))
                 times.setdefault(component, []).append(message.log_time)
                 for name, value in json.loads(message.data).items():
                     columns.setdefault(f"{component}.{name}", []).append(
@@ -77,14 +82,28 @@ def read(path: str | Path) -> Recording:
         except (McapError, json.JSONDecodeError, ValueError, EOFError) as exc:
             raise ResultsFileError(f"{path}: not a readable MCAP recording: {exc}") from None
     if not times:
-        return Recording(np.zeros(0), {}, metadata, log=log)
+        return Recording(np.zeros(0), {}, metadata, log=log, units=units)
     reference = next(iter(times.values()))
     for component, t in times.items():
         if t != reference:
             raise ResultsFileError(f"{path}: channel '/{component}' has other times")
     time_ns = np.asarray(reference, dtype=np.int64)
     signals = {key: np.asarray(values, dtype=float) for key, values in columns.items()}
-    return Recording(time_ns / 1e9, signals, metadata, time_ns, log)
+    return Recording(time_ns / 1e9, signals, metadata, time_ns, log, units)
+
+
+def _units(component: str, schema_data: bytes) -> dict[str, str]:
+    """Units from a channel schema's field descriptions, which end in '[unit]'."""
+    try:
+        properties = json.loads(schema_data).get("properties", {})
+    except (json.JSONDecodeError, AttributeError):
+        return {}
+    units = {}
+    for name, prop in properties.items():
+        match = re.search(r"\[([^\]]*)\]\s*$", str(prop.get("description", "")))
+        if match:
+            units[f"{component}.{name}"] = match.group(1)
+    return units
 
 
 def summarize(path: str | Path) -> dict:
@@ -114,3 +133,4 @@ def summarize(path: str | Path) -> dict:
         "metadata": metadata,
         "attachments": attachments,
     }
+

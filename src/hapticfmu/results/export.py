@@ -1,0 +1,77 @@
+"""Turn a recording into files other tools read: CSV tables and a plot."""
+
+from __future__ import annotations
+
+import csv
+import fnmatch
+from collections.abc import Sequence
+from pathlib import Path
+
+from .errors import ResultsFileError
+from .reader import Recording
+
+
+def to_csv(rec: Recording, out_dir: Path) -> list[Path]:
+    """One CSV per component (time and its signals, units in the header) and log.csv."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    by_component: dict[str, list[str]] = {}
+    for key in rec:
+        by_component.setdefault(key.split(".", 1)[0], []).append(key)
+    written = []
+    for component, keys in by_component.items():
+        path = out_dir / f"{component}.csv"
+        with open(path, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["time [s]"] + [f"{k.split('.', 1)[1]} [{rec.units.get(k, '')}]"
+                                            for k in keys])
+            columns = [rec[k] for k in keys]
+            for i, t in enumerate(rec.time):
+                writer.writerow([repr(float(t))] + [repr(float(c[i])) for c in columns])
+        written.append(path)
+    if rec.log:
+        path = out_dir / "log.csv"
+        with open(path, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["time [s]", "level", "component", "message"])
+            for entry in rec.log:
+                writer.writerow([repr(entry.time_ns / 1e9), entry.level, entry.name,
+                                 entry.message])
+        written.append(path)
+    return written
+
+
+def select(rec: Recording, patterns: Sequence[str]) -> list[str]:
+    """The signals matching ``component.variable`` patterns, in recording order."""
+    keys = [k for k in rec if any(fnmatch.fnmatchcase(k, p) for p in patterns)]
+    missing = [p for p in patterns if not any(fnmatch.fnmatchcase(k, p) for k in rec)]
+    if missing:
+        raise ResultsFileError(f"no recorded signal matches {', '.join(missing)} "
+                               f"(recorded: {', '.join(rec)})")
+    return keys
+
+
+def plot(rec: Recording, keys: Sequence[str], out: Path, title: str = "") -> Path:
+    """One axis per unit, the signals of that unit on it, time in seconds below."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups: dict[str, list[str]] = {}
+    for key in keys:
+        groups.setdefault(rec.units.get(key, ""), []).append(key)
+    fig, axes = plt.subplots(len(groups), 1, sharex=True, squeeze=False,
+                             figsize=(8, 2.6 * len(groups) + 0.6))
+    for ax, (unit, members) in zip(axes[:, 0], groups.items()):
+        for key in members:
+            ax.plot(rec.time, rec[key], label=key, linewidth=1.2)
+        ax.set_ylabel(f"[{unit}]" if unit else "")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+    axes[-1, 0].set_xlabel("time [s]")
+    if title:
+        axes[0, 0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out

@@ -1,0 +1,52 @@
+// Reads an MCAP file with the TypeScript implementation (@mcap/core), independent of the Python
+// library hapticfmu writes with, and prints what it found as JSON for the test to compare.
+import { McapIndexedReader } from "@mcap/core";
+import { loadDecompressHandlers } from "@mcap/support";
+import { FileHandleReadable } from "@mcap/nodejs";
+import { open } from "node:fs/promises";
+
+const handle = await open(process.argv[2], "r");
+const stepNs = BigInt(process.argv[3] ?? "1000000");
+const reader = await McapIndexedReader.Initialize({
+  readable: new FileHandleReadable(handle),
+  decompressHandlers: await loadDecompressHandlers(),
+});
+const decoder = new TextDecoder();
+const channels = {};
+for (const [id, ch] of reader.channelsById) {
+  channels[id] = { topic: ch.topic, schema: reader.schemasById.get(ch.schemaId)?.name,
+                   encoding: ch.messageEncoding, count: 0, first: null, last: null,
+                   lastLogTime: null, sequenceMatchesTime: true, nondecreasing: true };
+}
+let previous = -1n;
+let globalOrder = true;
+for await (const msg of reader.readMessages()) {
+  const ch = channels[msg.channelId];
+  const data = JSON.parse(decoder.decode(msg.data));
+  if (ch.count === 0) ch.first = data;
+  ch.last = data;
+  if (ch.lastLogTime !== null && msg.logTime < BigInt(ch.lastLogTime)) ch.nondecreasing = false;
+  if (msg.logTime < previous) globalOrder = false;
+  previous = msg.logTime;
+  ch.lastLogTime = msg.logTime.toString();
+  if (ch.topic !== "/log" && BigInt(msg.sequence) * stepNs !== msg.logTime) {
+    ch.sequenceMatchesTime = false;
+  }
+  if (msg.publishTime !== msg.logTime) ch.sequenceMatchesTime = false;
+  ch.count += 1;
+}
+const stats = reader.statistics;
+console.log(JSON.stringify({
+  library: reader.header.library,
+  profile: reader.header.profile,
+  channels: Object.values(channels),
+  messageCount: stats ? Number(stats.messageCount) : null,
+  statisticsChannelCounts: stats ? Object.fromEntries(
+    [...stats.channelMessageCounts].map(([k, v]) => [reader.channelsById.get(k).topic, Number(v)])) : null,
+  chunkIndexes: reader.chunkIndexes.length,
+  compression: [...new Set(reader.chunkIndexes.map((c) => c.compression))],
+  metadata: reader.metadataIndexes.map((m) => m.name),
+  attachments: reader.attachmentIndexes.map((a) => a.name),
+  globalOrder,
+}));
+await handle.close();
