@@ -52,10 +52,12 @@ def main() -> None:
         t = m[key]
         print(f"{label:34s}: {t:7.3f} s = {t / steps * 1e6:6.1f} us/step = {sim / t:5.1f}x "
               f"real time")
-    print(f"recording overhead, closed loop   : {m['rec'] / m['bare'] - 1:7.1%}")
-    print(f"recording overhead, whole simulate: {m['rec_all'] / m['bare_all'] - 1:7.1%} "
-          f"(incl. starting the recorder and finalizing the file: "
-          f"{m['bare_all']:.3f} s vs {m['rec_all']:.3f} s)")
+    # Ratios of back-to-back pairs, then their median: robust to the machine's drift.
+    loop = statistics.median(r / b for r, b in zip(runs["rec"], runs["bare"]))
+    whole = statistics.median(r / b for r, b in zip(runs["rec_all"], runs["bare_all"]))
+    print(f"recording overhead, closed loop   : {loop - 1:7.1%} (median of paired ratios)")
+    print(f"recording overhead, whole simulate: {whole - 1:7.1%} (incl. starting the recorder "
+          f"and finalizing the file: {m['bare_all']:.3f} s vs {m['rec_all']:.3f} s)")
 
 
 if __name__ == "__main__":

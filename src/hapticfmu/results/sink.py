@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import base64
 import json
+import math
+import os
 import signal
 import sys
 from array import array
+from operator import itemgetter
 from pathlib import Path
 
 from .frames import BLOCK, FINISH, HEADER, LOG, read_frame
@@ -30,7 +33,9 @@ class _Plan:
         for ch in header["channels"]:
             fields = [(f["name"], f["unit"], f["description"]) for f in ch["fields"]]
             channel_id = writer.add_channel(ch["topic"], ch["schema_name"], fields)
-            self.channels.append((channel_id, [1 + f["index"] for f in ch["fields"]]))
+            indices = [1 + f["index"] for f in ch["fields"]]
+            getter = itemgetter(*indices) if len(indices) > 1 else _single(indices[0])
+            self.channels.append((channel_id, getter))
         writer.add_log_channel()
         for name, data in header["metadata"].items():
             writer.add_metadata(name, data)
@@ -41,15 +46,19 @@ class _Plan:
         rows = array("d")
         rows.frombytes(payload)
         width = self.width
-        write = writer.write
         n = len(rows) // width
         for r in range(n):
-            base = r * width
-            k = int(rows[base])
+            row = rows[r * width:(r + 1) * width]
+            k = int(row[0])
             time_ns = self.start_ns + k * self.step_ns
-            for channel_id, indices in self.channels:
-                write(channel_id, k, time_ns, tuple([rows[base + i] for i in indices]))
+            write = writer.write_finite if math.isfinite(sum(row)) else writer.write
+            for channel_id, getter in self.channels:
+                write(channel_id, k, time_ns, getter(row))
         return n
+
+
+def _single(index: int):
+    return lambda row: (row[index],)
 
 
 def run(path: Path, stream) -> int:
@@ -88,7 +97,9 @@ def run(path: Path, stream) -> int:
 def main() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    sys.exit(run(Path(sys.argv[1]), sys.stdin.buffer))
+    code = run(Path(sys.argv[1]), sys.stdin.buffer)
+    sys.stderr.flush()
+    os._exit(code)  # the file is closed and in place; the run waits only for this exit
 
 
 if __name__ == "__main__":

@@ -67,6 +67,13 @@ class RecordingWriter:
                                  publish_time=time_ns, sequence=sequence)
         self.message_count += 1
 
+    def write_finite(self, channel_id: int, sequence: int, time_ns: int, values: tuple) -> None:
+        """``write`` for values known to be finite (the recording process checks whole rows)."""
+        self._writer.add_message(channel_id, log_time=time_ns,
+                                 data=(self._templates[channel_id] % values).encode(),
+                                 publish_time=time_ns, sequence=sequence)
+        self.message_count += 1
+
     def _with_nulls(self, channel_id: int, values: tuple) -> bytes:
         cleaned = []
         for v in values:
