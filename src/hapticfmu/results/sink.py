@@ -68,7 +68,16 @@ def run(path: Path, stream) -> int:
         return 2
     header = json.loads(frame[1])
     writer = RecordingWriter(path, library=header["library"])
-    plan = _Plan(writer, header)
+    try:
+        return _record(writer, _Plan(writer, header), stream)
+    except Exception as exc:
+        # Whatever went wrong here, the rows already written stay in a finalized file.
+        writer.add_metadata(RUN_METADATA, {"outcome": f"recorder-error: {exc}"})
+        writer.close(keep=True)
+        raise
+
+
+def _record(writer: RecordingWriter, plan: _Plan, stream) -> int:
     rows = 0
     while (frame := read_frame(stream)) is not None:
         kind, payload = frame
