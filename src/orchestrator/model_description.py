@@ -23,6 +23,7 @@ UNITS: dict[str, dict[str, int]] = {
     "s": {"s": 1},
     "Hz": {"s": -1},
     "1": {},
+    "rad/s": {"s": -1},
 }
 
 _CHILD_ORDER = ("CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -9,19 +10,29 @@ from ..signals import Signal, param
 
 # Half a nanosecond: a step time t0 given in seconds is reached by a float time t_k = k*h.
 _TIME_TOLERANCE = 5e-10
+STEP, SINE, EXPONENTIAL = 0, 1, 2
 
 
 @dataclass(frozen=True)
 class OperatorParams:
-    amplitude: float = param(2.0, "N", "Force step height, along +x")
-    t0: float = param(0.0, "s", "Time at which the force step is applied")
+    amplitude: float = param(2.0, "N", "Force amplitude, along +x")
+    t0: float = param(0.0, "s", "Time at which the force starts")
+    waveform: int = param(0, "1", "0 step, 1 sine A sin(omega (t - t0)), 2 A exp(-(t - t0)/tau)",
+                          min=0, max=2)
+    omega: float = param(10.0, "rad/s", "Angular frequency of the sine", min=0.0)
+    tau: float = param(0.01, "s", "Time constant of the exponential", min=1e-9)
 
 
 class Operator:
-    """A force step: F_h(t) = amplitude for t >= t0, else 0. A source: no inputs."""
+    """The force the human applies: a step, a sine or a decaying exponential from t0 on.
+
+    A source with no inputs; F_h(t) is 0 before t0. The sine excites the admittance at one
+    frequency (stepped sines), the exponential is the impulse response of a first-order
+    low-pass weight w1 (the input of the paper's index J).
+    """
 
     Params = OperatorParams
-    DESCRIPTION = "Human operator force on the handle (step)"
+    DESCRIPTION = "Human operator force on the handle (step, sine or exponential)"
     INPUTS: tuple[Signal, ...] = ()
     OUTPUTS = (Signal("F", "output", "N", "Force the human applies to the handle, +x positive"),)
 
@@ -31,8 +42,18 @@ class Operator:
     def reset(self, t0: float) -> None:
         pass
 
+    def force(self, t: float) -> float:
+        p = self.p
+        if t < p.t0 - _TIME_TOLERANCE:
+            return 0.0
+        if p.waveform == SINE:
+            return p.amplitude * math.sin(p.omega * (t - p.t0))
+        if p.waveform == EXPONENTIAL:
+            return p.amplitude * math.exp(-max(t - p.t0, 0.0) / p.tau)
+        return p.amplitude
+
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
-        return (self.p.amplitude if t >= self.p.t0 - _TIME_TOLERANCE else 0.0,)
+        return (self.force(t),)
 
     def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
         pass

@@ -1,0 +1,119 @@
+"""Transmitted admittance Yt (F_h -> v) of the haptic loop, continuous (Eq. 9/10) and exact.
+
+The *exact sampled-data* admittance is the discrete-time map from the operator force sample
+F_h[k] (held over the step, as the operator FMU provides it) to the sampled velocity v[k], for
+the loop exactly as the Gauss-Seidel co-simulation runs it: the plant's ZOH discretization, the
+wall and controller acting on x_k, v_k, and the DOB's own discrete recursion
+(hapticfmu.models.dob) with its Q sections and one-sample-late estimate.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+
+from .loop import LoopParams
+
+
+def _plant_discrete(p: LoopParams) -> tuple[np.ndarray, np.ndarray]:
+    plant = control.ss([[0.0, 1.0], [0.0, -p.b / p.m]], [[0.0], [1.0 / p.m]], np.eye(2),
+                       np.zeros((2, 1)))
+    d = plant.sample(p.T, method="zoh")
+    return np.asarray(d.A), np.asarray(d.B)[:, 0]
+
+
+def sampled_data_loop(p: LoopParams) -> control.StateSpace:
+    """The closed loop as a discrete state space, input F_h [N], outputs (x [m], v [m/s]).
+
+    State: x, v, the Q sections q_1..q_n, the DOB's previous velocity and applied force.
+    """
+    Ad, Bd = _plant_discrete(p)
+    n = p.order
+    size = 4 + n
+    iv_prev, iu_prev = 2 + n, 3 + n
+    # DOB raw estimate of the disturbance over the previous interval (see models/dob.py)
+    if p.B_n > 0.0:
+        a = math.exp(-p.B_n * p.T / p.M_n)
+        c = p.B_n / -math.expm1(-p.B_n * p.T / p.M_n)
+    else:
+        a, c = 1.0, p.M_n / p.T
+    aq = math.exp(-p.T * 2.0 * math.pi * p.cutoff)
+    raw = np.zeros(size)
+    raw[1], raw[iv_prev], raw[iu_prev] = c, -c * a, -1.0
+    sections = []
+    s = raw
+    for i in range(n):
+        q_row = np.zeros(size)
+        q_row[2 + i] = aq
+        s = q_row + (1.0 - aq) * s
+        sections.append(s)
+    d_hat = sections[-1]
+    command = np.zeros(size)
+    command[0], command[1] = -(p.K + p.Kc), -(p.B + p.Bc)
+    force = command - d_hat if p.dob else command
+    A = np.zeros((size, size))
+    A[0:2, 0:2] = Ad
+    A[0:2, :] += np.outer(Bd, force)
+    for i, row in enumerate(sections):
+        A[2 + i] = row
+    A[iv_prev, 1] = 1.0
+    A[iu_prev] = force
+    B = np.zeros((size, 1))
+    B[0:2, 0] = Bd
+    B[iu_prev, 0] = 1.0
+    C = np.zeros((2, size))
+    C[0, 0], C[1, 1] = 1.0, 1.0
+    return control.ss(A, B, C, np.zeros((2, 1)), p.T)
+
+
+def sampled_data_admittance(p: LoopParams, omega: np.ndarray) -> np.ndarray:
+    """Yt(e^{j omega T}) of the sampled-data loop [m/(N s)] at ``omega`` [rad/s]."""
+    loop = sampled_data_loop(p)
+    z = np.exp(1j * np.atleast_1d(np.asarray(omega, dtype=float)) * p.T)
+    return discrete_response(np.asarray(loop.A), np.asarray(loop.B)[:, 0],
+                             np.asarray(loop.C)[1], z)
+
+
+def discrete_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """C (zI - A)^-1 B at every z, through the eigenvalues of A (vectorized over z)."""
+    eigenvalues, vectors = np.linalg.eig(A)
+    left = C @ vectors
+    right = np.linalg.solve(vectors, B)
+    return (left * right) @ (1.0 / (z[None, :] - eigenvalues[:, None]))
+
+
+def settling_time(p: LoopParams, tolerance: float = 1e-7) -> float:
+    """Time [s] for the slowest closed-loop mode of the sampled loop to decay by ``tolerance``."""
+    radius = max(abs(np.linalg.eigvals(sampled_data_loop(p).A)))
+    if radius >= 1.0:
+        return math.inf
+    return math.log(tolerance) / math.log(radius) * p.T
+
+
+def continuous_admittance(p: LoopParams, omega: np.ndarray) -> np.ndarray:
+    """Eq. 10: Yt = P / (1 + ZOH P (V + C)), with P = 1/(ms + b), V = (K + Bs)/s,
+    C = Bc + Kc/s and ZOH(s) = (1 - e^{-sT})/(sT) (unity DC gain, -90 deg at Nyquist).
+    With Bc = Kc = 0 it is Eq. 9. The DOB does not appear: with a matching nominal model it
+    leaves P as it is."""
+    s = 1j * np.asarray(omega, dtype=float)
+    P = 1.0 / (p.m * s + p.b)
+    V = (p.K + p.B * s) / s
+    C = p.Bc + p.Kc / s
+    zoh = (1.0 - np.exp(-s * p.T)) / (s * p.T)
+    return P / (1.0 + zoh * P * (V + C))
+
+
+def virtual_admittance(p: LoopParams, omega: np.ndarray, reading: str = "wall") -> np.ndarray:
+    """Yv, the admittance the operator should feel.
+
+    ``reading="wall"``: the virtual wall's own admittance s/(Bs + K), the inverse of V(s).
+    ``reading="paper"``: Yv = s/(Bc s + Kc) exactly as the paper's text after Eq. 12 writes it.
+    """
+    s = 1j * np.asarray(omega, dtype=float)
+    if reading == "wall":
+        return s / (p.B * s + p.K)
+    if reading == "paper":
+        return s / (p.Bc * s + p.Kc)
+    raise ValueError(f"unknown Yv reading '{reading}' (wall or paper)")

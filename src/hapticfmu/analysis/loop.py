@@ -1,0 +1,58 @@
+"""The parameters of the paper's 1-DOF loop, read from a flat ``component.parameter`` mapping."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+
+
+def _number(value: object) -> float:
+    if isinstance(value, str):
+        lowered = value.strip().lower()
+        if lowered in ("true", "false"):
+            return float(lowered == "true")
+    return float(value)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class LoopParams:
+    """SI units throughout; T is the sample period [s]."""
+
+    m: float = 0.6576
+    b: float = 1.566
+    K: float = 200.0
+    B: float = 1.0
+    Bc: float = 0.0
+    Kc: float = 0.0
+    T: float = 1e-3
+    dob: bool = False
+    M_n: float = 0.6576
+    B_n: float = 1.566
+    cutoff: float = 30.0  # [Hz], each first-order section of Q
+    order: int = 2
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, object], T: float) -> LoopParams:
+        """From ``{"plant.m": 0.6576, "wall.K": 200.0, ...}`` (numbers or their text).
+
+        Refuses what the linear analysis does not model: a unilateral wall, a velocity from
+        position differences, a DAC that quantizes or saturates or samples slower than T.
+        """
+        g = {k: _number(v) for k, v in values.items() if not isinstance(v, bool)}
+        g.update({k: float(v) for k, v in values.items() if isinstance(v, bool)})
+        for key in ("wall.unilateral", "wall.velocity_from_position",
+                    "controller.velocity_from_position", "dob.velocity_from_position"):
+            if g.get(key, 0.0):
+                raise NotImplementedError(f"the linear loop analysis does not model {key}")
+        if g.get("zoh.bits", 0.0) or g.get("zoh.limit", 0.0) or g.get("zoh.Ts", 0.0) > T:
+            raise NotImplementedError("the linear loop analysis models an ideal DAC at T")
+        base = cls()
+        pick = lambda key, default: g.get(key, default)  # noqa: E731
+        return replace(
+            base, m=pick("plant.m", base.m), b=pick("plant.b", base.b),
+            K=pick("wall.K", base.K), B=pick("wall.B", base.B),
+            Bc=pick("controller.Bc", base.Bc), Kc=pick("controller.Kc", base.Kc), T=T,
+            dob=bool(pick("dob.enabled", 0.0)), M_n=pick("dob.M_n", base.M_n),
+            B_n=pick("dob.B_n", base.B_n), cutoff=pick("dob.cutoff", base.cutoff),
+            order=int(pick("dob.order", base.order)),
+        )

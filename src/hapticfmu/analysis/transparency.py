@@ -1,0 +1,82 @@
+"""The transparency index J of Eq. 11/12: how far the transmitted admittance is from Yv."""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+from scipy import integrate
+
+from .admittance import continuous_admittance, sampled_data_admittance, virtual_admittance
+from .loop import LoopParams
+
+
+def low_pass_weight(omega: np.ndarray, cutoff_hz: float) -> np.ndarray:
+    """w1(j omega) = wc/(j omega + wc): the paper's 'low pass filter ranging from 40 to 80 Hz'
+    read as a first-order low-pass at ``cutoff_hz`` (default 60 Hz, mid-range)."""
+    wc = 2.0 * math.pi * cutoff_hz
+    return wc / (1j * np.asarray(omega, dtype=float) + wc)
+
+
+def index_frequency_domain(p: LoopParams, *, reading: str = "wall", weight_hz: float = 60.0,
+                           model: str = "continuous") -> float:
+    """Eq. 12: J = (1/2 pi) int |w1 (Yv - Yt)|^2 d omega over all frequencies.
+
+    ``model="continuous"`` uses Eq. 10 for Yt; ``"sampled"`` the exact sampled-data Yt, whose
+    integral runs over the Nyquist band (-pi/T, pi/T) as Parseval's theorem for sequences has it.
+    """
+    if model == "continuous":
+        def integrand(w: float) -> float:
+            w_ = np.array([max(w, 1e-9)])
+            err = virtual_admittance(p, w_, reading) - continuous_admittance(p, w_)
+            return float(abs(low_pass_weight(w_, weight_hz)[0] * err[0]) ** 2)
+        wn = math.sqrt((p.K + p.Kc) / p.m)
+        total = 0.0
+        for lo, hi in ((0.0, 0.5 * wn), (0.5 * wn, 2 * wn), (2 * wn, 200 * wn)):
+            total += integrate.quad(integrand, lo, hi, limit=400)[0]
+        total += integrate.quad(integrand, 200 * wn, math.inf, limit=400)[0]
+        return total / math.pi
+    if model == "sampled":
+        w = np.linspace(1e-6, math.pi / p.T, 40001)
+        err = virtual_admittance(p, w, reading) - sampled_data_admittance(p, w)
+        return float(integrate.trapezoid(np.abs(low_pass_weight(w, weight_hz) * err) ** 2, w)
+                     / math.pi)
+    raise ValueError(f"unknown model '{model}' (continuous or sampled)")
+
+
+def discrete_virtual_admittance(p: LoopParams, reading: str = "wall") -> control.TransferFunction:
+    """Yv discretized exactly for an input held over each step (ZOH), as the operator acts."""
+    if reading == "wall":
+        cont = control.tf([1.0, 0.0], [p.B, p.K])
+    elif reading == "paper":
+        if p.Bc == 0.0 and p.Kc == 0.0:
+            raise ValueError("the paper's reading Yv = s/(Bc s + Kc) is undefined for Bc = Kc = 0")
+        cont = control.tf([1.0, 0.0], [p.Bc, p.Kc])
+    else:
+        raise ValueError(f"unknown Yv reading '{reading}' (wall or paper)")
+    return control.sample_system(cont, p.T, method="zoh")
+
+
+def index_time_domain(p: LoopParams, force: np.ndarray, v_h: np.ndarray,
+                      reading: str = "wall") -> float:
+    """Eq. 11: J = int (v_v - v_h)^2 dt, v_h co-simulated and v_v the response of the discrete
+    Yv to the same sampled force, summed over the samples (times T)."""
+    yv = discrete_virtual_admittance(p, reading)
+    t = np.arange(len(force)) * p.T
+    v_v = np.asarray(control.forced_response(yv, T=t, U=np.asarray(force)).outputs)
+    return float(p.T * np.sum((v_v - np.asarray(v_h)) ** 2))
+
+
+def index_parseval(p: LoopParams, amplitude: float, tau: float, reading: str = "wall",
+                   points: int = 200001) -> float:
+    """Eq. 12 for the input F_h[k] = amplitude exp(-kT/tau): the frequency-domain twin of
+    ``index_time_domain`` on that input. Parseval for sequences, sum e_k^2 =
+    (T/2 pi) int_{-pi/T}^{pi/T} |E(e^{jwT})|^2 dw, times T for the integral over time."""
+    yv = discrete_virtual_admittance(p, reading)
+    w = np.linspace(0.0, math.pi / p.T, points)
+    z = np.exp(1j * w * p.T)
+    f = amplitude / (1.0 - math.exp(-p.T / tau) / z)
+    num, den = (np.asarray(c, dtype=float).ravel() for c in (yv.num[0][0], yv.den[0][0]))
+    err = np.polyval(num, z) / np.polyval(den, z) - sampled_data_admittance(p, w)
+    return float(p.T**2 / math.pi * integrate.trapezoid(np.abs(f * err) ** 2, w))
