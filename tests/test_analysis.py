@@ -63,3 +63,53 @@ def test_literal_eq12_index_has_no_interior_minimum_in_bc():
     slowly with Bc over 0..10: no minimum at Bc = 3 (reported, not tuned)."""
     values = [index_frequency_domain(LoopParams(Bc=bc)) for bc in (0.0, 1.0, 3.0, 5.0, 10.0)]
     assert all(a > b for a, b in zip(values, values[1:]))
+
+
+def test_sweep_in_worker_processes_equals_serial(fmus):
+    from orchestrator.sweep import grid_points, run_sweep
+
+    points = grid_points(["wall.K=200:800:2", "controller.Bc=0,3"])
+    assert len(points) == 4
+    serial = run_sweep("paper-proposed", points, stop_time=4.0, jobs=1)
+    parallel = run_sweep("paper-proposed", points, stop_time=4.0, jobs=2)
+    for a, b in zip(serial, parallel):
+        assert a.point == b.point
+        assert a.metrics == pytest.approx(b.metrics, nan_ok=True, rel=0, abs=0)
+    # Bc = 3 damps the overshoot at both stiffnesses
+    by = {tuple(r.point.assignments): r.metrics for r in serial}
+    assert by[("wall.K=200.0", "controller.Bc=3.0")]["overshoot"] < \
+        by[("wall.K=200.0", "controller.Bc=0.0")]["overshoot"]
+
+
+def test_sweep_cli_writes_the_table(run_cli, tmp_path):
+    out = tmp_path / "t.csv"
+    proc = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time", "3",
+                   "-j", "1", "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("wall.K,stable,force_error_N,overshoot,peak_admittance,J")
+    assert len(lines) == 3
+    bad = run_cli("sweep", "--set-grid", "wall.K=1:2")
+    assert bad.returncode == 2 and "--set-grid" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_stability_boundary_cosim_agrees_with_poles_and_passivity_lies_inside(fmus):
+    """Colgate & Brown's Z-width for the 1-DOF device: over K for B = 0, 0.5, 1 the first
+    unstable co-simulation is the first grid K past the exact discrete-pole boundary, and the
+    passivity boundary 2(b - |B|)/T never exceeds it."""
+    from orchestrator.stability import stability_map
+
+    Ks = np.arange(2000.0, 6001.0, 200.0).tolist()
+    base = loop_params("paper-typical", ["plant.load=0"])
+    for b in stability_map("paper-typical", base, Ks, [0.0, 0.5, 1.0], ["plant.load=0"],
+                           stop_time=1.0, jobs=2):
+        assert b.cosim_stable_K < b.pole_K <= b.cosim_unstable_K, b
+        assert b.cosim_unstable_K - b.cosim_stable_K == pytest.approx(200.0)
+        assert b.passivity_K <= b.pole_K
+
+
+def test_optimize_cli_reports_the_curve_and_its_minimizers(run_cli):
+    proc = run_cli("optimize", "--points", "3", "--no-cosim")
+    assert proc.returncode == 0, proc.stderr
+    assert "minimum of Eq. 12 (continuous Yt)" in proc.stdout
+    assert "no interior minimum" in proc.stdout

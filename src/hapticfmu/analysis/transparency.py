@@ -26,6 +26,8 @@ def index_frequency_domain(p: LoopParams, *, reading: str = "wall", weight_hz: f
     ``model="continuous"`` uses Eq. 10 for Yt; ``"sampled"`` the exact sampled-data Yt, whose
     integral runs over the Nyquist band (-pi/T, pi/T) as Parseval's theorem for sequences has it.
     """
+    if (reading == "wall" and p.B == 0.0) or (reading == "paper" and p.Bc == 0.0):
+        return math.inf  # Yv grows like s/K: the weighted error does not decay with frequency
     if model == "continuous":
         def integrand(w: float) -> float:
             w_ = np.array([max(w, 1e-9)])

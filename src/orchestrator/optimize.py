@@ -1,0 +1,70 @@
+"""J as a function of one parameter, from theory and through the FMUs, and its minimizers.
+
+The co-simulated index is Eq. 11 on the input F_h = (1/tau) exp(-t/tau), the impulse response
+of the weight w1 = 1/(tau s + 1) with tau = 1/(2 pi weight_hz): on that input Eq. 11 and Eq. 12
+measure the same thing (Parseval), so every column of the table is on one scale. The plant's
+constant load is removed for these runs: it is a disturbance, not part of the map F_h -> v.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from hapticfmu.analysis import index_frequency_domain, index_parseval, settling_time
+from hapticfmu.analysis.transparency import index_time_domain
+
+from .measure import exponential_response, loop_params
+
+
+@dataclass
+class IndexCurves:
+    rows: list[dict[str, float]] = field(default_factory=list)
+    minima: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+
+def cosim_index(scenario: str, assignments: Sequence[str], reading: str,
+                weight_hz: float) -> tuple[float, float]:
+    """(Eq. 11 through the FMUs, Eq. 12 on the same sampled input) for one parameter set."""
+    tau = 1.0 / (2.0 * math.pi * weight_hz)
+    runs = [*assignments, "plant.load=0"]
+    p = loop_params(scenario, runs)
+    stop = min(settling_time(p, 1e-6) + 10 * tau, 60.0)
+    force, v_h = exponential_response(scenario, tau, 1.0 / tau, stop, runs)
+    return index_time_domain(p, force, v_h, reading), index_parseval(p, 1.0 / tau, tau, reading)
+
+
+def index_curves(scenario: str, param: str, span: tuple[float, float], points: int,
+                 reading: str, weight_hz: float, cosim: bool,
+                 assignments: Sequence[str] = ()) -> IndexCurves:
+    curves = IndexCurves()
+
+    def at(value: float) -> list[str]:
+        return [*assignments, f"{param}={float(value)!r}"]
+
+    def theory(value: float, model: str) -> float:
+        return index_frequency_domain(loop_params(scenario, at(value)), reading=reading,
+                                      weight_hz=weight_hz, model=model)
+
+    for value in np.linspace(span[0], span[1], points):
+        row = {"value": float(value),
+               "J Eq.12 continuous": theory(value, "continuous"),
+               "J Eq.12 sampled": theory(value, "sampled")}
+        if cosim:
+            row["J Eq.11 co-sim"], row["J Eq.12 on that input"] = cosim_index(
+                scenario, at(value), reading, weight_hz)
+        curves.rows.append(row)
+    objectives = {"Eq. 12 (continuous Yt)": lambda v: theory(v, "continuous"),
+                  "Eq. 12 (sampled-data Yt)": lambda v: theory(v, "sampled")}
+    if cosim:
+        objectives["Eq. 11 (co-simulation)"] = lambda v: cosim_index(
+            scenario, at(v), reading, weight_hz)[0]
+    for label, objective in objectives.items():
+        best = minimize_scalar(objective, bounds=span, method="bounded",
+                               options={"xatol": 1e-3 * (span[1] - span[0])})
+        curves.minima[label] = (float(best.x), float(best.fun))
+    return curves

@@ -1,0 +1,87 @@
+"""The Z-width of Colgate & Brown as a stability map: for each wall damping B, the stiffness K
+where the co-simulated loop turns unstable, against the exact discrete-pole boundary and the
+passivity condition of Colgate & Schenkel, b > K T / 2 + |B|."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from hapticfmu.analysis import LoopParams, sampled_data_loop
+
+from .sweep import Point, run_sweep
+
+
+@dataclass(frozen=True)
+class Boundary:
+    B: float
+    cosim_stable_K: float  # largest grid K below the first unstable one (nan: none stable)
+    cosim_unstable_K: float  # first grid K whose co-simulation is unstable (nan: none)
+    pole_K: float  # where the sampled loop's spectral radius reaches 1
+    passivity_K: float  # 2 (b - |B|) / T: passive below it (<= 0: never)
+
+
+def spectral_radius(p: LoopParams) -> float:
+    return float(max(abs(np.linalg.eigvals(np.asarray(sampled_data_loop(p).A)))))
+
+
+def pole_boundary(p: LoopParams, K_high: float = 1e7) -> float:
+    """The K at which the sampled loop with ``p``'s other parameters turns unstable (bisection
+    on the spectral radius; assumes the loop is stable at K -> 0)."""
+    low, high = 0.0, K_high
+    if spectral_radius(replace(p, K=high)) < 1.0:
+        return math.inf
+    for _ in range(80):
+        mid = 0.5 * (low + high)
+        if spectral_radius(replace(p, K=mid)) < 1.0:
+            low = mid
+        else:
+            high = mid
+    return 0.5 * (low + high)
+
+
+def stability_map(scenario: str, base: LoopParams, Ks: Sequence[float], Bs: Sequence[float],
+                  assignments: Sequence[str] = (), stop_time: float = 2.0,
+                  jobs: int = 1) -> list[Boundary]:
+    points = [Point((f"wall.K={K!r}", f"wall.B={B!r}")) for B in Bs for K in Ks]
+    results = {r.point: r for r in run_sweep(scenario, points, assignments, stop_time, jobs)}
+    boundaries = []
+    for B in Bs:
+        stable = [results[Point((f"wall.K={K!r}", f"wall.B={B!r}"))].metrics["stable"] > 0.5
+                  for K in Ks]
+        first = next((i for i, ok in enumerate(stable) if not ok), None)
+        boundaries.append(Boundary(
+            B=B,
+            cosim_stable_K=float(Ks[first - 1]) if first not in (None, 0) else
+            (float(Ks[-1]) if first is None else math.nan),
+            cosim_unstable_K=float(Ks[first]) if first is not None else math.nan,
+            pole_K=pole_boundary(replace(base, B=B)),
+            passivity_K=2.0 * (base.b - abs(B)) / base.T,
+        ))
+    return boundaries
+
+
+def plot_map(boundaries: Sequence[Boundary], out, title: str = "") -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    B = [b.B for b in boundaries]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(B, [b.pole_K for b in boundaries], "k-", label="exact discrete poles")
+    ax.plot(B, [b.cosim_unstable_K for b in boundaries], "rv", label="co-simulation: unstable")
+    ax.plot(B, [b.cosim_stable_K for b in boundaries], "g^", label="co-simulation: stable")
+    ax.plot(B, [max(b.passivity_K, 0.0) for b in boundaries], "b--",
+            label="passivity b > KT/2 + |B|")
+    ax.set_xlabel("wall damping B [N s/m]")
+    ax.set_ylabel("wall stiffness K [N/m]")
+    ax.set_title(title or "Z-width: stability boundary of the virtual wall")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,152 @@
+"""Grids of co-simulations, run in worker processes, tabulated by the metrics users compare.
+
+A grid is the Cartesian product of ``NAME=START:STOP:COUNT`` (COUNT values, ends included) and
+``NAME=V1,V2,...`` axes over scenario parameters. Each point is one full co-simulation through
+the FMUs; the metrics are computed from its recorded signals (and, where the loop is the
+paper's linear 1-DOF loop, from the analysis of the same parameters).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import multiprocessing
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import DivergenceError, ScenarioError
+from .scenario import parse_value
+
+METRICS = ("stable", "force_error_N", "overshoot", "peak_admittance", "J")
+
+
+@dataclass(frozen=True)
+class Point:
+    assignments: tuple[str, ...]  # "comp.param=value", the grid's coordinates
+
+    def values(self) -> dict[str, float]:
+        return {a.partition("=")[0]: float(parse_value(a.partition("=")[2]))
+                for a in self.assignments}
+
+
+@dataclass
+class PointResult:
+    point: Point
+    metrics: dict[str, float] = field(default_factory=dict)
+    error: str = ""
+
+
+def parse_axis(spec: str) -> list[str]:
+    """``wall.K=100:2000:20`` or ``wall.B=0,1,2`` -> ["wall.K=100.0", ...]."""
+    name, sep, values = spec.partition("=")
+    if not sep or "." not in name:
+        raise ScenarioError(f"--set-grid {spec}: expected COMPONENT.PARAMETER=START:STOP:COUNT "
+                            f"or COMPONENT.PARAMETER=V1,V2,...")
+    try:
+        if ":" in values:
+            start, stop, count = values.split(":")
+            grid = np.linspace(float(start), float(stop), int(count)).tolist()
+            if int(count) < 1:
+                raise ValueError("COUNT must be at least 1")
+        else:
+            grid = [parse_value(v) for v in values.split(",")]
+            grid = [float(v) if not isinstance(v, bool) else v for v in grid]
+    except ValueError as exc:
+        raise ScenarioError(f"--set-grid {spec}: {exc}") from None
+    return [f"{name}={v!r}" for v in grid]
+
+
+def grid_points(axes: Sequence[str]) -> list[Point]:
+    return [Point(tuple(combo)) for combo in itertools.product(*(parse_axis(a) for a in axes))]
+
+
+def _growing(v: np.ndarray) -> bool:
+    """Unstable if the oscillation's envelope grows: the last quarter peaks above the second."""
+    n = len(v)
+    if n < 16:
+        return False
+    centred = v - v[-n // 8:].mean()
+    second, last = np.abs(centred[n // 4:n // 2]).max(), np.abs(centred[3 * n // 4:]).max()
+    return bool(last > second and last > 1e-12)
+
+
+def run_point(scenario: str, base: Sequence[str], point: Point,
+              stop_time: float | None) -> PointResult:
+    """One co-simulation and its metrics (runs in a worker process)."""
+    from hapticfmu.analysis import LoopParams, index_frequency_domain, sampled_data_admittance
+
+    from .master import ArrayRecorder, simulate
+    from .recorder import all_parameters
+    from .runner import prepare
+
+    result = PointResult(point)
+    try:
+        system = prepare(scenario, [*base, *point.assignments], stop_time=stop_time)
+    except ScenarioError as exc:
+        result.error = str(exc)
+        return result
+    rec = ArrayRecorder()
+    try:
+        simulate(system, [rec])
+        diverged = False
+    except DivergenceError:
+        diverged = True
+    y = rec.arrays()
+    x, v = y["plant.x"], y["plant.v"]
+    metrics = result.metrics
+    metrics["stable"] = float(not diverged and not _growing(v))
+    metrics["force_error_N"] = float(y["wall.F"][-1] + y["operator.F"][-1]) if not diverged \
+        else math.nan
+    final = x[-1]
+    metrics["overshoot"] = float((x.max() - final) / final) if not diverged and final else math.nan
+    try:
+        loop = LoopParams.from_parameters(all_parameters(system), system.experiment.step)
+        w = np.geomspace(0.1, math.pi / loop.T, 4000)
+        metrics["peak_admittance"] = float(np.abs(sampled_data_admittance(loop, w)).max())
+        metrics["J"] = index_frequency_domain(loop)
+    except (NotImplementedError, ValueError):
+        metrics["peak_admittance"] = metrics["J"] = math.nan
+    return result
+
+
+def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
+              stop_time: float | None = None, jobs: int = 1,
+              on_done: Callable[[PointResult], None] | None = None) -> list[PointResult]:
+    """Every point, in worker processes when ``jobs`` > 1; results in grid order."""
+    results: dict[Point, PointResult] = {}
+    if jobs <= 1:
+        for point in points:
+            results[point] = run_point(scenario, base, point, stop_time)
+            if on_done:
+                on_done(results[point])
+    else:
+        # spawn: a fresh interpreter per worker, no inherited FMU libraries or threads
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=context,
+                                 initializer=_skip_teardown_at_exit) as pool:
+            futures = {pool.submit(run_point, scenario, base, p, stop_time): p for p in points}
+            for future in as_completed(futures):
+                results[futures[future]] = future.result()
+                if on_done:
+                    on_done(results[futures[future]])
+    return [results[p] for p in points]
+
+
+def _skip_teardown_at_exit() -> None:
+    """Workers load pythonfmu FMUs, whose teardown can abort at exit (see orchestrator.cli)."""
+    import atexit
+    import os
+
+    atexit.register(os._exit, 0)
+
+
+def rows(results: Sequence[PointResult]) -> Iterator[dict[str, object]]:
+    for r in results:
+        row: dict[str, object] = dict(r.point.values())
+        row.update({m: r.metrics.get(m, math.nan) for m in METRICS})
+        if r.error:
+            row["error"] = r.error
+        yield row
