@@ -64,7 +64,7 @@ def test_run_metadata_is_complete(default_run):
         assert run[key], key
     assert run["outcome"] == "completed" and run["non_finite_values"] == "0"
     params = read(default_run).metadata["hapticfmu.parameters"]
-    assert len(params) == 25 and params["dob.cutoff"] == "30.0"
+    assert len(params) == 28 and params["dob.cutoff"] == "30.0"
 
 
 def test_record_filter_and_decimation(run_cli, tmp_path, mcap_js):
