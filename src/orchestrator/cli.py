@@ -316,6 +316,18 @@ def optimize(
             out.print(f"minimum of {label}: {param} = {x:.6g}, J = {j:.6g}{edge}")
 
 
+@app.command()
+def reproduce(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Directory to write.")] = Path(
+        "reproduce"),
+) -> None:
+    """The paper's Figs. 9-14 as PNG files and report.md with the numbers behind them."""
+    from .reproduce import reproduce as make
+
+    with _reported():
+        out.print(f"report: {make(output)}")
+
+
 def _warn(system) -> None:
     for warning in system.warnings:
         err.print(f"hapticfmu: warning: {warning}", markup=False)

@@ -1,0 +1,261 @@
+"""`hapticfmu reproduce`: the paper's Figs. 9-14 and a report of the numbers behind them.
+
+Every figure comes from recorded MCAP runs (read back with hapticfmu.results.read) or from the
+analysis package; the admittance figures also carry stepped-sine points measured through the
+FMUs. Nothing is drawn by hand, and no formula is tuned to hit the paper's numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from hapticfmu.analysis import (
+    LoopParams,
+    continuous_admittance,
+    index_frequency_domain,
+    sampled_data_admittance,
+    virtual_admittance,
+)
+from hapticfmu.analysis.transparency import index_time_domain
+from hapticfmu.results import read
+
+from .master import ArrayRecorder, simulate
+from .measure import loop_params, measure_admittance
+from .optimize import cosim_index
+from .recorder import McapRecorder
+from .runner import prepare
+
+SCHEMES = ("paper-typical", "paper-dob", "paper-proposed")
+BC_GRID = np.linspace(0.0, 10.0, 11)
+SINE_OMEGAS = [1.0, 3.0, 10.0, 15.0, 17.4, 20.0, 30.0, 100.0, 300.0]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _response_figure(rec, title: str, path: Path) -> None:
+    plt = _plt()
+    fig, (ax_f, ax_x) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    ax_f.plot(rec.time, -rec["wall.F"], label="virtual wall force, -wall.F")
+    ax_f.plot(rec.time, rec["operator.F"], "--", label="operator force F_h")
+    ax_f.set_ylabel("force [N]")
+    ax_f.legend()
+    ax_f.grid(True, alpha=0.3)
+    ax_f.set_title(title)
+    ax_x.plot(rec.time, rec["plant.x"] * 1e3)
+    ax_x.set_ylabel("position x [mm]")
+    ax_x.set_xlabel("time [s]")
+    ax_x.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _admittance_figure(p: LoopParams, measured: np.ndarray, title: str, path: Path) -> None:
+    plt = _plt()
+    w = np.geomspace(0.5, 1000.0, 1500)
+    yt = sampled_data_admittance(p, w)
+    fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    ax_m.loglog(w, np.abs(yt), label="Yt, exact sampled-data")
+    ax_m.loglog(w, np.abs(continuous_admittance(p, w)), ":", label="Yt, Eq. 10 (continuous)")
+    ax_m.loglog(w, np.abs(virtual_admittance(p, w)), "--", label="Yv = s/(Bs+K)")
+    ax_m.loglog(SINE_OMEGAS, np.abs(measured), "ko", mfc="none", label="co-simulation")
+    ax_m.set_ylabel("|Y| [m/(N s)]")
+    ax_m.set_title(title)
+    ax_m.legend(fontsize="small")
+    ax_m.grid(True, which="both", alpha=0.3)
+    ax_p.semilogx(w, np.degrees(np.angle(yt)))
+    ax_p.semilogx(SINE_OMEGAS, np.degrees(np.angle(measured)), "ko", mfc="none")
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_xlabel("frequency [rad/s]")
+    ax_p.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _db_mismatch(p: LoopParams, band=(1.0, 100.0)) -> float:
+    """Mean squared difference of |Yt| and |Yv| in dB over a log band (the plotted band)."""
+    w = np.geomspace(band[0], band[1], 2000)
+    d = 20 * np.log10(np.abs(sampled_data_admittance(p, w)) / np.abs(virtual_admittance(p, w)))
+    return float(np.mean(d**2))
+
+
+def _step_error(bc: float) -> float:
+    """Eq. 11 on the experiment's own input: the 2 N step, co-simulated, load removed."""
+    system = prepare("paper-proposed", [f"controller.Bc={bc!r}", "plant.load=0"])
+    rec = ArrayRecorder()
+    simulate(system, [rec])
+    y = rec.arrays()
+    p = loop_params("paper-proposed", [f"controller.Bc={bc!r}", "plant.load=0"])
+    return index_time_domain(p, y["operator.F"], y["plant.v"])
+
+
+def _peak(p: LoopParams) -> tuple[float, float]:
+    w = np.geomspace(1.0, 1000.0, 20000)
+    y = np.abs(sampled_data_admittance(p, w))
+    i = int(np.argmax(y))
+    return float(w[i]), float(y[i])
+
+
+def reproduce(out: Path) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    recs = {}
+    for scheme in SCHEMES:
+        path = out / f"{scheme}.mcap"
+        simulate(prepare(scheme), [McapRecorder(path)])
+        recs[scheme] = read(path)
+    _response_figure(recs["paper-typical"], "Fig. 10: typical scheme (wall only)",
+                     out / "fig10_typical_response.png")
+    _response_figure(recs["paper-dob"], "Fig. 11: wall + disturbance observer",
+                     out / "fig11_dob_response.png")
+    _response_figure(recs["paper-proposed"], "Fig. 13: proposed (wall + DOB + Bc = 3)",
+                     out / "fig13_proposed_response.png")
+    params = {s: loop_params(s) for s in ("paper-typical", "paper-proposed")}
+    measured = {s: measure_admittance(s, SINE_OMEGAS) for s in params}
+    _admittance_figure(params["paper-typical"], measured["paper-typical"],
+                       "Fig. 9: admittance, typical scheme", out / "fig9_admittance_typical.png")
+    _admittance_figure(params["paper-proposed"], measured["paper-proposed"],
+                       "Fig. 14: admittance, proposed scheme",
+                       out / "fig14_admittance_proposed.png")
+    curves = _j_curves(params["paper-proposed"])
+    _j_figure(curves, params["paper-proposed"], out / "fig12_index.png")
+    report = out / "report.md"
+    report.write_text(_report(recs, params, measured, curves))
+    return report
+
+
+def _j_curves(p: LoopParams) -> dict[str, np.ndarray]:
+    at = lambda bc: replace(p, Bc=float(bc))  # noqa: E731
+    curves = {
+        "Eq. 12, Yv = s/(Bs+K), w1 60 Hz, continuous Yt":
+            np.array([index_frequency_domain(at(bc)) for bc in BC_GRID]),
+        "Eq. 12, same, exact sampled-data Yt":
+            np.array([index_frequency_domain(at(bc), model="sampled") for bc in BC_GRID]),
+        "Eq. 12, w1 40 Hz": np.array([index_frequency_domain(at(bc), weight_hz=40.0)
+                                      for bc in BC_GRID]),
+        "Eq. 12, w1 80 Hz": np.array([index_frequency_domain(at(bc), weight_hz=80.0)
+                                      for bc in BC_GRID]),
+        "Eq. 12, Yv = s/(Bc s+Kc) as printed": np.array(
+            [index_frequency_domain(at(bc), reading="paper") for bc in BC_GRID]),
+        "Eq. 11 co-simulated, w1 impulse input": np.array(
+            [cosim_index("paper-proposed", [f"controller.Bc={float(bc)!r}"], "wall", 60.0)[0]
+             for bc in BC_GRID]),
+        "Eq. 11 co-simulated, the 2 N step": np.array([_step_error(float(bc))
+                                                       for bc in BC_GRID]),
+        "dB mismatch |Yt| vs |Yv|, 1-100 rad/s": np.array([_db_mismatch(at(bc))
+                                                           for bc in BC_GRID]),
+    }
+    return curves
+
+
+def _j_figure(curves: dict[str, np.ndarray], p: LoopParams, path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for label, values in curves.items():
+        finite = np.isfinite(values) & (values > 0)
+        if finite.any():
+            reference = values[finite][0]
+            ax.plot(BC_GRID[finite], values[finite] / reference, marker=".", label=label)
+    bc_passive = p.b - p.K * p.T / 2 - abs(p.B)
+    ax.axvline(bc_passive, color="k", linestyle=":", label="passive for Bc below (b > KT/2+|B+Bc|)")
+    ax.axvline(3.0, color="r", alpha=0.4, label="paper's Bc = 3")
+    ax.set_xlabel("Bc [N s/m]")
+    ax.set_ylabel("J / J at the first point")
+    ax.set_title("Fig. 12: transparency index J(Bc) under each reading")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _argmin_text(values: np.ndarray, refine=None) -> str:
+    """Where the curve is least; with ``refine`` (a function of Bc) an interior minimum is
+    located by scipy's bounded scalar minimizer between the grid's neighbours."""
+    if not np.isfinite(values).any():
+        return "undefined"
+    i = int(np.nanargmin(np.where(np.isfinite(values), values, np.nan)))
+    if not 0 < i < len(BC_GRID) - 1:
+        return f"Bc = {BC_GRID[i]:g} (at the end of the range)"
+    if refine is None:
+        return f"Bc = {BC_GRID[i]:g} (interior minimum, grid)"
+    from scipy.optimize import minimize_scalar
+
+    best = minimize_scalar(refine, bounds=(BC_GRID[i - 1], BC_GRID[i + 1]), method="bounded",
+                           options={"xatol": 1e-3})
+    return f"Bc = {best.x:.3f} (interior minimum)"
+
+
+def _report(recs, params, measured, curves) -> str:
+    lines = ["# hapticfmu reproduce: the paper's figures, and what the formulas give", ""]
+    lines += ["Paper: Kim, Eom, Suh, Yi, *A Transparency-optimized Control for a 6-DOF "
+              "parallel-structured Haptic Device*. Experiment: m = 0.6576 kg, b = 1.566 N s/m, "
+              "K = 200 N/m, B = 1 N s/m, 2 N step in +x, T = 1 ms; our load = -0.5 N stands for "
+              "gravity.", ""]
+    lines += ["## Responses (Figs. 10, 11, 13) — co-simulated through the FMUs", "",
+              "| scheme | wall force at 5 s [N] | paper | peak x [mm] | final x [mm] | "
+              "overshoot |", "|---|---|---|---|---|---|"]
+    paper = {"paper-typical": "1.5", "paper-dob": "2.0", "paper-proposed": "2.0"}
+    for scheme, rec in recs.items():
+        x = rec["plant.x"]
+        lines.append(f"| {scheme} | {-rec['wall.F'][-1]:.4f} | {paper[scheme]} | "
+                     f"{x.max() * 1e3:.3f} | {x[-1] * 1e3:.3f} | "
+                     f"{(x.max() - x[-1]) / x[-1]:.1%} |")
+    lines += ["", "The DOB removes the gravity load (1.5 N becomes 2.0 N, as the paper reports); "
+              "Bc = 3 damps the oscillation but does not remove it.", ""]
+    lines += ["## Admittance (Figs. 9, 14)", "",
+              "| scheme | resonance peak | height |Yt| [m/(N s)] | co-simulation vs exact Yt |",
+              "|---|---|---|---|"]
+    for scheme, p in params.items():
+        w, h = _peak(p)
+        exact = sampled_data_admittance(p, np.array(SINE_OMEGAS))
+        mag = np.max(np.abs(np.abs(measured[scheme]) / np.abs(exact) - 1))
+        ph = np.max(np.abs(np.degrees(np.angle(measured[scheme] / exact))))
+        lines.append(f"| {scheme} | {w:.2f} rad/s | {h:.4f} | max {mag:.1e} in magnitude, "
+                     f"{ph:.1e} deg in phase |")
+    lines += ["", "The paper reports the typical scheme's peak 'around 10 rad/s'. With its own "
+              "numbers the peak is at sqrt(K/m) = 17.4 rad/s (damping ratio "
+              f"{(1.566 + 1.0) / (2 * math.sqrt(200 * 0.6576)):.3f}); we report what the formula "
+              "gives. With Bc = 3 the peak stays at the same frequency, lower.", ""]
+    lines += ["## The index J and Bc (Fig. 12)", "",
+              "| reading | J at Bc = 0 | J at Bc = 3 | J at Bc = 10 | minimum over Bc in 0..10 |",
+              "|---|---|---|---|---|"]
+    p = params["paper-proposed"]
+    refine = {"dB mismatch |Yt| vs |Yv|, 1-100 rad/s":
+              lambda bc: _db_mismatch(replace(p, Bc=float(bc)))}
+    for label, values in curves.items():
+        lines.append(f"| {label} | {values[0]:.6g} | {values[3]:.6g} | {values[-1]:.6g} | "
+                     f"{_argmin_text(values, refine.get(label))} |")
+    bc_passive = p.b - p.K * p.T / 2 - abs(p.B)
+    lines += ["", "The paper says Bc = 3 N s/m minimizes J. Under the literal Eq. 12 with its "
+              "numbers (Yv = s/(Bs + K), w1 a first-order low-pass anywhere in 40-80 Hz) J falls "
+              "monotonically and by well under 1 % over 0..10: there is no interior minimum, "
+              "because J is dominated by frequencies above the resonance where Yv tends to 1/B "
+              "and Yt to zero, which Bc barely changes. The co-simulated Eq. 11 on the weight's "
+              "impulse response behaves the same, and equals Eq. 12 on that input (Parseval, "
+              "tested to 1 %). Taking Yv = s/(Bc s + Kc) as printed makes J depend on Bc through "
+              "Yv itself. Of the readings that weigh the resonance instead, the mean squared "
+              "mismatch of |Yt| and |Yv| in dB over the plotted band 1-100 rad/s has an interior "
+              "minimum (table); the error of the 2 N step response does not. We did not tune any "
+              "reading towards Bc = 3.", "",
+              f"Passivity (Colgate & Schenkel, b > KT/2 + |B + Bc|, the controller's damping "
+              f"adding to the wall's) holds only for Bc < {bc_passive:.3f} N s/m: the paper's "
+              f"Bc = 3 is outside it, so J minimized subject to passivity sits at that bound.",
+              ""]
+    lines += ["## Files", ""]
+    lines += [f"- `{name}`" for name in (
+        "fig9_admittance_typical.png", "fig10_typical_response.png", "fig11_dob_response.png",
+        "fig12_index.png", "fig13_proposed_response.png", "fig14_admittance_proposed.png",
+        *(f"{s}.mcap" for s in SCHEMES))]
+    return "\n".join(lines) + "\n"
