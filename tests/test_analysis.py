@@ -113,3 +113,44 @@ def test_optimize_cli_reports_the_curve_and_its_minimizers(run_cli):
     assert proc.returncode == 0, proc.stderr
     assert "minimum of Eq. 12 (continuous Yt)" in proc.stdout
     assert "no interior minimum" in proc.stdout
+
+
+@pytest.mark.parametrize("scenario, bc", [("paper-typical", 0.0), ("paper-proposed", 3.0)])
+@pytest.mark.parametrize("filtered", [False, True], ids=["sampled-v", "backward-difference"])
+def test_energy_test_through_fmus_agrees_with_the_passivity_condition(fmus, scenario, bc,
+                                                                      filtered):
+    from hapticfmu.analysis.passivity import colgate_schenkel_margin, energy_per_cycle
+    from orchestrator.passivity import energy_test
+
+    extra = ["wall.velocity_from_position=true",
+             "controller.velocity_from_position=true"] if filtered else []
+    # 20 cycles of each are a whole number of 1 ms steps, so the balance is exact
+    omegas = [2 * np.pi / (n * 1e-3) for n in (600, 20, 6, 3, 2.5)]
+    measured = energy_test(scenario, omegas, extra)
+    p = LoopParams(Bc=bc)
+    for r in measured:  # each cycle's energy is the exact sampled-data prediction
+        assert r.energy_per_cycle == pytest.approx(
+            energy_per_cycle(p, filtered, r.omega, 1e-3), rel=1e-6)
+    passive_by_test = min(r.energy_per_cycle for r in measured) >= 0.0
+    passive_by_condition = colgate_schenkel_margin(p, filtered) >= 0.0
+    assert passive_by_test == passive_by_condition
+    # the paper's proposed Bc = 3 with an encoder (backward difference) velocity is active
+    assert passive_by_test == (not (bc == 3.0 and filtered))
+
+
+def test_reproduce_writes_every_figure_and_the_report(run_cli, tmp_path):
+    import time
+
+    start = time.monotonic()
+    proc = run_cli("reproduce", "-o", str(tmp_path), timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert time.monotonic() - start < 300  # the bound: under 5 minutes
+    for n in (9, 10, 11, 12, 13, 14):
+        (png,) = tmp_path.glob(f"fig{n}_*.png")
+        assert png.read_bytes()[:4] == b"\x89PNG"
+    report = (tmp_path / "report.md").read_text()
+    assert "| paper-typical | 1.5000 | 1.5 |" in report
+    assert "| paper-proposed | 2.0000 | 2.0 |" in report
+    assert "17.4" in report and "no interior minimum" in report
+    assert "| paper-proposed | backward difference | not passive |" in report
+    assert "| NO |" not in report  # energy test and condition agree everywhere

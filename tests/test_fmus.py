@@ -86,13 +86,15 @@ def test_each_fmu_is_a_thin_facade_over_its_model(fmus, key, tmp_path):
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
         h = 1e-3
+        t = 0.0  # the FMU's own clock: the end of its last step, current time + step size
         for k in range(50):
             u = list(rng.normal(size=len(inputs)))
             if inputs:
                 fmu.setReal([vr[n] for n in inputs], u)
-            assert fmu.getReal([vr[n] for n in outputs]) == list(model.outputs(k * h, u))
+            assert fmu.getReal([vr[n] for n in outputs]) == list(model.outputs(t, u))
             fmu.doStep(k * h, h)
             model.advance(k * h, h, u)
+            t = k * h + h
     finally:
         fmu.terminate()
         fmu.freeInstance()

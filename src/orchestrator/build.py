@@ -33,6 +33,7 @@ BUILTIN_FMUS: dict[str, tuple[str, type]] = {
     "dob": ("hapticfmu_dob", models.DisturbanceObserver),
     "wall": ("hapticfmu_wall", models.VirtualWall),
     "controller": ("hapticfmu_controller", models.Controller),
+    "motion": ("hapticfmu_motion", models.PrescribedMotion),
 }
 ADAPTER = "hapticfmu_slave.py"
 

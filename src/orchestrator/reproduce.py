@@ -131,8 +131,50 @@ def reproduce(out: Path) -> Path:
     curves = _j_curves(params["paper-proposed"])
     _j_figure(curves, params["paper-proposed"], out / "fig12_index.png")
     report = out / "report.md"
-    report.write_text(_report(recs, params, measured, curves))
+    report.write_text(_report(recs, params, measured, curves) + _passivity_section())
     return report
+
+
+PASSIVITY_OMEGAS = [2 * math.pi / (n * 1e-3) for n in (600, 20, 6, 3, 2.5)]
+
+
+def _passivity_section() -> str:
+    from hapticfmu.analysis.passivity import (
+        colgate_schenkel,
+        colgate_schenkel_margin,
+        passivity_margin,
+    )
+
+    from .passivity import energy_test
+
+    lines = ["## Passivity", "",
+             "The energy test moves the handle through the FMUs (x = 1 mm sin(w t), 20 cycles at "
+             "w = " + ", ".join(f"{w:.0f}" for w in PASSIVITY_OMEGAS) + " rad/s, the DOB off) and "
+             "measures the energy the hand puts in per cycle; negative means the display is "
+             "active. It is compared with Colgate & Schenkel's condition for the sampled loop "
+             "(frequency form, margin in N s/m) and its classic form b > KT/2 + |B + Bc|, which "
+             "assumes a backward-difference velocity.", "",
+             "| scheme | velocity | classic condition | C&S margin [N s/m] | "
+             "min energy per cycle [J] | energy test | agree |", "|---|---|---|---|---|---|---|"]
+    for scheme, bc in (("paper-typical", 0.0), ("paper-proposed", 3.0)):
+        p = LoopParams(Bc=bc)
+        for filtered in (False, True):
+            extra = ["wall.velocity_from_position=true",
+                     "controller.velocity_from_position=true"] if filtered else []
+            energy = min(r.energy_per_cycle for r in energy_test(scheme, PASSIVITY_OMEGAS, extra))
+            margin = colgate_schenkel_margin(p, filtered)
+            test_passive, condition_passive = energy >= 0, margin >= 0
+            lines.append(
+                f"| {scheme} | {'backward difference' if filtered else 'sampled v'} | "
+                f"{'passive' if colgate_schenkel(p) else 'not passive'} | {margin:.3f} | "
+                f"{energy:.3e} | {'passive' if test_passive else 'active'} | "
+                f"{'yes' if test_passive == condition_passive else 'NO'} |")
+    lines += ["", "The sinusoidal energy balance is weaker than Colgate & Schenkel's condition "
+              f"(e.g. typical, backward difference: {passivity_margin(LoopParams(), True):.3f} vs "
+              f"{colgate_schenkel_margin(LoopParams(), True):.3f} N s/m): the condition covers "
+              "every motion. With an encoder velocity the paper's Bc = 3 makes the display "
+              "active; with the device's sampled velocity it stays passive.", ""]
+    return "\n".join(lines)
 
 
 def _j_curves(p: LoopParams) -> dict[str, np.ndarray]:

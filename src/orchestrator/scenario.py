@@ -110,9 +110,15 @@ def _parse_toml(path: Path, source: str) -> tuple[dict[str, Any], str]:
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """Table by table; a component whose ``fmu`` changes is replaced whole, since the old
+    FMU's parameters and start values mean nothing to the new one."""
     merged = dict(base)
     for key, value in over.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+        swapped = (isinstance(value, dict) and isinstance(merged.get(key), dict)
+                   and "fmu" in value and value["fmu"] != merged[key].get("fmu"))
+        if swapped:
+            merged[key] = value
+        elif isinstance(value, dict) and isinstance(merged.get(key), dict):
             merged[key] = _merge(merged[key], value)
         else:
             merged[key] = value

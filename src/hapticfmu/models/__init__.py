@@ -3,6 +3,7 @@
 from .base import Component, VelocityEstimate
 from .controller import Controller
 from .dob import DisturbanceObserver
+from .motion import PrescribedMotion
 from .operator import Operator
 from .plant import Plant1DOF
 from .virtual_wall import VirtualWall
@@ -14,6 +15,7 @@ __all__ = [
     "DisturbanceObserver",
     "Operator",
     "Plant1DOF",
+    "PrescribedMotion",
     "VelocityEstimate",
     "VirtualWall",
     "ZohDac",
