@@ -154,3 +154,22 @@ def test_reproduce_writes_every_figure_and_the_report(run_cli, tmp_path):
     assert "17.4" in report and "no interior minimum" in report
     assert "| paper-proposed | backward difference | not passive |" in report
     assert "| NO |" not in report  # energy test and condition agree everywhere
+
+
+@pytest.mark.parametrize("scenario, extra, master", [
+    ("paper-proposed", ["wall.velocity_from_position=true",
+                        "controller.velocity_from_position=true",
+                        "dob.velocity_from_position=true"], None),
+    ("paper-typical", [], "jacobi"),
+    ("paper-typical", ["controller.Bc=3"], "jacobi"),
+], ids=["backward-difference", "jacobi", "jacobi-controller"])
+def test_empirical_admittance_matches_for_velocity_filtering_and_jacobi(fmus, scenario, extra,
+                                                                         master):
+    omegas = [3.0, 17.0, 100.0, 500.0]
+    measured = measure_admittance(scenario, omegas, extra, master=master)
+    exact = sampled_data_admittance(loop_params(scenario, extra, master), np.array(omegas))
+    np.testing.assert_array_less(np.abs(np.abs(measured) / np.abs(exact) - 1), 0.01)
+    np.testing.assert_array_less(np.abs(np.degrees(np.angle(measured / exact))), 1.0)
+    if master == "jacobi":  # and it is not the Gauss-Seidel loop
+        gs = sampled_data_admittance(loop_params(scenario, extra), np.array(omegas))
+        assert np.max(np.abs(gs / exact - 1)) > 0.01

@@ -22,9 +22,11 @@ from .recorder import all_parameters
 from .runner import prepare
 
 
-def loop_params(scenario: str, assignments: Sequence[str] = ()) -> LoopParams:
-    system = prepare(scenario, list(assignments))
-    return LoopParams.from_parameters(all_parameters(system), system.experiment.step)
+def loop_params(scenario: str, assignments: Sequence[str] = (),
+                master: str | None = None) -> LoopParams:
+    system = prepare(scenario, list(assignments), master=master)
+    return LoopParams.from_parameters(all_parameters(system), system.experiment.step,
+                                      system.experiment.master)
 
 
 def _phasor(t: np.ndarray, y: np.ndarray, omega: float) -> complex:
@@ -34,16 +36,17 @@ def _phasor(t: np.ndarray, y: np.ndarray, omega: float) -> complex:
 
 
 def measure_admittance(scenario: str, omegas: Sequence[float], assignments: Sequence[str] = (),
-                       periods: int = 3, amplitude: float = 1.0) -> np.ndarray:
+                       periods: int = 3, amplitude: float = 1.0,
+                       master: str | None = None) -> np.ndarray:
     """The co-simulated loop's admittance v/F_h at each ``omega`` [rad/s], as complex numbers."""
-    settle = settling_time(loop_params(scenario, assignments), tolerance=1e-8)
+    settle = settling_time(loop_params(scenario, assignments, master), tolerance=1e-8)
     result = []
     for omega in omegas:
         period = 2.0 * math.pi / omega
         stop = settle + periods * period
         system = prepare(scenario, [*assignments, "operator.waveform=1",
                                     f"operator.omega={omega!r}", f"operator.amplitude={amplitude!r}",
-                                    "operator.t0=0"], stop_time=stop)
+                                    "operator.t0=0"], stop_time=stop, master=master)
         rec = ArrayRecorder()
         simulate(system, [rec])
         y = rec.arrays()

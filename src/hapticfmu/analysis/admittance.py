@@ -27,12 +27,24 @@ def _plant_discrete(p: LoopParams) -> tuple[np.ndarray, np.ndarray]:
 def sampled_data_loop(p: LoopParams) -> control.StateSpace:
     """The closed loop as a discrete state space, input F_h [N], outputs (x [m], v [m/s]).
 
-    State: x, v, the Q sections q_1..q_n, the DOB's previous velocity and applied force.
+    Gauss-Seidel: state x, v, the Q sections q_1..q_n, the DOB's previous velocity and applied
+    force, and x_{k-1} for backward-difference velocities. Jacobi (``p.master``): the force
+    that reaches the plant is computed from x_{k-4}, v_{k-4} (wall) and x_{k-3}, v_{k-3}
+    (controller); modelled for the DOB off and the sampled velocity, the cases where the FMUs'
+    outputs between steps do not depend on inputs extrapolated over the step.
     """
+    if p.master == "jacobi":
+        return _jacobi_loop(p)
     Ad, Bd = _plant_discrete(p)
     n = p.order
-    size = 4 + n
-    iv_prev, iu_prev = 2 + n, 3 + n
+    size = 5 + n
+    iv_prev, iu_prev, ix_prev = 2 + n, 3 + n, 4 + n
+    sampled_v = np.zeros(size)
+    sampled_v[1] = 1.0
+    difference_v = np.zeros(size)
+    difference_v[0], difference_v[ix_prev] = 1.0 / p.T, -1.0 / p.T
+    velocity = {flag: difference_v if flag else sampled_v for flag in (False, True)}
+    v_wall, v_ctrl, v_dob = velocity[p.wall_bd], velocity[p.controller_bd], velocity[p.dob_bd]
     # DOB raw estimate of the disturbance over the previous interval (see models/dob.py)
     if p.B_n > 0.0:
         a = math.exp(-p.B_n * p.T / p.M_n)
@@ -40,8 +52,9 @@ def sampled_data_loop(p: LoopParams) -> control.StateSpace:
     else:
         a, c = 1.0, p.M_n / p.T
     aq = math.exp(-p.T * 2.0 * math.pi * p.cutoff)
-    raw = np.zeros(size)
-    raw[1], raw[iv_prev], raw[iu_prev] = c, -c * a, -1.0
+    raw = c * v_dob
+    raw[iv_prev] -= c * a
+    raw[iu_prev] -= 1.0
     sections = []
     s = raw
     for i in range(n):
@@ -50,19 +63,44 @@ def sampled_data_loop(p: LoopParams) -> control.StateSpace:
         s = q_row + (1.0 - aq) * s
         sections.append(s)
     d_hat = sections[-1]
-    command = np.zeros(size)
-    command[0], command[1] = -(p.K + p.Kc), -(p.B + p.Bc)
+    command = -p.B * v_wall - p.Bc * v_ctrl
+    command[0] -= p.K + p.Kc
     force = command - d_hat if p.dob else command
     A = np.zeros((size, size))
     A[0:2, 0:2] = Ad
     A[0:2, :] += np.outer(Bd, force)
     for i, row in enumerate(sections):
         A[2 + i] = row
-    A[iv_prev, 1] = 1.0
+    A[iv_prev] = v_dob
     A[iu_prev] = force
+    A[ix_prev, 0] = 1.0
     B = np.zeros((size, 1))
     B[0:2, 0] = Bd
     B[iu_prev, 0] = 1.0
+    C = np.zeros((2, size))
+    C[0, 0], C[1, 1] = 1.0, 1.0
+    return control.ss(A, B, C, np.zeros((2, 1)), p.T)
+
+
+def _jacobi_loop(p: LoopParams) -> control.StateSpace:
+    if p.dob or p.wall_bd or p.controller_bd:
+        raise NotImplementedError("the Jacobi loop is modelled with the DOB off and the "
+                                  "sampled velocity only")
+    Ad, Bd = _plant_discrete(p)
+    size = 2 + 8  # x, v, then (x, v) one to four steps back
+    A = np.zeros((size, size))
+    A[0:2, 0:2] = Ad
+    back = {d: 2 + 2 * (d - 1) for d in (1, 2, 3, 4)}  # index of x_{k-d}; v follows
+    force = np.zeros(size)
+    force[back[4]], force[back[4] + 1] = -p.K, -p.B
+    force[back[3]] -= p.Kc
+    force[back[3] + 1] -= p.Bc
+    A[0:2, :] += np.outer(Bd, force)
+    A[back[1], 0], A[back[1] + 1, 1] = 1.0, 1.0
+    for d in (2, 3, 4):
+        A[back[d], back[d - 1]], A[back[d] + 1, back[d - 1] + 1] = 1.0, 1.0
+    B = np.zeros((size, 1))
+    B[0:2, 0] = Bd
     C = np.zeros((2, size))
     C[0, 0], C[1, 1] = 1.0, 1.0
     return control.ss(A, B, C, np.zeros((2, 1)), p.T)

@@ -30,20 +30,23 @@ class LoopParams:
     B_n: float = 1.566
     cutoff: float = 30.0  # [Hz], each first-order section of Q
     order: int = 2
+    wall_bd: bool = False  # velocity from the backward difference of position, per component
+    controller_bd: bool = False
+    dob_bd: bool = False
+    master: str = "gauss-seidel"
 
     @classmethod
-    def from_parameters(cls, values: Mapping[str, object], T: float) -> LoopParams:
+    def from_parameters(cls, values: Mapping[str, object], T: float,
+                        master: str = "gauss-seidel") -> LoopParams:
         """From ``{"plant.m": 0.6576, "wall.K": 200.0, ...}`` (numbers or their text).
 
-        Refuses what the linear analysis does not model: a unilateral wall, a velocity from
-        position differences, a DAC that quantizes or saturates or samples slower than T.
+        Refuses what the linear analysis does not model: a unilateral wall, a DAC that
+        quantizes or saturates or samples slower than T.
         """
         g = {k: _number(v) for k, v in values.items() if not isinstance(v, bool)}
         g.update({k: float(v) for k, v in values.items() if isinstance(v, bool)})
-        for key in ("wall.unilateral", "wall.velocity_from_position",
-                    "controller.velocity_from_position", "dob.velocity_from_position"):
-            if g.get(key, 0.0):
-                raise NotImplementedError(f"the linear loop analysis does not model {key}")
+        if g.get("wall.unilateral", 0.0):
+            raise NotImplementedError("the linear loop analysis does not model wall.unilateral")
         if g.get("zoh.bits", 0.0) or g.get("zoh.limit", 0.0) or g.get("zoh.Ts", 0.0) > T:
             raise NotImplementedError("the linear loop analysis models an ideal DAC at T")
         base = cls()
@@ -55,4 +58,7 @@ class LoopParams:
             dob=bool(pick("dob.enabled", 0.0)), M_n=pick("dob.M_n", base.M_n),
             B_n=pick("dob.B_n", base.B_n), cutoff=pick("dob.cutoff", base.cutoff),
             order=int(pick("dob.order", base.order)),
+            wall_bd=bool(pick("wall.velocity_from_position", 0.0)),
+            controller_bd=bool(pick("controller.velocity_from_position", 0.0)),
+            dob_bd=bool(pick("dob.velocity_from_position", 0.0)), master=master,
         )
