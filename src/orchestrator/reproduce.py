@@ -198,6 +198,17 @@ def _j_curves(p: LoopParams) -> dict[str, np.ndarray]:
         "dB mismatch |Yt| vs |Yv|, 1-100 rad/s": np.array([_db_mismatch(at(bc))
                                                            for bc in BC_GRID]),
     }
+    variants = {
+        "Eq. 12 sampled, T = 0.5 ms": dict(T=5e-4),
+        "Eq. 12 sampled, T = 2 ms": dict(T=2e-3),
+        "Eq. 12 sampled, DOB Q at 10 Hz": dict(cutoff=10.0),
+        "Eq. 12 sampled, DOB Q at 100 Hz": dict(cutoff=100.0),
+        "Eq. 12 sampled, backward-difference velocities": dict(wall_bd=True, controller_bd=True,
+                                                               dob_bd=True),
+    }
+    for label, change in variants.items():
+        curves[label] = np.array([index_frequency_domain(replace(at(bc), **change),
+                                                         model="sampled") for bc in BC_GRID])
     return curves
 
 
@@ -287,7 +298,11 @@ def _report(recs, params, measured, curves) -> str:
               "and Yt to zero, which Bc barely changes. The co-simulated Eq. 11 on the weight's "
               "impulse response behaves the same, and equals Eq. 12 on that input (Parseval, "
               "tested to 1 %). Taking Yv = s/(Bc s + Kc) as printed makes J depend on Bc through "
-              "Yv itself. Of the readings that weigh the resonance instead, the mean squared "
+              "Yv itself. The sample rate and backward-difference velocities change the level "
+              "of J but not its shape; the DOB's Q changes nothing at all, since with a nominal "
+              "model equal to the plant it estimates the zero disturbance of the linear loop "
+              "exactly (rows above). Of the readings that weigh the "
+              "resonance instead, the mean squared "
               "mismatch of |Yt| and |Yv| in dB over the plotted band 1-100 rad/s has an interior "
               "minimum (table); the error of the 2 N step response does not. We did not tune any "
               "reading towards Bc = 3.", "",
