@@ -173,3 +173,17 @@ def test_empirical_admittance_matches_for_velocity_filtering_and_jacobi(fmus, sc
     if master == "jacobi":  # and it is not the Gauss-Seidel loop
         gs = sampled_data_admittance(loop_params(scenario, extra), np.array(omegas))
         assert np.max(np.abs(gs / exact - 1)) > 0.01
+
+
+def test_sixteen_point_sweep_is_identical_serial_processes_and_dask(fmus):
+    from orchestrator.sweep import grid_points, run_sweep
+
+    points = grid_points(["wall.K=200:1700:4", "controller.Bc=0,1,2,3"])
+    assert len(points) == 16
+    serial = run_sweep("paper-proposed", points, stop_time=0.5, jobs=1)
+    processes = run_sweep("paper-proposed", points, stop_time=0.5, jobs=2)
+    dask = run_sweep("paper-proposed", points, stop_time=0.5, jobs=2, executor="dask")
+    for a, b, c in zip(serial, processes, dask):
+        assert a.point == b.point == c.point
+        assert a.metrics == pytest.approx(b.metrics, nan_ok=True, rel=0, abs=0)
+        assert a.metrics == pytest.approx(c.metrics, nan_ok=True, rel=0, abs=0)

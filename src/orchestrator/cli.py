@@ -196,6 +196,11 @@ def sweep(
         "--jobs", "-j", min=0, help="Worker processes (0: one per core).")] = 0,
     output: Annotated[Optional[Path], typer.Option(
         "-o", "--output", help="Also write the table as CSV.")] = None,
+    executor: Annotated[str, typer.Option(
+        "--executor", help="'processes' (local workers) or 'dask' (a Dask cluster).")] =
+        "processes",
+    scheduler: Annotated[Optional[str], typer.Option(
+        "--scheduler", help="Dask scheduler tcp://HOST:PORT (default: a LocalCluster).")] = None,
 ) -> None:
     """Run a grid of co-simulations in parallel and tabulate their metrics.
 
@@ -218,7 +223,8 @@ def sweep(
             task = progress.add_task(f"{len(points)} co-simulations", total=len(points))
             results = run_sweep(scenario or "paper-proposed", points, assignments or [],
                                 stop_time, min(workers, len(points)),
-                                on_done=lambda r: progress.advance(task))
+                                on_done=lambda r: progress.advance(task), executor=executor,
+                                scheduler=scheduler)
         table_rows = list(rows(results))
         columns = [*points[0].values(), *METRICS]
         table = Table(*columns, title=f"{len(points)} points")

@@ -114,17 +114,31 @@ def run_point(scenario: str, base: Sequence[str], point: Point,
 
 def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
               stop_time: float | None = None, jobs: int = 1,
-              on_done: Callable[[PointResult], None] | None = None) -> list[PointResult]:
-    """Every point, in worker processes when ``jobs`` > 1; results in grid order."""
+              on_done: Callable[[PointResult], None] | None = None,
+              executor: str = "processes", scheduler: str | None = None) -> list[PointResult]:
+    """Every point; results in grid order.
+
+    ``executor``: "processes" (``jobs`` local worker processes; serial when jobs is 1) or
+    "dask": a Dask distributed cluster at ``scheduler`` (tcp://HOST:PORT; its workers need
+    hapticfmu installed and build the FMUs into their own cache), or a LocalCluster of
+    ``jobs`` worker processes when no scheduler is given.
+    """
     results: dict[Point, PointResult] = {}
+    if executor == "dask":
+        return _run_dask(scenario, points, base, stop_time, jobs, on_done, scheduler)
+    if executor != "processes":
+        raise ScenarioError(f"--executor {executor}: expected 'processes' or 'dask'")
     if jobs <= 1:
         for point in points:
             results[point] = run_point(scenario, base, point, stop_time)
             if on_done:
                 on_done(results[point])
     else:
-        # spawn: a fresh interpreter per worker, no inherited FMU libraries or threads
-        context = multiprocessing.get_context("spawn")
+        # forkserver: workers fork from a clean server process that has imported the
+        # orchestrator once (no inherited FMU libraries or threads, no per-worker imports)
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["orchestrator.sweep", "orchestrator.master",
+                                        "hapticfmu.analysis"])
         with ProcessPoolExecutor(max_workers=jobs, mp_context=context,
                                  initializer=_skip_teardown_at_exit) as pool:
             futures = {pool.submit(run_point, scenario, base, p, stop_time): p for p in points}
@@ -133,6 +147,37 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
                 if on_done:
                     on_done(results[futures[future]])
     return [results[p] for p in points]
+
+
+def _run_dask(scenario, points, base, stop_time, jobs, on_done, scheduler):
+    try:
+        from distributed import Client, LocalCluster, as_completed as dask_completed
+    except ImportError:
+        raise ScenarioError("--executor dask needs dask.distributed: pip install "
+                            "'hapticfmu[dask]'") from None
+    cluster = None
+    try:
+        if scheduler:
+            client = Client(scheduler, timeout="30s")
+        else:
+            cluster = LocalCluster(n_workers=max(jobs, 1), threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
+            client = Client(cluster)
+    except OSError as exc:
+        raise ScenarioError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+    try:
+        futures = {client.submit(run_point, scenario, list(base), p, stop_time, pure=False): p
+                   for p in points}
+        results = {}
+        for future in dask_completed(list(futures)):
+            results[futures[future]] = future.result()
+            if on_done:
+                on_done(results[futures[future]])
+        return [results[p] for p in points]
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def _skip_teardown_at_exit() -> None:
