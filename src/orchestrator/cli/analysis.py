@@ -1,0 +1,170 @@
+"""Commands of the analysis: sweeps, stability maps, J tuning, the paper's figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.table import Table
+
+from .app import reported, app, err, out
+
+
+@app.command()
+def sweep(
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="Scenario file or built-in name.")] = None,
+    grid: Annotated[list[str], typer.Option(
+        "--set-grid", help="An axis: COMPONENT.PARAMETER=START:STOP:COUNT or =V1,V2,... "
+        "(repeatable; the grid is their product).")] = ...,  # type: ignore[assignment]
+    assignments: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Fixed override for every point: COMPONENT.PARAMETER=VALUE.")] = None,
+    stop_time: Annotated[Optional[float], typer.Option(
+        "--stop-time", help="Stop time in seconds (default: the scenario's).")] = None,
+    jobs: Annotated[int, typer.Option(
+        "--jobs", "-j", min=0, help="Worker processes (0: one per core).")] = 0,
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="Also write the table as CSV.")] = None,
+    executor: Annotated[str, typer.Option(
+        "--executor", help="'processes' (local workers) or 'dask' (a Dask cluster).")] =
+        "processes",
+    scheduler: Annotated[Optional[str], typer.Option(
+        "--scheduler", help="Dask scheduler tcp://HOST:PORT (default: a LocalCluster).")] = None,
+) -> None:
+    """Run a grid of co-simulations in parallel and tabulate their metrics.
+
+    Metrics: stable (no divergence, no growing oscillation), force_error_N (wall.F + F_h at the
+    end), overshoot of x, peak_admittance (peak |Yt| of the sampled-data loop, m/(N s)) and J
+    (Eq. 12, Yv = s/(Bs+K), 60 Hz weight)."""
+    import csv
+    import os
+
+    from rich.progress import Progress
+
+    from ..runner import prepare
+    from ..sweep import METRICS, grid_points, rows, run_sweep
+
+    with reported():
+        points = grid_points(grid)
+        prepare(scenario, [*(assignments or []), *points[0].assignments], stop_time=stop_time)
+        workers = jobs or os.cpu_count() or 1
+        with Progress(console=err, transient=True) as progress:
+            task = progress.add_task(f"{len(points)} co-simulations", total=len(points))
+            results = run_sweep(scenario or "paper-proposed", points, assignments or [],
+                                stop_time, min(workers, len(points)),
+                                on_done=lambda r: progress.advance(task), executor=executor,
+                                scheduler=scheduler)
+        table_rows = list(rows(results))
+        columns = [*points[0].values(), *METRICS]
+        table = Table(*columns, title=f"{len(points)} points")
+        for row in table_rows:
+            table.add_row(*(f"{row[c]:.6g}" if isinstance(row[c], float) else str(row[c])
+                            for c in columns))
+        out.print(table)
+        if output:
+            with open(output, "w", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=[*columns, "error"], restval="")
+                writer.writeheader()
+                writer.writerows(table_rows)
+            out.print(f"table: {output}")
+
+
+def _grid(spec: str, name: str) -> list[float]:
+    from ..sweep import parse_axis
+
+    return [float(a.partition("=")[2]) for a in parse_axis(f"wall.{name}={spec}")]
+
+
+@app.command()
+def stability(
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="Scenario file or built-in name (default: paper-typical).")] = None,
+    stiffness: Annotated[str, typer.Option(
+        "--K", help="Wall stiffness grid START:STOP:COUNT or V1,V2,... [N/m].")] = "1000:8000:36",
+    damping: Annotated[str, typer.Option(
+        "--B", help="Wall damping values [N s/m].")] = "0,0.5,1",
+    assignments: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Fixed override: COMPONENT.PARAMETER=VALUE.")] = None,
+    stop_time: Annotated[float, typer.Option("--stop-time", help="Each run [s].")] = 2.0,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", min=0, help="0: one per core.")] = 0,
+    output: Annotated[Path, typer.Option("-o", "--output", help="PNG of the map.")] = Path(
+        "stability.png"),
+) -> None:
+    """The Z-width map: where the co-simulated wall turns unstable.
+
+    Drawn against the exact discrete-pole boundary and Colgate & Schenkel's passivity
+    condition b > KT/2 + |B|."""
+    import os
+
+    from ..measure import loop_params
+    from ..stability import plot_map, stability_map
+
+    with reported():
+        name = scenario or "paper-typical"
+        base = loop_params(name, assignments or [])
+        boundaries = stability_map(name, base, _grid(stiffness, "K"), _grid(damping, "B"),
+                                   assignments or [], stop_time, jobs or os.cpu_count() or 1)
+        table = Table("B [N s/m]", "co-sim stable K", "co-sim unstable K", "pole boundary K",
+                      "passive below K", title=f"{name}: stability boundary over K")
+        for b in boundaries:
+            table.add_row(f"{b.B:g}", f"{b.cosim_stable_K:.6g}", f"{b.cosim_unstable_K:.6g}",
+                          f"{b.pole_K:.6g}", f"{b.passivity_K:.6g}")
+        out.print(table)
+        plot_map(boundaries, output, f"{name}: Z-width (T = {base.T:g} s, b = {base.b:g})")
+        out.print(f"map: {output}")
+
+
+@app.command()
+def optimize(
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="Scenario file or built-in name (default: paper-proposed).")] = None,
+    param: Annotated[str, typer.Option("--param", help="The parameter to tune.")] =
+        "controller.Bc",
+    span: Annotated[tuple[float, float], typer.Option("--range", help="LOW HIGH.")] = (0.0, 10.0),
+    points: Annotated[int, typer.Option("--points", min=2, help="Curve points.")] = 11,
+    reading: Annotated[str, typer.Option(
+        "--reading", help="Yv: 'wall' = s/(Bs+K), or 'paper' = s/(Bc s+Kc) as printed.")] =
+        "wall",
+    weight_hz: Annotated[float, typer.Option(
+        "--weight-hz", help="w1: first-order low-pass corner [Hz] (paper: 40-80 Hz).")] = 60.0,
+    cosim: Annotated[bool, typer.Option(
+        "--cosim/--no-cosim", help="Also measure J (Eq. 11) through the FMUs.")] = True,
+    assignments: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Fixed override: COMPONENT.PARAMETER=VALUE.")] = None,
+) -> None:
+    """The transparency index J as a function of one parameter, and its minimizers.
+
+    From theory (Eq. 12, continuous and exact sampled-data Yt) and from co-simulation (Eq. 11,
+    F_h = the weight's impulse response), each minimized with scipy."""
+    from ..optimize import index_curves
+
+    with reported():
+        curves = index_curves(scenario or "paper-proposed", param, span, points, reading,
+                              weight_hz, cosim, assignments or [])
+        columns = ["value", "J Eq.12 continuous", "J Eq.12 sampled", "J Eq.11 co-sim",
+                   "J Eq.12 on that input"]
+        table = Table(param, *columns[1:], title=f"J({param}), Yv reading '{reading}', "
+                      f"w1 {weight_hz:g} Hz")
+        for row in curves.rows:
+            table.add_row(*(f"{row.get(c, float('nan')):.6g}" for c in columns))
+        out.print(table)
+        for label, (x, j) in curves.minima.items():
+            edge = " (an end of the range: no interior minimum)" if x in span or \
+                abs(x - span[0]) < 1e-3 * (span[1] - span[0]) or \
+                abs(x - span[1]) < 1e-3 * (span[1] - span[0]) else ""
+            out.print(f"minimum of {label}: {param} = {x:.6g}, J = {j:.6g}{edge}")
+
+
+@app.command()
+def reproduce(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Directory to write.")] = Path(
+        "reproduce"),
+) -> None:
+    """The paper's Figs. 9-14 as PNG files and report.md with the numbers behind them."""
+    from ..reproduce import reproduce as make
+
+    with reported():
+        out.print(f"report: {make(output)}")
+
+

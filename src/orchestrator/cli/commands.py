@@ -1,0 +1,170 @@
+"""Commands that run scenarios and handle their results."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.table import Table
+
+from .app import Master, reported, stop_on_signals, warn, app, out
+
+
+@app.command()
+def run(
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="Scenario file or built-in name (see `hapticfmu scenarios`).")] = None,
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="MCAP file to write (default: SCENARIO-NAME.mcap).")] = None,
+    assignments: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+    stop_time: Annotated[Optional[float], typer.Option(
+        "--stop-time", help="Stop time in seconds (default: the scenario's).")] = None,
+    master: Annotated[Optional[Master], typer.Option(
+        "--master", help="Master algorithm (default: the scenario's).")] = None,
+    record: Annotated[Optional[list[str]], typer.Option(
+        "--record", help="Record only these outputs: COMPONENT.VARIABLE patterns, comma "
+        "separated or repeated, e.g. 'plant.*,wall.F' (default: every output).")] = None,
+    record_every: Annotated[int, typer.Option(
+        "--record-every", min=1, help="Record every N-th step (the last point always).")] = 1,
+    keep_partial: Annotated[bool, typer.Option(
+        "--keep-partial/--no-keep-partial",
+        help="On failure or interrupt, still replace the output with the finalized file of the "
+             "steps completed (else leave an existing output untouched).")] = True,
+) -> None:
+    """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
+    from ..recorder import McapRecorder
+    from ..runner import prepare, run_system
+
+    with reported():
+        system = prepare(scenario, assignments or [], stop_time=stop_time,
+                         master=master.value if master else None)
+        warn(system)
+        path = output or Path(f"{system.scenario.name}.mcap")
+        with stop_on_signals() as (stop, reason):
+            recorder = McapRecorder(path, keep_partial=keep_partial, record=record,
+                                    every=record_every)
+            result = run_system(system, [recorder], stop=stop, stop_reason=reason)
+        exp = system.experiment
+        rate = (result.end_time_ns * 1e-9 - exp.start_time) / max(result.loop_seconds, 1e-12)
+        out.print(
+            f"{system.scenario.name}: {result.steps} steps of {exp.step * 1e3:g} ms "
+            f"({exp.master}) in {result.wall_seconds:.2f} s; closed loop "
+            f"{result.loop_seconds:.2f} s = {rate:.1f}x real time"
+        )
+        shown = ("operator.F", "wall.F", "dob.d_hat", "plant.x", "plant.v")
+        finals = ", ".join(f"{k} = {result.final[k]:.6g}" for k in shown if k in result.final)
+        if finals:
+            out.print(f"final: {finals}")
+        out.print(f"results: {path}")
+
+
+@app.command()
+def check(
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="Scenario file or built-in name.")] = None,
+    assignments: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+) -> None:
+    """Validate a scenario against its FMUs without running it."""
+    from ..runner import prepare
+
+    with reported():
+        system = prepare(scenario, assignments or [])
+        warn(system)
+        exp = system.experiment
+        out.print(f"{system.scenario.source}: ok: {len(system.components)} components, "
+                  f"{len(system.connections)} connections, {exp.master}, step "
+                  f"{exp.step:g} s, {exp.start_time:g} to {exp.stop_time:g} s; "
+                  f"evaluation order {' -> '.join(system.evaluation_order)}")
+
+
+@app.command()
+def build(
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="Also copy the FMUs into this directory.")] = None,
+) -> None:
+    """Build every component FMU (cached: unchanged sources are not rebuilt)."""
+    from ..build import build_all
+
+    with reported():
+        for key, path in build_all(out_dir=output).items():
+            out.print(f"{key:11s} {path}")
+
+
+@app.command()
+def scenarios() -> None:
+    """List the built-in scenarios."""
+    from ..scenario import builtin_names, load_scenario
+
+    with reported():
+        for name in builtin_names():
+            out.print(f"{name:16s} {load_scenario(name).spec.description}")
+
+
+@app.command()
+def inspect(
+    file: Annotated[Path, typer.Argument(help="An MCAP file written by `hapticfmu run`.")],
+) -> None:
+    """Show the channels, counts, time range and metadata of a results file."""
+    from hapticfmu.results import summarize
+
+    with reported():
+        info = summarize(file)
+        span = (info["end_ns"] - info["start_ns"]) * 1e-9
+        table = Table("topic", "schema", "messages", "rate [Hz]", title=str(file))
+        for ch in info["channels"]:
+            rate = f"{(ch['messages'] - 1) / span:.6g}" if span > 0 and ch["messages"] > 1 else "-"
+            table.add_row(ch["topic"], ch["schema"], str(ch["messages"]), rate)
+        out.print(table)
+        run = info["metadata"].get("hapticfmu.run", {})
+        if run:
+            out.print(f"outcome: {run.get('outcome', '?')}", markup=False)
+        out.print(f"time: {info['start_ns'] * 1e-9:g} s to {info['end_ns'] * 1e-9:g} s "
+                  f"({span:g} s), {info['messages']} messages")
+        for name, data in info["metadata"].items():
+            out.print(f"[bold]{name}[/bold]")
+            for key, value in data.items():
+                out.print(f"  {key} = {value}", markup=False)
+        if info["attachments"]:
+            out.print("attachments: " + ", ".join(info["attachments"]))
+
+
+@app.command()
+def export(
+    file: Annotated[Path, typer.Argument(help="An MCAP file written by `hapticfmu run`.")],
+    csv_dir: Annotated[Path, typer.Option("--csv", help="Write one CSV per component here.")],
+) -> None:
+    """Export a results file as CSV tables (one per component, plus log.csv)."""
+    from hapticfmu.results import read
+    from hapticfmu.results.export import to_csv
+
+    with reported():
+        for path in to_csv(read(file), csv_dir):
+            out.print(str(path))
+
+
+@app.command()
+def plot(
+    file: Annotated[Path, typer.Argument(help="An MCAP file written by `hapticfmu run`.")],
+    signals: Annotated[Optional[list[str]], typer.Argument(
+        help="COMPONENT.VARIABLE patterns (default: plant.x and the forces).")] = None,
+    output: Annotated[Path, typer.Option("-o", "--output", help="PNG to write.")] = Path(
+        "plot.png"),
+) -> None:
+    """Plot recorded signals against time, one axis per unit."""
+    from hapticfmu.results import read
+    from hapticfmu.results.export import plot as plot_signals
+    from hapticfmu.results.export import select
+
+    with reported():
+        rec = read(file)
+        patterns = signals or ["plant.x", "operator.F", "wall.F", "zoh.F", "dob.d_hat"]
+        if not signals:
+            patterns = [p for p in patterns if p in rec]
+        keys = select(rec, patterns)
+        title = rec.metadata.get("hapticfmu.run", {}).get("scenario", file.stem)
+        out.print(str(plot_signals(rec, keys, output, title)))
+
+
