@@ -170,7 +170,12 @@ def _schema_error(source: str, text: str, exc: ValidationError) -> ScenarioError
 
 
 def load_scenario(ref: str | Path | None = None) -> Scenario:
-    """Load a scenario by file path or built-in name (``None``: the default scenario)."""
+    """Load a scenario by file path (TOML, or an SSP archive ``.ssp``) or built-in name
+    (``None``: the default scenario)."""
+    if ref is not None and str(ref).endswith(".ssp") and Path(ref).is_file():
+        from .ssp import load_ssp
+
+        return load_ssp(Path(ref))
     path, source = _resolve(ref if ref is not None else DEFAULT_SCENARIO)
     data = _load_data(path, source, ())
     text = path.read_text(encoding="utf-8")

@@ -168,3 +168,20 @@ def plot(
         out.print(str(plot_signals(rec, keys, output, title)))
 
 
+
+
+@app.command("export-ssp")
+def export_ssp(
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="Scenario file or built-in name (default: paper-proposed).")] = None,
+    output: Annotated[Path, typer.Option("-o", "--output", help="The .ssp archive to write.")] =
+        Path("system.ssp"),
+    assignments: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+) -> None:
+    """Write a scenario as a standard SSP 1.0 archive (SystemStructure.ssd + the FMUs)."""
+    from ..runner import prepare
+    from ..ssp import export_ssp as write
+
+    with reported():
+        out.print(f"ssp: {write(prepare(scenario, assignments or []), output)}")
