@@ -31,3 +31,12 @@ def test_models_are_pure_numerics(path):
 @pytest.mark.parametrize("path", sorted((SRC / "hapticfmu").rglob("*.py")), ids=str)
 def test_hapticfmu_never_imports_fmi_code_or_the_orchestrator(path):
     assert not _imports(path) & {"fmpy", "pythonfmu", "orchestrator"}
+
+
+def test_readme_fmu_tables_are_the_generated_ones():
+    from orchestrator.docs import fmu_tables_markdown
+
+    readme = (SRC.parent / "README.md").read_text()
+    start = readme.index("<!-- fmu-tables -->\n") + len("<!-- fmu-tables -->\n")
+    end = readme.index("\n<!-- /fmu-tables -->")
+    assert readme[start:end] == fmu_tables_markdown().rstrip("\n")

@@ -98,3 +98,37 @@ def test_each_fmu_is_a_thin_facade_over_its_model(fmus, key, tmp_path):
     finally:
         fmu.terminate()
         fmu.freeInstance()
+
+
+def test_six_instances_of_one_fmu_in_one_process_and_reinstantiation(fmus, tmp_path):
+    """Six DOB instances side by side (6 axes), each with its own parameters, then freed and
+    instantiated again (sweeps): pythonfmu 0.7.0 crashes here unless the slave module is
+    forgotten after each instantiation (see fmus/hapticfmu_slave.py)."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmus["dob"]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipped = extract(str(fmus["dob"]), tmp_path)
+    for round_ in range(2):
+        instances = []
+        for axis in range(6):
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                            modelIdentifier=md.coSimulation.modelIdentifier,
+                            instanceName=f"dob{axis}")
+            fmu.instantiate()
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.setReal([vr["cutoff"]], [10.0 + axis])  # each axis its own Q
+            fmu.exitInitializationMode()
+            instances.append(fmu)
+        for k in range(3):  # a constant velocity 0.1 m/s with no force: d_hat = B_n v
+            for fmu in instances:
+                fmu.setReal([vr["v"]], [0.1])
+                fmu.doStep(k * 1e-3, 1e-3)
+        estimates = [fmu.getReal([vr["d_hat"]])[0] for fmu in instances]
+        assert len(set(estimates)) == 6  # independent instances, different Q
+        assert all(0 < e < 1.566 * 0.1 for e in estimates)
+        for fmu in instances:
+            fmu.terminate()
+            fmu.fmi2FreeInstance(fmu.component)
