@@ -13,7 +13,9 @@ import hashlib
 import importlib.resources
 import os
 import shutil
+import subprocess
 import sys
+import sysconfig
 import tempfile
 import zipfile
 from collections.abc import Iterable, Iterator
@@ -36,6 +38,38 @@ BUILTIN_FMUS: dict[str, tuple[str, type]] = {
     "motion": ("hapticfmu_motion", models.PrescribedMotion),
 }
 ADAPTER = "hapticfmu_slave.py"
+SHIM = "shim/fmi2_shim.c"
+RUNTIME = "pythonfmu-runtime.so"  # pythonfmu's binary, loaded by the shim (see fmus/shim)
+
+
+def libpython() -> str | None:
+    """The shared libpython of this interpreter, which C hosts will load (None: static)."""
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        return None
+    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
+    path = Path(sysconfig.get_config_var("LIBDIR") or "") / name
+    return str(path) if path.is_file() else None
+
+
+def _compile_shim(out_dir: Path) -> Path | None:
+    """The shim binary for Linux, or None (with a warning) where it cannot be built."""
+    import fmpy
+
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    library = libpython()
+    if not sys.platform.startswith("linux") or compiler is None or library is None:
+        print("hapticfmu: warning: FMUs built without the C-host shim (needs Linux, a C "
+              "compiler and a shared libpython); they load in Python hosts only",
+              file=sys.stderr)
+        return None
+    out = out_dir / "shim.so"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    proc = subprocess.run([compiler, "-shared", "-fPIC", "-O2", "-I", str(headers),
+                           f'-DLIBPYTHON="{library}"', "-o", str(out),
+                           str(fmu_sources_dir() / SHIM), "-ldl"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BuildError(f"compiling {SHIM} failed: {proc.stderr.strip()}")
+    return out
 
 
 def fmu_sources_dir() -> Path:
@@ -70,7 +104,9 @@ def _digest(key: str) -> str:
     script = fmu_sources_dir() / f"{BUILTIN_FMUS[key][0]}.py"
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
-    parts = [script, fmu_sources_dir() / ADAPTER, Path(__file__), Path(model_description.__file__)]
+    h.update(f"libpython {libpython()} cc {shutil.which('cc') or shutil.which('gcc')}\n".encode())
+    parts = [script, fmu_sources_dir() / ADAPTER, fmu_sources_dir() / SHIM, Path(__file__),
+             Path(model_description.__file__)]
     parts += [f for f, _ in _bundled_sources()]
     for part in parts:
         h.update(part.name.encode())
@@ -117,11 +153,16 @@ def _build_one(key: str, dest: Path) -> Path:
                                  needsExecutionTool=False)
         tool = f"hapticfmu {hapticfmu.__version__} (PythonFMU)"
         out = dest / f"{model_identifier(key)}.fmu"
+        shim = _compile_shim(Path(tmp))
+        linux_binary = f"binaries/linux64/{model_identifier(key)}.so"
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
                 data = src.read(item)
                 if item.filename == "modelDescription.xml":
                     data = model_description.decorate(data, model_class, tool)
+                if item.filename == linux_binary and shim is not None:
+                    dst.writestr(f"binaries/linux64/{RUNTIME}", data)
+                    data = shim.read_bytes()
                 dst.writestr(item.filename, data)
         return out
 
