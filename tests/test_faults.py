@@ -204,3 +204,32 @@ def test_fmi2_error_from_a_c_fmu(run_cli, error_fmu, fault_scenario, tmp_path):
               "component 'fault'", "fmi2DoStep returned error at t = 0.3 s", "injected fmi2Error")
     points, run = _points(out)
     assert points == 301 and run["outcome"].startswith("fmu-error")
+
+
+def _broken_copy(src, dst, drop=None, replace=None):
+    with zipfile.ZipFile(src) as a, zipfile.ZipFile(dst, "w") as b:
+        for item in a.infolist():
+            if drop and item.filename.startswith(drop):
+                continue
+            data = a.read(item)
+            if replace and item.filename == replace[0]:
+                data = replace[1]
+            b.writestr(item, data)
+
+
+@pytest.mark.parametrize("case, fragment", [
+    ("bad-xml", "cannot read"),
+    ("no-binary", "cannot load"),
+])
+def test_broken_fmu_contents_are_one_line_errors(run_cli, fmus, tmp_path, case, fragment):
+    broken = tmp_path / f"{case}.fmu"
+    if case == "bad-xml":
+        _broken_copy(fmus["wall"], broken, replace=("modelDescription.xml", b"<fmiModel"))
+    else:
+        _broken_copy(fmus["wall"], broken, drop="binaries/linux64/")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'extends = "paper-typical"\n[components.wall]\nfmu = "{broken.name}"\n'
+                        'parameters = {{ K = 200.0, B = 1.0 }}\n'.replace("{{", "{").replace("}}", "}"))
+    proc = run_cli("run", str(scenario), "--stop-time", "0.01", "-o", str(tmp_path / "r.mcap"))
+    line = _one_line(proc, 3, "component 'wall'", fragment)
+    assert broken.name in line
