@@ -15,6 +15,9 @@
 #ifndef LIBPYTHON
 #error "build with -DLIBPYTHON=\"/path/to/libpython3.x.so\""
 #endif
+#ifndef GUID
+#error "build with -DGUID=\"the modelDescription's guid\""
+#endif
 #define RUNTIME "pythonfmu-runtime.so"
 
 #define FMI2_FUNCTIONS(X) \
@@ -36,10 +39,18 @@ static void *runtime = NULL;
 
 static void report(const fmi2CallbackFunctions *cb, fmi2String instance, const char *what,
                    const char *detail) {
-    char message[2048];
+    char message[2048], format[4096];
     snprintf(message, sizeof message, "hapticfmu: %s: %s", what, detail ? detail : "");
+    /* The message is the format itself, its '%' doubled: hosts that cannot read variadic
+     * arguments (ctypes callbacks, e.g. fmpy's) still see the text. */
+    size_t j = 0;
+    for (size_t i = 0; message[i] && j + 2 < sizeof format; i++) {
+        if (message[i] == '%') format[j++] = '%';
+        format[j++] = message[i];
+    }
+    format[j] = '\0';
     if (cb && cb->logger)
-        cb->logger(cb->componentEnvironment, instance, fmi2Fatal, "logStatusFatal", "%s", message);
+        cb->logger(cb->componentEnvironment, instance, fmi2Fatal, "logStatusFatal", format);
     else
         fprintf(stderr, "%s\n", message);
 }
@@ -82,6 +93,11 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
                               fmi2String resources, const fmi2CallbackFunctions *cb,
                               fmi2Boolean visible, fmi2Boolean logging) {
+    if (!guid || strcmp(guid, GUID) != 0) {  /* pythonfmu's runtime would not check */
+        report(cb, name, "GUID mismatch: the modelDescription.xml given is not this binary's, "
+               "which expects " GUID "; the host passed", guid ? guid : "(null)");
+        return NULL;
+    }
     if (!load(cb, name)) return NULL;
     return real.Instantiate(name, type, guid, resources, cb, visible, logging);
 }

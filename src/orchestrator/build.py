@@ -18,6 +18,7 @@ import sys
 import sysconfig
 import tempfile
 import zipfile
+import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -51,7 +52,7 @@ def libpython() -> str | None:
     return str(path) if path.is_file() else None
 
 
-def _compile_shim(out_dir: Path) -> Path | None:
+def _compile_shim(out_dir: Path, guid: str) -> Path | None:
     """The shim binary for Linux, or None (with a warning) where it cannot be built."""
     import fmpy
 
@@ -65,7 +66,7 @@ def _compile_shim(out_dir: Path) -> Path | None:
     out = out_dir / "shim.so"
     headers = Path(fmpy.__file__).parent / "c-code"
     proc = subprocess.run([compiler, "-shared", "-fPIC", "-O2", "-I", str(headers),
-                           f'-DLIBPYTHON="{library}"', "-o", str(out),
+                           f'-DLIBPYTHON="{library}"', f'-DGUID="{guid}"', "-o", str(out),
                            str(fmu_sources_dir() / SHIM), "-ldl"], capture_output=True, text=True)
     if proc.returncode != 0:
         raise BuildError(f"compiling {SHIM} failed: {proc.stderr.strip()}")
@@ -153,7 +154,9 @@ def _build_one(key: str, dest: Path) -> Path:
                                  needsExecutionTool=False)
         tool = f"hapticfmu {hapticfmu.__version__} (PythonFMU)"
         out = dest / f"{model_identifier(key)}.fmu"
-        shim = _compile_shim(Path(tmp))
+        with zipfile.ZipFile(raw) as src:
+            guid = ET.fromstring(src.read("modelDescription.xml")).get("guid")
+        shim = _compile_shim(Path(tmp), guid)
         linux_binary = f"binaries/linux64/{model_identifier(key)}.so"
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
