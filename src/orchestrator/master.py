@@ -319,3 +319,10 @@ class ArrayRecorder:
         keys = [f"{ch.component}.{n}" for ch in self._channels for n in ch.port.names]
         table = np.array(self._rows, dtype=float).reshape(len(self._rows), len(keys))
         return {key: table[:, i].copy() for i, key in enumerate(keys)}
+
+
+def simulate_to_arrays(system: System) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Run ``system`` keeping every point in memory: ({"comp.var": values}, time [s])."""
+    rec = ArrayRecorder()
+    simulate(system, [rec])
+    return rec.arrays(), np.asarray(rec.time_ns) * 1e-9

@@ -17,7 +17,7 @@ import numpy as np
 
 from hapticfmu.analysis import LoopParams, settling_time
 
-from .master import ArrayRecorder, simulate
+from .master import simulate_to_arrays
 from .recorder import all_parameters
 from .runner import prepare
 
@@ -47,10 +47,7 @@ def measure_admittance(scenario: str, omegas: Sequence[float], assignments: Sequ
         system = prepare(scenario, [*assignments, "operator.waveform=1",
                                     f"operator.omega={omega!r}", f"operator.amplitude={amplitude!r}",
                                     "operator.t0=0"], stop_time=stop, master=master)
-        rec = ArrayRecorder()
-        simulate(system, [rec])
-        y = rec.arrays()
-        t = np.asarray(rec.time_ns) * 1e-9
+        y, t = simulate_to_arrays(system)
         window = t >= stop - periods * period - 1e-12
         force = _phasor(t[window], y["operator.F"][window], omega)
         velocity = _phasor(t[window], y["plant.v"][window], omega)
@@ -64,7 +61,5 @@ def exponential_response(scenario: str, tau: float, amplitude: float, stop_time:
     system = prepare(scenario, [*assignments, "operator.waveform=2", f"operator.tau={tau!r}",
                                 f"operator.amplitude={amplitude!r}", "operator.t0=0"],
                      stop_time=stop_time)
-    rec = ArrayRecorder()
-    simulate(system, [rec])
-    y = rec.arrays()
+    y, _ = simulate_to_arrays(system)
     return y["operator.F"], y["plant.v"]

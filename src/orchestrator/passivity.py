@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import ArrayRecorder, simulate
+from .master import simulate_to_arrays
 from .recorder import all_parameters
 from .runner import prepare
 
@@ -47,9 +47,7 @@ def energy_test(scenario: str, omegas: Sequence[float], assignments: Sequence[st
             period = 2 * math.pi / omega
             n_steps = round((cycles + 1) * period / h)
             system = prepare(str(path), runs, stop_time=n_steps * h)
-            rec = ArrayRecorder()
-            simulate(system, [rec])
-            y = rec.arrays()
+            y, _ = simulate_to_arrays(system)
             # the last `cycles` whole periods, as a whole number of steps
             span = round(cycles * period / h)
             x, force = y["plant.x"][-span - 1:], y["zoh.F"][-span - 1:-1]

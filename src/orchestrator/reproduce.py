@@ -23,7 +23,7 @@ from hapticfmu.analysis import (
 from hapticfmu.analysis.transparency import index_time_domain
 from hapticfmu.results import read
 
-from .master import ArrayRecorder, simulate
+from .master import simulate, simulate_to_arrays
 from .measure import loop_params, measure_admittance
 from .optimize import cosim_index
 from .recorder import McapRecorder
@@ -94,9 +94,7 @@ def _db_mismatch(p: LoopParams, band=(1.0, 100.0)) -> float:
 def _step_error(bc: float) -> float:
     """Eq. 11 on the experiment's own input: the 2 N step, co-simulated, load removed."""
     system = prepare("paper-proposed", [f"controller.Bc={bc!r}", "plant.load=0"])
-    rec = ArrayRecorder()
-    simulate(system, [rec])
-    y = rec.arrays()
+    y, _ = simulate_to_arrays(system)
     p = loop_params("paper-proposed", [f"controller.Bc={bc!r}", "plant.load=0"])
     return index_time_domain(p, y["operator.F"], y["plant.v"])
 
