@@ -24,7 +24,8 @@ def _imports(path: Path) -> set[str]:
                          ids=lambda p: p.name)
 def test_models_are_pure_numerics(path):
     # Models run inside the FMUs: only the standard library (and numpy) may be imported.
-    allowed = {"__future__", "math", "dataclasses", "collections", "typing", "numpy"}
+    allowed = {"__future__", "math", "dataclasses", "collections", "typing", "numpy",
+               "importlib"}
     assert _imports(path) <= allowed
 
 

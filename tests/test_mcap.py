@@ -64,7 +64,12 @@ def test_run_metadata_is_complete(default_run):
         assert run[key], key
     assert run["outcome"] == "completed" and run["non_finite_values"] == "0"
     params = read(default_run).metadata["hapticfmu.parameters"]
-    assert len(params) == 28 and params["dob.cutoff"] == "30.0"
+    from hapticfmu.signals import parameter_signals
+    from orchestrator.build import BUILTIN_FMUS
+
+    expected = sum(len(parameter_signals(BUILTIN_FMUS[key][1].Params)) for key in
+                   ("operator", "plant", "wall", "controller", "dob", "zoh"))
+    assert len(params) == expected and params["dob.cutoff"] == "30.0"
 
 
 def test_record_filter_and_decimation(run_cli, tmp_path, mcap_js):

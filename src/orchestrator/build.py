@@ -37,6 +37,12 @@ BUILTIN_FMUS: dict[str, tuple[str, type]] = {
     "wall": ("hapticfmu_wall", models.VirtualWall),
     "controller": ("hapticfmu_controller", models.Controller),
     "motion": ("hapticfmu_motion", models.PrescribedMotion),
+    "plant6": ("hapticfmu_plant6", models.Plant6DOF),
+    "operator6": ("hapticfmu_operator6", models.Operator6),
+    "zoh6": ("hapticfmu_zoh6", models.ZohDac6),
+    "dob6": ("hapticfmu_dob6", models.DisturbanceObserver6),
+    "wall6": ("hapticfmu_wall6", models.VirtualWall6),
+    "controller6": ("hapticfmu_controller6", models.Controller6),
 }
 ADAPTER = "hapticfmu_slave.py"
 SHIM = "shim/fmi2_shim.c"

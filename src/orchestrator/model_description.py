@@ -23,7 +23,14 @@ UNITS: dict[str, dict[str, int]] = {
     "s": {"s": 1},
     "Hz": {"s": -1},
     "1": {},
-    "rad/s": {"s": -1},
+    "rad/s": {"s": -1, "rad": 1},
+    "rad": {"rad": 1},
+    "rad/s2": {"s": -2, "rad": 1},
+    "m/s2": {"m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "kg.m2": {"kg": 1, "m": 2},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
 }
 
 _CHILD_ORDER = ("CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",

@@ -161,9 +161,11 @@ def _component(scenario: Scenario, name: str) -> Component:
                      frozenset(feedthrough), _decimation(scenario, name))
 
 
-def _endpoint(scenario: Scenario, components: dict[str, Component], ref: str, role: str):
+def _endpoint(scenario: Scenario, components: dict[str, Component], ref: str, role: str,
+              written: str):
+    """(component, variable) of a connection end; ``written`` is the key as in the file."""
     comp, dot, var = ref.partition(".")
-    where = f"{scenario.source}{_line(scenario, f'{chr(34)}{ref}{chr(34)}', literal=True)}"
+    where = f"{scenario.source}{_line(scenario, f'{chr(34)}{written}{chr(34)}', literal=True)}"
     if not dot or comp not in components:
         raise ScenarioError(
             f"{where}: connection {role} '{ref}': unknown component '{comp}' "
@@ -185,16 +187,44 @@ def _endpoint(scenario: Scenario, components: dict[str, Component], ref: str, ro
     return comp, var
 
 
+def _expanded(scenario: Scenario, components: dict[str, Component]):
+    """The connections with every ``*`` pattern expanded (``"plant.x_*" = ["wall.x_*"]``).
+
+    A ``*`` in the source matches one part of an output name that holds no underscore (an axis
+    suffix: ``controller.F_*`` is F_x .. F_rz, not F_c_x); each match drives the destinations
+    with the same part put in place of their ``*``.
+    """
+    for src_ref, dst_refs in scenario.spec.connections.items():
+        if "*" not in src_ref:
+            yield src_ref, src_ref, dst_refs
+            continue
+        comp, _, pattern = src_ref.partition(".")
+        where = f"{scenario.source}{_line(scenario, src_ref, literal=True)}"
+        if comp not in components or pattern.count("*") != 1:
+            raise ScenarioError(f"{where}: connection pattern '{src_ref}' needs a component "
+                                f"of the scenario and exactly one '*'")
+        head, tail = pattern.split("*")
+        outputs = [v for v in components[comp].outputs if v.startswith(head) and v.endswith(tail)
+                   and len(v) > len(head) + len(tail)
+                   and "_" not in v[len(head):len(v) - len(tail)]]
+        if not outputs:
+            raise ScenarioError(f"{where}: connection pattern '{src_ref}' matches no output "
+                                f"of '{comp}'")
+        for var in outputs:
+            part = var[len(head):len(var) - len(tail)]
+            yield src_ref, f"{comp}.{var}", [d.replace("*", part) for d in dst_refs]
+
+
 def _connections(scenario: Scenario, components: dict[str, Component]) -> tuple[Connection, ...]:
     driven: dict[tuple[str, str], str] = {}
     result = []
-    for src_ref, dst_refs in scenario.spec.connections.items():
-        src, src_var = _endpoint(scenario, components, src_ref, "source")
+    for written, src_ref, dst_refs in _expanded(scenario, components):
+        src, src_var = _endpoint(scenario, components, src_ref, "source", written)
         for dst_ref in dst_refs:
-            dst, dst_var = _endpoint(scenario, components, dst_ref, "destination")
+            dst, dst_var = _endpoint(scenario, components, dst_ref, "destination", written)
             if (dst, dst_var) in driven:
                 raise ScenarioError(
-                    f"{scenario.source}{_line(scenario, src_ref, literal=True)}: "
+                    f"{scenario.source}{_line(scenario, written, literal=True)}: "
                     f"input '{dst_ref}' is driven twice "
                     f"(by '{driven[(dst, dst_var)]}' and '{src_ref}')"
                 )
@@ -202,7 +232,7 @@ def _connections(scenario: Scenario, components: dict[str, Component]) -> tuple[
             dst_type = components[dst].variables[dst_var].type
             if src_type != dst_type or src_type != "Real":
                 raise ScenarioError(
-                    f"{scenario.source}{_line(scenario, src_ref, literal=True)}: connection "
+                    f"{scenario.source}{_line(scenario, written, literal=True)}: connection "
                     f"'{src_ref}' -> '{dst_ref}' joins {src_type} to {dst_type} "
                     f"(connections carry Real values)"
                 )

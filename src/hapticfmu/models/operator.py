@@ -10,29 +10,32 @@ from ..signals import Signal, param
 
 # Half a nanosecond: a step time t0 given in seconds is reached by a float time t_k = k*h.
 _TIME_TOLERANCE = 5e-10
-STEP, SINE, EXPONENTIAL = 0, 1, 2
+STEP, SINE, EXPONENTIAL, CHIRP = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
 class OperatorParams:
     amplitude: float = param(2.0, "N", "Force amplitude, along +x")
     t0: float = param(0.0, "s", "Time at which the force starts")
-    waveform: int = param(0, "1", "0 step, 1 sine A sin(omega (t - t0)), 2 A exp(-(t - t0)/tau)",
-                          min=0, max=2)
-    omega: float = param(10.0, "rad/s", "Angular frequency of the sine", min=0.0)
+    waveform: int = param(0, "1", "0 step, 1 sine A sin(omega (t - t0)), 2 A exp(-(t - t0)/tau), "
+                          "3 linear chirp omega..omega_end over duration, then 0", min=0, max=3)
+    omega: float = param(10.0, "rad/s", "Angular frequency of the sine; chirp start", min=0.0)
     tau: float = param(0.01, "s", "Time constant of the exponential", min=1e-9)
+    omega_end: float = param(100.0, "rad/s", "Chirp end frequency", min=0.0)
+    duration: float = param(10.0, "s", "Chirp duration", min=1e-9)
 
 
 class Operator:
-    """The force the human applies: a step, a sine or a decaying exponential from t0 on.
+    """The force the human applies: a step, a sine, a decaying exponential or a chirp from t0 on.
 
     A source with no inputs; F_h(t) is 0 before t0. The sine excites the admittance at one
     frequency (stepped sines), the exponential is the impulse response of a first-order
-    low-pass weight w1 (the input of the paper's index J).
+    low-pass weight w1 (the input of the paper's index J), the chirp sweeps a band at once
+    (identification, :mod:`orchestrator.identify`).
     """
 
     Params = OperatorParams
-    DESCRIPTION = "Human operator force on the handle (step, sine or exponential)"
+    DESCRIPTION = "Human operator force on the handle (step, sine, exponential or chirp)"
     INPUTS: tuple[Signal, ...] = ()
     OUTPUTS = (Signal("F", "output", "N", "Force the human applies to the handle, +x positive"),)
 
@@ -48,6 +51,12 @@ class Operator:
             return 0.0
         if p.waveform == SINE:
             return p.amplitude * math.sin(p.omega * (t - p.t0))
+        if p.waveform == CHIRP:
+            tau = t - p.t0
+            if tau > p.duration:
+                return 0.0
+            rate = (p.omega_end - p.omega) / p.duration
+            return p.amplitude * math.sin(p.omega * tau + 0.5 * rate * tau * tau)
         if p.waveform == EXPONENTIAL:
             return p.amplitude * math.exp(-max(t - p.t0, 0.0) / p.tau)
         return p.amplitude

@@ -168,3 +168,49 @@ def reproduce(
         out.print(f"report: {make(output)}")
 
 
+
+
+@app.command()
+def identify(
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="A 6-DOF scenario file or built-in name.")] = "paper6-typical",
+    axis: Annotated[str, typer.Option(
+        "--axis", help="The free axis: x, y, z, rx, ry or rz.")] = "x",
+    omega_min: Annotated[float, typer.Option(
+        "--omega-min", min=0.0, help="Chirp start [rad/s].")] = 1.0,
+    omega_max: Annotated[float, typer.Option(
+        "--omega-max", min=0.0, help="Chirp end [rad/s].")] = 60.0,
+    duration: Annotated[float, typer.Option(
+        "--duration", min=0.1, help="Chirp duration [s] (a 2 s quiet tail follows).")] = 6.0,
+    assignments: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Override: COMPONENT.PARAMETER=VALUE (e.g. a plant parameter).")] = None,
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="Write a scenario extending SCENARIO with the identified "
+        "nominal values as the DOB's M_n, B_n of this axis.")] = None,
+) -> None:
+    """Identify an axis's nominal mass and damping (the paper's Sec. 2 procedure).
+
+    Every other axis is locked by a stiff PD in the loop, the DOB only observes, and a chirp
+    excites the free axis through the FMUs; F = M x'' + B x' (+ K x, gravity's stiffness) is
+    fitted to the measured frequency response from force to velocity."""
+    from hapticfmu.models.axis_names import axis_unit
+
+    from ..identify import identify as run_identify
+    from ..identify import write_nominal
+
+    with reported():
+        if omega_max <= omega_min:
+            raise typer.BadParameter(f"--omega-max {omega_max} must exceed --omega-min "
+                                     f"{omega_min}")
+        name = scenario or "paper6-typical"
+        result = run_identify(name, axis, (omega_min, omega_max), duration,
+                              assignments=tuple(assignments or ()))
+        unit = {k: axis_unit(k, axis) for k in ("kg", "N.s/m", "N/m")}
+        out.print(f"axis {axis}: M = {result.M:.6g} {unit['kg']}, B = {result.B:.6g} "
+                  f"{unit['N.s/m']} (K = {result.K:.3g} {unit['N/m']}); fit error "
+                  f"{result.fit_error:.2e} over {result.points} bins, {omega_min:g}.."
+                  f"{omega_max:g} rad/s")
+        if output is not None:
+            write_nominal(result, name, output)
+            out.print(f"nominal values: {output} (use it as a scenario: hapticfmu run "
+                      f"{output})")

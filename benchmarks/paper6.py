@@ -1,0 +1,81 @@
+"""Real-time factor of the 6-DOF loop, and the plant's share of a step.
+
+Usage: python benchmarks/paper6.py [--scenario paper6-proposed]
+
+- real-time factor: `hapticfmu run SCENARIO` with full recording at two stop times, marginal
+  ((t2 - t1) / (wall2 - wall1), start-up cancels);
+- the plant's share: per step, the Stewart–Gough model's own advance + outputs (in-process,
+  no FMI) against the closed loop's step without recording, measured side by side;
+- inside the plant: one evaluation of Eq. 2's terms and one RK4 step (four evaluations).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hapticfmu.models.plant6 import Plant6DOF, Plant6DOFParams
+from orchestrator import prepare, simulate
+
+
+def cli_seconds(*args: str) -> float:
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], check=True,
+                   capture_output=True)
+    return time.perf_counter() - start
+
+
+def plant_step_us(steps: int) -> tuple[float, float]:
+    p = Plant6DOF(Plant6DOFParams())
+    u = [0.1, 0.0, 5.8, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    start = time.perf_counter()
+    for k in range(steps):
+        p.advance(k * 1e-3, 1e-3, u)
+        p.outputs(k * 1e-3, u)
+    step = (time.perf_counter() - start) / steps * 1e6
+    q, qd = np.zeros(6), np.full(6, 0.01)
+    start = time.perf_counter()
+    for _ in range(steps):
+        p.device.terms(q, qd)
+    return step, (time.perf_counter() - start) / steps * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="paper6-proposed")
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    prepare(args.scenario)  # builds the FMUs if the cache lacks them
+    loop, plant, terms = [], [], []
+    for _ in range(args.repeat):
+        system = prepare(args.scenario, stop_time=1.0)
+        result = simulate(system, [])
+        loop.append(result.loop_seconds / result.steps * 1e6)
+        step, term = plant_step_us(1000)
+        plant.append(step)
+        terms.append(term)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = str(Path(tmp) / "r.mcap")
+        t1, t2 = 1.0, 4.0
+        w1 = statistics.median(cli_seconds("run", args.scenario, "--stop-time", str(t1), "-o",
+                                           out) for _ in range(args.repeat))
+        w2 = statistics.median(cli_seconds("run", args.scenario, "--stop-time", str(t2), "-o",
+                                           out) for _ in range(args.repeat))
+    loop_us, plant_us = statistics.median(loop), statistics.median(plant)
+    print(f"real-time factor   : {(t2 - t1) / (w2 - w1):.2f}x, {args.scenario} at 1 kHz with "
+          f"full recording (marginal, {t1:g} s and {t2:g} s; goal >= 10)")
+    print(f"closed-loop step   : {loop_us:.0f} us without recording")
+    print(f"plant model step   : {plant_us:.0f} us = {plant_us / loop_us:.0%} of the loop step "
+          f"(RK4, 4 + 1 evaluations of Eq. 2's terms)")
+    print(f"one terms() call   : {statistics.median(terms):.0f} us")
+
+
+if __name__ == "__main__":
+    main()

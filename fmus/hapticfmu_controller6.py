@@ -1,0 +1,8 @@
+"""FMU slave: hapticfmu.models.Controller6."""
+
+from hapticfmu.models.axes import Controller6
+from hapticfmu_slave import ModelSlave
+
+
+class HapticController6(ModelSlave):
+    model_class = Controller6

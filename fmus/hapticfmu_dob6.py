@@ -1,0 +1,8 @@
+"""FMU slave: hapticfmu.models.DisturbanceObserver6."""
+
+from hapticfmu.models.axes import DisturbanceObserver6
+from hapticfmu_slave import ModelSlave
+
+
+class HapticDob6(ModelSlave):
+    model_class = DisturbanceObserver6

@@ -1,0 +1,8 @@
+"""FMU slave: hapticfmu.models.VirtualWall6."""
+
+from hapticfmu.models.axes import VirtualWall6
+from hapticfmu_slave import ModelSlave
+
+
+class HapticWall6(ModelSlave):
+    model_class = VirtualWall6

@@ -1,0 +1,8 @@
+"""FMU slave: hapticfmu.models.ZohDac6."""
+
+from hapticfmu.models.axes import ZohDac6
+from hapticfmu_slave import ModelSlave
+
+
+class HapticZoh6(ModelSlave):
+    model_class = ZohDac6

@@ -1,0 +1,108 @@
+"""Six-axis versions of the 1-DOF components: one component, six independent channels.
+
+The paper's per-axis scheme (Eq. 5: with a DOB on every axis the device is six 1-DOF systems)
+maps onto one FMU per component with six channels, not six FMUs per component: the system keeps
+its six components and its wiring reads like the 1-DOF loop (``"plant.x_*" = ["wall.x_*"]``),
+and the master makes one get/set/doStep per component per step instead of six.
+
+Every variable of the 1-DOF model ``name`` becomes ``name_x .. name_rz`` (the axis suffixes of
+:data:`~hapticfmu.models.axis_names.AXES`), with rotational units on rx, ry, rz. Each
+parameter gets per-axis defaults, so a scenario sets ``dob.M_n_rx`` like any other.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+from ..signals import Signal, param
+from .axis_names import AXES, HOME_DAMPING, HOME_MASS, axis_unit
+from .controller import Controller
+from .dob import DisturbanceObserver
+from .operator import Operator
+from .virtual_wall import VirtualWall
+from .zoh_dac import ZohDac
+
+_ROTATIONAL = {"rx", "ry", "rz"}
+
+
+def _params_type(model: type, name: str, defaults: dict[str, dict[str, object]]) -> type:
+    fields = []
+    for f in dataclasses.fields(model.Params):
+        meta = f.metadata
+        for a in AXES:
+            default = defaults.get(f.name, {}).get(a, f.default)
+            fields.append((f"{f.name}_{a}", f.type, param(
+                default, axis_unit(meta["unit"], a), f"{meta['description']}, axis {a}",
+                min=meta["min"],
+                max=meta["max"])))
+    return dataclasses.make_dataclass(f"{name}Params", fields, frozen=True,
+                                      namespace={"__module__": __name__})
+
+
+def _signals(rows: Sequence[Signal]) -> tuple[Signal, ...]:
+    # Grouped by signal, then axis: the inputs of axis k are u[k::6].
+    return tuple(dataclasses.replace(
+        row, name=f"{row.name}_{a}", unit=axis_unit(row.unit, a),
+        description=f"{row.description}, axis {a}",
+        depends_on=tuple(f"{d}_{a}" for d in row.depends_on)) for row in rows for a in AXES)
+
+
+def six_axis(model: type, name: str, description: str,
+             defaults: dict[str, dict[str, object]] | None = None) -> type:
+    """A component class running six instances of ``model``, one per axis."""
+    params_type = _params_type(model, name, defaults or {})
+    n_out = len(model.OUTPUTS)
+
+    class SixAxis:
+        Params = params_type
+        DESCRIPTION = description
+        INPUTS = _signals(model.INPUTS)
+        OUTPUTS = _signals(model.OUTPUTS)
+        channel = model
+
+        def __init__(self, params) -> None:
+            self.p = params
+            self.channels = [model(model.Params(**{
+                f.name: getattr(params, f"{f.name}_{a}") for f in dataclasses.fields(model.Params)
+            })) for a in AXES]
+
+        def reset(self, t0: float) -> None:
+            for c in self.channels:
+                c.reset(t0)
+
+        def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
+            ys = [c.outputs(t, u[k::6]) for k, c in enumerate(self.channels)]
+            return tuple(y[j] for j in range(n_out) for y in ys)
+
+        def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
+            for k, c in enumerate(self.channels):
+                c.advance(t, dt, u[k::6])
+
+    SixAxis.__name__ = SixAxis.__qualname__ = name
+    SixAxis.__module__ = __name__
+    return SixAxis
+
+
+def _per_axis(x: object, others: object, rotational: object | None = None) -> dict[str, object]:
+    return {a: x if a == "x" else (rotational if a in _ROTATIONAL and rotational is not None
+                                   else others) for a in AXES}
+
+
+Operator6 = six_axis(Operator, "Operator6", "Human operator wrench on the handle, six axes",
+                     {"amplitude": _per_axis(2.0, 0.0)})
+ZohDac6 = six_axis(ZohDac, "ZohDac6", "ZOH/DAC of the six actuator wrench channels")
+# The paper's wall on x; on the other axes a stiff virtual guide that holds the handle on the
+# line of the wall, which is what a 1-D virtual environment is for a 6-DOF device.
+VirtualWall6 = six_axis(VirtualWall, "VirtualWall6",
+                        "Virtual wall on x, stiff guide on the other five axes",
+                        {"K": _per_axis(200.0, 2000.0, 20.0), "B": _per_axis(1.0, 20.0, 0.2)})
+Controller6 = six_axis(Controller, "Controller6", "Transparency controller C(s) on each axis")
+# Q: the paper gives none. Decoupling needs |1 - Q| small at the x resonance (2.8 Hz); a
+# binomial Q of order n has |1 - Q| ~ n w tau there, so first order at 60 Hz (-24 dB below
+# the cut-off) rather than the 1-DOF default of second order at 30 Hz (-15 dB).
+DisturbanceObserver6 = six_axis(
+    DisturbanceObserver, "DisturbanceObserver6",
+    "Per-axis disturbance observer (Eq. 5), nominal values of the default device",
+    {"M_n": HOME_MASS, "B_n": HOME_DAMPING, "order": dict.fromkeys(AXES, 1),
+     "cutoff": dict.fromkeys(AXES, 60.0)})
