@@ -73,7 +73,7 @@ def main() -> None:
           f"full recording (marginal, {t1:g} s and {t2:g} s; goal >= 10)")
     print(f"closed-loop step   : {loop_us:.0f} us without recording")
     print(f"plant model step   : {plant_us:.0f} us = {plant_us / loop_us:.0%} of the loop step "
-          f"(RK4, 4 + 1 evaluations of Eq. 2's terms)")
+          f"(RK4: 4 evaluations of Eq. 2's terms)")
     print(f"one terms() call   : {statistics.median(terms):.0f} us")
 
 

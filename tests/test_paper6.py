@@ -96,3 +96,10 @@ def test_identification_recovers_the_home_pose_nominal_model(fmus, axis):
     assert result.M == pytest.approx(HOME_MASS[axis], rel=0.02)
     assert result.B == pytest.approx(HOME_DAMPING[axis], rel=0.02)
     assert result.fit_error < 0.01
+
+
+def test_identify_refuses_a_one_dof_scenario(fmus):
+    from orchestrator.identify import identify
+
+    with pytest.raises(ScenarioError, match="'paper-typical' is not a 6-DOF loop"):
+        identify("paper-typical", "x")

@@ -77,12 +77,15 @@ def identify(scenario: str = "paper6-typical", axis: str = "x",
              tail: float = 2.0, assignments: tuple[str, ...] = ()) -> Identification:
     if axis not in AXES:
         raise ScenarioError(f"identify: unknown axis '{axis}' (axes: {', '.join(AXES)})")
+    components = prepare(scenario).components
+    plant = components.get("plant")
+    if plant is None or f"v_{axis}" not in plant.outputs or any(
+            c not in components for c in ("wall", "dob", "controller", "operator", "zoh")):
+        raise ScenarioError(f"identify: scenario '{scenario}' is not a 6-DOF loop (it needs "
+                            f"plant, wall, dob, controller, operator and zoh with six axes, "
+                            f"as paper6-typical has)")
     static = prepare(scenario, [*experiment_assignments(axis, omega, duration), *assignments,
                                 f"operator.amplitude_{axis}=0.0"], stop_time=STATIC_TIME)
-    for comp in ("plant", "wall", "dob", "controller", "operator", "zoh"):
-        if comp not in static.components:
-            raise ScenarioError(f"identify: scenario '{scenario}' has no component '{comp}' "
-                                f"(identify needs a 6-DOF scenario such as paper6-typical)")
     rest, _ = simulate_to_arrays(static)
     offsets = {a: -float(rest[f"plant.x_{a}"][-1]) for a in AXES}
     system = prepare(scenario, [*experiment_assignments(axis, omega, duration, offsets),

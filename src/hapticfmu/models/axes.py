@@ -59,7 +59,6 @@ def six_axis(model: type, name: str, description: str,
         DESCRIPTION = description
         INPUTS = _signals(model.INPUTS)
         OUTPUTS = _signals(model.OUTPUTS)
-        channel = model
 
         def __init__(self, params) -> None:
             self.p = params

@@ -88,6 +88,8 @@ class Plant6DOF:
     Coulomb friction is tanh-regularized for the same reason). RK4 is fourth order and its error
     at 1 ms is far below the sampled-data effects under study; a step of 2h and two steps of h
     run the identical sub-step sequence whenever 2h and h are multiples of ``internal_step``.
+    Four evaluations of Eq. 2's terms a step: the state's own, made for the outputs, is reused
+    by the first stage.
 
     B_x = b_leg J^T J and H_x = J^T f_c tanh(l'/v_s) come from the actuators. F_xd (Eq. 4,
     extended by (B_x - B-bar) q' since B_x is configuration dependent too) is reported at the
@@ -118,18 +120,25 @@ class Plant6DOF:
         self._force = np.zeros(6)
         self._y = self._outputs()
 
-    def acceleration(self, q: np.ndarray, qd: np.ndarray, force: np.ndarray):
-        """q'' under the applied generalized force, and the terms it came from."""
+    def _passive(self, q: np.ndarray, qd: np.ndarray):
+        """Eq. 2's terms at (q, q') and the force-free side V + G + J^T f_legs: q'' needs only
+        the applied force on top, so a state's terms serve every force held at it."""
         t = self.device.terms(q, qd)
         p = self.p
         leg_force = p.b_leg * t.length_rates
         if p.f_coulomb > 0.0:
             leg_force = leg_force + p.f_coulomb * np.tanh(t.length_rates / p.v_coulomb)
-        rhs = force - t.V - t.G - t.J.T @ leg_force
-        return np.linalg.solve(t.M, rhs), t
+        return t, t.V + t.G + t.J.T @ leg_force
+
+    def acceleration(self, q: np.ndarray, qd: np.ndarray, force: np.ndarray):
+        """q'' under the applied generalized force, and the terms it came from."""
+        t, passive = self._passive(q, qd)
+        return np.linalg.solve(t.M, force - passive), t
 
     def _outputs(self) -> tuple[float, ...]:
-        qdd, t = self.acceleration(self.q, self.qd, self._force)
+        # Kept for the next step's first RK4 stage, which starts from this state.
+        self._state_terms = t, passive = self._passive(self.q, self.qd)
+        qdd = np.linalg.solve(t.M, self._force - passive)
         f_xd = self._force - self._M_n * qdd - self._B_n * self.qd
         return (*self.q.tolist(), *self.qd.tolist(), *t.lengths.tolist(), *f_xd.tolist())
 
@@ -142,8 +151,12 @@ class Plant6DOF:
         h = dt / n
         q, qd = self.q, self.qd
         accel = self.acceleration
-        for _ in range(n):
-            a1 = accel(q, qd, force)[0]
+        for i in range(n):
+            if i == 0:
+                terms, passive = self._state_terms
+                a1 = np.linalg.solve(terms.M, force - passive)
+            else:
+                a1 = accel(q, qd, force)[0]
             q2, v2 = q + 0.5 * h * qd, qd + 0.5 * h * a1
             a2 = accel(q2, v2, force)[0]
             q3, v3 = q + 0.5 * h * v2, qd + 0.5 * h * a2

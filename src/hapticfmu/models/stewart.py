@@ -127,6 +127,8 @@ class StewartGough:
         self.gravity = np.array(gravity, dtype=float)
         self._inertia_body = np.diag(masses.platform_inertia)
         self._com_body = np.array(masses.platform_com, dtype=float)
+        self._home_potential = 0.0
+        self._home_potential = self.potential(np.zeros(6))
 
     # --- kinematics -------------------------------------------------------------------------
     def leg_vectors(self, q: np.ndarray) -> np.ndarray:
@@ -241,13 +243,6 @@ class StewartGough:
                    + mp.piston_mass * (self.home + q[:3] + r).sum(axis=0)
                    + mp.cylinder_mass * (self.base + mp.cylinder_offset * u).sum(axis=0))
         return -float(self.gravity @ heights) - self._home_potential
-
-    @property
-    def _home_potential(self) -> float:
-        if not hasattr(self, "_u0"):
-            self._u0 = 0.0
-            self._u0 = self.potential(np.zeros(6))
-        return self._u0
 
 
 def _dot_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
