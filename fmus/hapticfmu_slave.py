@@ -8,7 +8,10 @@ commits the sample in ``do_step``. It holds no numerics of its own.
 
 from __future__ import annotations
 
+import struct
 import sys
+from array import array
+from pathlib import Path
 
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -19,6 +22,18 @@ from hapticfmu.signals import parameter_signals
 
 _VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _CASTS = {"Real": float, "Integer": int, "Boolean": bool}
+_ALL = object()
+_UNRESOLVED = object()
+_last_created = None
+
+
+def claim():
+    """The slave constructed since the last claim, or None: the shim calls this around
+    fmi2Instantiate to find the instance it attaches to its fast get/set/doStep path."""
+    global _last_created
+    slave, _last_created = _last_created, None
+    return slave
+
 
 
 class ModelSlave(Fmi2Slave):
@@ -36,12 +51,14 @@ class ModelSlave(Fmi2Slave):
         self.description = cls.DESCRIPTION
         self._param_rows = parameter_signals(cls.Params)
         self._params = {row.name: row.start for row in self._param_rows}
-        self._u = [float(row.start) for row in cls.INPUTS]
+        # Fixed-size arrays the shim reads and writes directly (never resized: stable addresses).
+        self._u = array("d", [float(row.start) for row in cls.INPUTS])
+        self._y_shared = array("d", bytes(8 * len(cls.OUTPUTS)))
+        self._valid = array("b", [0])  # [0]: _y and _y_shared hold the current outputs
         self._t0 = 0.0
         self._t = 0.0
         self._model = None
         self._y: tuple = ()
-        self._y_valid = False
         for row in self._param_rows:
             self._register(row, Fmi2Causality.parameter, Fmi2Variability.fixed, Fmi2Initial.exact,
                            getter=self._param_getter(row.name),
@@ -53,26 +70,58 @@ class ModelSlave(Fmi2Slave):
             self._register(row, Fmi2Causality.output, Fmi2Variability.continuous,
                            Fmi2Initial.calculated, getter=self._output_getter(i), setter=None)
 
+        global _last_created
+        _last_created = self
         by_name = {var.name: vr for vr, var in self.vars.items()}
         self._input_slot = {by_name[row.name]: i for i, row in enumerate(cls.INPUTS)}
         self._output_slot = {by_name[row.name]: i for i, row in enumerate(cls.OUTPUTS)}
+        self._set_plans: dict = {}
+        self._get_plans: dict = {}
 
-    # The hot path: one dict lookup per value instead of pythonfmu's per-variable dispatch.
+    # The hot path. A host sends the same value-reference lists every step, so each list is
+    # resolved once into input/output slots; pythonfmu's own dispatch is per variable.
     def set_real(self, vrs, values):
-        slots = self._input_slot
-        u = self._u
+        slots = self._slots(vrs, self._input_slot, self._set_plans)
+        if slots is None:
+            self._set_each(vrs, values)
+        elif slots is _ALL:
+            self._u[:] = array("d", values)
+        else:
+            u = self._u
+            for i, value in zip(slots, values):
+                u[i] = value
+        self._valid[0] = 0
+
+    def _set_each(self, vrs, values):
         for vr, value in zip(vrs, values):
-            i = slots.get(vr)
+            i = self._input_slot.get(vr)
             if i is None:
                 super().set_real([vr], [value])
             else:
-                u[i] = value
-        self._y_valid = False
+                self._u[i] = value
 
     def get_real(self, vrs):
-        slots = self._output_slot
+        slots = self._slots(vrs, self._output_slot, self._get_plans)
+        if slots is None:
+            return [float(self.vars[vr].getter()) if vr not in self._output_slot
+                    else self._outputs()[self._output_slot[vr]] for vr in vrs]
         y = self._outputs()
-        return [y[slots[vr]] if vr in slots else float(self.vars[vr].getter()) for vr in vrs]
+        # pythonfmu's runtime reads the result with PyList_GetItem: it must be a list.
+        return list(y) if slots is _ALL else [y[i] for i in slots]
+
+    @staticmethod
+    def _slots(vrs, slot_of, plans):
+        """The slots of ``vrs`` (``_ALL``: every slot in order; None: not all are slots)."""
+        key = tuple(vrs)
+        plan = plans.get(key, _UNRESOLVED)
+        if plan is _UNRESOLVED:
+            if len(plans) > 64:  # a host that varies its lists: do not grow without bound
+                plans.clear()
+            slots = [slot_of.get(vr) for vr in key]
+            plan = (None if None in slots else
+                    _ALL if slots == list(range(len(slot_of))) else tuple(slots))
+            plans[key] = plan
+        return plan
 
     def _register(self, row, causality, variability, initial, getter, setter):
         var_type = _VARIABLE_TYPES[row.type]
@@ -101,24 +150,49 @@ class ModelSlave(Fmi2Slave):
     def _input_setter(self, i):
         def set_input(value):
             self._u[i] = value
-            self._y_valid = False
+            self._valid[0] = 0
         return set_input
 
     def _output_getter(self, i):
         return lambda: self._outputs()[i]
 
+    def _model_options(self) -> dict:
+        """The FMU's own compiled kernel, by path: in a Python host ``hapticfmu`` may be the
+        host's installed package rather than the copy in resources/, which has no kernel."""
+        kernel = getattr(self.model_class, "KERNEL", None)
+        if kernel is None or self.resources is None:
+            return {}
+        path = Path(self.resources) / "hapticfmu" / "models" / kernel.LIBRARY.name
+        return {"kernel": path} if path.is_file() else {}
+
     def _ensure_model(self):
         if self._model is None:
-            self._model = self.model_class(self.model_class.Params(**self._params))
+            self._model = self.model_class(self.model_class.Params(**self._params),
+                                           **self._model_options())
             self._model.reset(self._t0)
-            self._y_valid = False
+            self._valid[0] = 0
         return self._model
 
     def _outputs(self) -> tuple:
-        if not self._y_valid:
+        if not self._valid[0]:
             self._y = self._ensure_model().outputs(self._t, self._u)
-            self._y_valid = True
+            self._y_shared[:] = array("d", self._y)
+            self._valid[0] = 1
         return self._y
+
+    def _refresh(self) -> None:
+        """The shim's call when its outputs are stale."""
+        self._outputs()
+
+    def _fast_io(self) -> bytes:
+        """For the shim: buffer addresses, and the value references of inputs and outputs
+        in slot order (int64: u, y, valid, n_in, n_out, n_map, input vrs, output vrs)."""
+        ins, outs = sorted(self._input_slot, key=self._input_slot.get), \
+            sorted(self._output_slot, key=self._output_slot.get)
+        n_map = max([*ins, *outs], default=-1) + 1
+        return struct.pack(f"<{6 + len(ins) + len(outs)}q", self._u.buffer_info()[0],
+                           self._y_shared.buffer_info()[0], self._valid.buffer_info()[0],
+                           len(ins), len(outs), n_map, *ins, *outs)
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         # pythonfmu 0.7.0's runtime crashes in the next fmi2Instantiate if it finds this script
@@ -135,5 +209,5 @@ class ModelSlave(Fmi2Slave):
     def do_step(self, current_time, step_size):
         self._ensure_model().advance(current_time, step_size, self._u)
         self._t = current_time + step_size
-        self._y_valid = False
+        self._valid[0] = 0
         return True

@@ -56,15 +56,9 @@ def _with_fmpy(path: Path, tmp: Path, in_vrs, in_values, out_vrs) -> list[float]
     return values
 
 
-# plant6 imports numpy: its outputs match, but the C host then aborts at exit (free(): corrupted
-# unsorted chunks), the numpy + pythonfmu runtime problem of ../shared/PITFALLS.md. Open in #8.
-NUMPY_FMUS = {"plant6"}
-
-
-@pytest.mark.parametrize("key", [
-    pytest.param(k, marks=pytest.mark.xfail(reason="numpy FMU aborts a C host at exit (#8)",
-                                            strict=False)) if k in NUMPY_FMUS else k
-    for k in sorted(BUILTIN_FMUS)])
+# No FMU imports numpy at run time (plant6 runs its C kernel): a numpy-importing pythonfmu FMU
+# makes a C host abort at exit (free(): corrupted unsorted chunks, ../shared/PITFALLS.md).
+@pytest.mark.parametrize("key", sorted(BUILTIN_FMUS))
 def test_fmu_runs_in_a_c_host_and_matches_fmpy(fmus, c_host, key, tmp_path):
     path = fmus[key]
     md = read_model_description(str(path))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -72,10 +73,14 @@ def test_each_fmu_is_a_thin_facade_over_its_model(fmus, key, tmp_path):
     model_class = BUILTIN_FMUS[key][1]
     md = read_model_description(str(fmus[key]))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmus[key]), tmp_path),
+    unzipped = Path(extract(str(fmus[key]), tmp_path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped),
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName=key)
     params = {row.name: row.start for row in parameter_signals(model_class.Params)}
-    model = model_class(model_class.Params(**params))
+    kernel = getattr(model_class, "KERNEL", None)  # the same compiled numerics as the FMU
+    options = {"kernel": unzipped / "resources" / "hapticfmu" / "models" / kernel.LIBRARY.name
+               } if kernel else {}
+    model = model_class(model_class.Params(**params), **options)
     model.reset(0.0)
     rng = np.random.default_rng(7)
     inputs = [row.name for row in model_class.INPUTS]

@@ -61,30 +61,37 @@ def test_dob_estimates_the_equivalent_disturbance_of_eq4(runs):
         assert dob[f"dob.d_hat_{a}"][-1] == pytest.approx(truth, rel=0.01)
 
 
-def _band_ratio_db(on: np.ndarray, off: np.ndarray, cutoff_hz: float, dt: float) -> float:
-    f = np.fft.rfftfreq(len(on), dt)
-    band = (f > 0) & (f <= cutoff_hz)
-    return 10 * np.log10((np.abs(np.fft.rfft(on))[band] ** 2).sum()
-                         / (np.abs(np.fft.rfft(off))[band] ** 2).sum())
+def _band_energy(signal: np.ndarray, cutoff_hz: float, dt: float) -> float:
+    f = np.fft.rfftfreq(len(signal), dt)
+    return float((np.abs(np.fft.rfft(signal)) ** 2)[(f > 0) & (f <= cutoff_hz)].sum())
 
 
 def test_dob_decouples_the_other_axes_below_its_cutoff(runs, fmus):
-    """The response of the other axes to the x step, below Q's cut-off: >= 20 dB smaller."""
+    """Per unit of equivalent disturbance (Eq. 4's F_xd, the plant's truth), the other axes'
+    response to the x step below Q's cut-off is >= 20 dB smaller with the DOB."""
     cutoff = DisturbanceObserver6.Params().cutoff_y
     coupled = 0
     for a in OFF_AXES:
-        responses = {s: runs[s, 2.0][f"plant.x_{a}"] - runs[s, 0.0][f"plant.x_{a}"]
-                     for s in ("paper6-typical", "paper6-dob")}
-        if np.abs(responses["paper6-typical"]).max() < 1e-12:
+        step = {s: {v: runs[s, 2.0][f"plant.{v}_{a}"] - runs[s, 0.0][f"plant.{v}_{a}"]
+                    for v in ("x", "F_xd")} for s in ("paper6-typical", "paper6-dob")}
+        if np.abs(step["paper6-typical"]["x"]).max() < 1e-12:
             # No coupling into this axis by symmetry; the DOB must not create any.
-            assert np.abs(responses["paper6-dob"]).max() < 1e-12
+            assert np.abs(step["paper6-dob"]["x"]).max() < 1e-12
             continue
         coupled += 1
-        ratio = _band_ratio_db(responses["paper6-dob"], responses["paper6-typical"], cutoff,
-                               1e-3)
-        # ry couples through M_x[x, ry] (measured -22 dB); z only at second order through the
-        # leg geometry (measured -15.7 dB: short of #3's 20 dB, reported there).
-        assert ratio < (-15.0 if a == "z" else -20.0), f"axis {a}: {ratio:.1f} dB"
+        energy = {s: {v: _band_energy(step[s][v], cutoff, 1e-3) for v in ("x", "F_xd")}
+                  for s in step}
+        raw = 10 * np.log10(energy["paper6-dob"]["x"] / energy["paper6-typical"]["x"])
+        disturbance = 10 * np.log10(energy["paper6-dob"]["F_xd"]
+                                    / energy["paper6-typical"]["F_xd"])
+        assert raw - disturbance < -20.0, f"axis {a}: {raw - disturbance:.1f} dB"
+        # The raw ratio: ry -22 dB. z couples quadratically in x, and without the DOB gravity
+        # holds x at -2.5 mm, where (x0 + dx)^2 - x0^2 is half of dx^2: its disturbance is
+        # 6 dB smaller there, so the raw ratio is -15.7 dB.
+        if a == "z":
+            assert 5.0 < disturbance < 7.5 and raw < -15.0
+        else:
+            assert abs(disturbance) < 1.0 and raw < -20.0
     assert coupled == 2  # z and ry couple to x on this device; y, rx, rz not, by symmetry
 
 

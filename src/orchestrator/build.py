@@ -79,6 +79,29 @@ def _compile_shim(out_dir: Path, guid: str) -> Path | None:
     return out
 
 
+def compile_kernel(kernel, out: Path) -> Path | None:
+    """Compile a model's C kernel module (``SOURCE`` -> ``out``); None without a C compiler."""
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        return None
+    # No -ffast-math: the kernel must round like the numpy reference it is tested against.
+    proc = subprocess.run([compiler, "-shared", "-fPIC", "-O2", "-o", str(out),
+                           str(kernel.SOURCE), "-lm"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BuildError(f"compiling {kernel.SOURCE.name} failed: {proc.stderr.strip()}")
+    return out
+
+
+def _compile_kernel(model_class: type, models_dir: Path) -> None:
+    """Compile a model's C kernel into the bundled package, where the model looks for it."""
+    kernel = getattr(model_class, "KERNEL", None)
+    if kernel is None:
+        return
+    if compile_kernel(kernel, models_dir / kernel.LIBRARY.name) is None:
+        print(f"hapticfmu: warning: no C compiler: {model_class.__name__} runs its numpy "
+              "reference (slower, and C hosts may abort at exit)", file=sys.stderr)
+
+
 def fmu_sources_dir() -> Path:
     """The slave scripts: inside the installed package, or fmus/ of a source checkout."""
     packaged = Path(str(importlib.resources.files("orchestrator"))) / "fmus"
@@ -101,7 +124,9 @@ def cache_dir() -> Path:
 def _bundled_sources() -> list[tuple[Path, str]]:
     """(file, path inside the bundled package) for every hapticfmu file an FMU carries."""
     root = Path(hapticfmu.__file__).parent
-    files = [root / "__init__.py", root / "signals.py", *sorted((root / "models").glob("*.py"))]
+    models_dir = root / "models"
+    files = [root / "__init__.py", root / "signals.py", *sorted(models_dir.glob("*.py")),
+             *sorted(models_dir.glob("*.c"))]
     return [(f, f.relative_to(root).as_posix()) for f in files]
 
 
@@ -148,6 +173,7 @@ def _build_one(key: str, dest: Path) -> Path:
         for source, rel in _bundled_sources():
             (staging / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source, staging / rel)
+        _compile_kernel(model_class, staging / "models")
         adapter = Path(tmp) / ADAPTER
         shutil.copy2(fmu_sources_dir() / ADAPTER, adapter)
         script = Path(tmp) / "script" / f"{stem}.py"

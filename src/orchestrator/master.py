@@ -100,6 +100,8 @@ class _Loop:
         names = {name: self._real(system, name, system.components[name].outputs)
                  for name in instances}
         self.signals = (fmi2Real * sum(len(n) for n in names.values()))()
+        self._signal_view = np.frombuffer(self.signals, dtype=float)
+        self._abs_scratch = np.empty_like(self._signal_view)
         self.outputs = {}
         self.channels = []
         offset = 0
@@ -186,22 +188,25 @@ class _Loop:
 
     def check(self, t: float, bound: float) -> None:
         """Raise DivergenceError if an output is non-finite or beyond its bound at t."""
-        for name, port in self.checked:
-            values = port.values
-            if not math.isfinite(sum(values)) or (values and max(map(abs, values)) > bound):
-                for var, v in zip(port.names, values):
-                    if not math.isfinite(v):
-                        raise DivergenceError(
-                            f"component '{name}': output '{var}' = {v} at t = {t:.9g} s")
-                    if abs(v) > bound:
-                        raise DivergenceError(
-                            f"component '{name}': output '{var}' = {v:.6g} exceeds the "
-                            f"divergence bound {bound:g} at t = {t:.9g} s")
+        # One vector test over every output (NaN fails <=); the culprit is named after.
+        if not np.abs(self._signal_view, out=self._abs_scratch).max(initial=0.0) <= bound:
+            self._blame(t, bound)
         for comp, var, limit, values, j in self.bounds:
             if abs(values[j]) > limit:
                 raise DivergenceError(
                     f"component '{comp}': output '{var}' = {values[j]:.6g} exceeds its bound "
                     f"{limit:g} at t = {t:.9g} s")
+
+    def _blame(self, t: float, bound: float) -> None:
+        for name, port in self.checked:
+            for var, v in zip(port.names, port.values):
+                if not math.isfinite(v):
+                    raise DivergenceError(
+                        f"component '{name}': output '{var}' = {v} at t = {t:.9g} s")
+                if abs(v) > bound:
+                    raise DivergenceError(
+                        f"component '{name}': output '{var}' = {v:.6g} exceeds the "
+                        f"divergence bound {bound:g} at t = {t:.9g} s")
 
 
 class StopRequest(Protocol):

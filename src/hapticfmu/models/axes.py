@@ -13,6 +13,7 @@ parameter gets per-axis defaults, so a scenario sets ``dob.M_n_rx`` like any oth
 from __future__ import annotations
 
 import dataclasses
+from itertools import chain
 from collections.abc import Sequence
 
 from ..signals import Signal, param
@@ -52,7 +53,6 @@ def six_axis(model: type, name: str, description: str,
              defaults: dict[str, dict[str, object]] | None = None) -> type:
     """A component class running six instances of ``model``, one per axis."""
     params_type = _params_type(model, name, defaults or {})
-    n_out = len(model.OUTPUTS)
 
     class SixAxis:
         Params = params_type
@@ -72,7 +72,7 @@ def six_axis(model: type, name: str, description: str,
 
         def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
             ys = [c.outputs(t, u[k::6]) for k, c in enumerate(self.channels)]
-            return tuple(y[j] for j in range(n_out) for y in ys)
+            return tuple(chain.from_iterable(zip(*ys)))  # signal-major, as OUTPUTS
 
         def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
             for k, c in enumerate(self.channels):

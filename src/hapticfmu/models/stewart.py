@@ -26,30 +26,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-@dataclass(frozen=True)
-class Geometry:
-    base_radius: float
-    platform_radius: float
-    base_half_angle: float  # rad, half the angle between the two joints of a base pair
-    platform_half_angle: float
-    home_height: float
+from .stewart_layout import Geometry, MassProperties, joint_coordinates
+
+__all__ = ["Geometry", "MassProperties", "StewartGough", "Terms", "joint_positions"]
 
 
 def joint_positions(g: Geometry) -> tuple[np.ndarray, np.ndarray]:
-    """Base joints B_i (base frame) and platform joints a_i (platform frame), leg i joins both.
-
-    Joints come in pairs 120° apart; each leg runs from a base joint to the nearest joint of the
-    neighbouring platform pair, the usual zig-zag that makes the Jacobian well conditioned.
-    """
-    base, platform = [], []
-    for k in range(3):
-        centre_b = math.radians(120.0 * k)
-        for sign in (-1.0, 1.0):
-            theta_b = centre_b + sign * g.base_half_angle
-            theta_p = centre_b + sign * (math.radians(60.0) - g.platform_half_angle)
-            base.append((g.base_radius * math.cos(theta_b), g.base_radius * math.sin(theta_b), 0.0))
-            platform.append((g.platform_radius * math.cos(theta_p),
-                             g.platform_radius * math.sin(theta_p), 0.0))
+    """Base joints B_i (base frame) and platform joints a_i (platform frame), as arrays."""
+    base, platform = joint_coordinates(g)
     return np.array(base), np.array(platform)
 
 
@@ -90,17 +74,6 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                      a[0] * b[1] - a[1] * b[0]))
-
-
-@dataclass(frozen=True)
-class MassProperties:
-    platform_mass: float
-    platform_inertia: tuple[float, float, float]  # principal, about the centre of mass
-    platform_com: tuple[float, float, float]  # in platform axes, from the platform origin
-    piston_mass: float
-    cylinder_mass: float
-    cylinder_offset: float  # distance of the cylinder's mass from the base joint along the leg
-    actuator_mass: float  # reflected inertia of the actuator along the leg [kg]
 
 
 @dataclass

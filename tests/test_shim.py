@@ -1,0 +1,72 @@
+"""The shim's fast fmi2GetReal/SetReal/DoStep path against pythonfmu's runtime path."""
+
+from __future__ import annotations
+
+import zipfile
+
+import pytest
+import fmpy.fmi2 as fmi2
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+
+@pytest.fixture
+def open_fmu(fmus, tmp_path):
+    opened = []
+
+    def open_(key, logger=None):
+        path = fmus[key]
+        md = read_model_description(str(path))
+        where = tmp_path / key
+        zipfile.ZipFile(path).extractall(where)
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(where),
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=key)
+        fmu.instantiate(loggingOn=True, **({"callbacks": logger} if logger else {}))
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        opened.append(fmu)
+        return fmu, {v.name: v.valueReference for v in md.modelVariables}
+
+    yield open_
+    for fmu in opened:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+def test_fast_and_runtime_paths_see_the_same_inputs_and_outputs(open_fmu):
+    fmu, vr = open_fmu("wall")
+    fmu.setReal([vr["x"], vr["v"]], [0.01, 0.2])  # inputs only: the fast path
+    fast = fmu.getReal([vr["F"]])
+    # A parameter in the list sends the whole call through pythonfmu's runtime.
+    slow = fmu.getReal([vr["F"], vr["K"]])
+    assert fast[0] == slow[0] == pytest.approx(-(200.0 * 0.01 + 1.0 * 0.2))
+    assert slow[1] == 200.0
+    fmu.setReal([vr["x"], vr["K"]], [0.02, 200.0])  # mixed set: the runtime path
+    assert fmu.getReal([vr["F"]])[0] == pytest.approx(-(200.0 * 0.02 + 1.0 * 0.2))
+
+
+def test_fast_do_step_advances_the_model(open_fmu):
+    fmu, vr = open_fmu("plant")
+    fmu.setReal([vr["F_a"]], [1.0])
+    for k in range(10):
+        fmu.doStep(k * 1e-3, 1e-3)
+    v = fmu.getReal([vr["v"]])[0]
+    assert 0.0 < v < 1.0 * 0.01 / 0.6576  # pushed from rest, slower than a free mass
+
+
+def test_a_model_error_in_do_step_is_logged_by_type_and_message(open_fmu):
+    messages = []
+    callbacks = fmi2.fmi2CallbackFunctions()
+    callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(
+        lambda env, name, status, category, message: messages.append((status, message)))
+    callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+    callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
+    fmu, vr = open_fmu("plant6", callbacks)
+    fmu.setReal([vr["F_a_x"], vr["F_h_x"]], [1e308, 1e308])
+    with pytest.raises(FMICallException) as failed:
+        fmu.doStep(0.0, 1e-3)
+    assert failed.value.status == 3  # fmi2Error: the instance stays valid (terminate, free)
+    assert (3, b"fmi2DoStep: KernelError: plant6: a leg length is zero or not a number in "
+               b"the step from pose [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]") in messages
