@@ -72,7 +72,7 @@ def main() -> None:
             terms.append(terms_us(reference, 300))
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / "r.mcap")
-        t1, t2 = 1.0, 4.0
+        t1, t2 = 1.0, 11.0
         w1 = statistics.median(cli_seconds("run", args.scenario, "--stop-time", str(t1), "-o",
                                            out) for _ in range(args.repeat))
         w2 = statistics.median(cli_seconds("run", args.scenario, "--stop-time", str(t2), "-o",

@@ -70,3 +70,21 @@ def test_a_model_error_in_do_step_is_logged_by_type_and_message(open_fmu):
     assert failed.value.status == 3  # fmi2Error: the instance stays valid (terminate, free)
     assert (3, b"fmi2DoStep: KernelError: plant6: a leg length is zero or not a number in "
                b"the step from pose [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]") in messages
+
+
+def test_after_reset_the_fast_path_drives_the_new_slave(open_fmu):
+    fmu, vr = open_fmu("plant")
+
+    def push():
+        fmu.setReal([vr["F_a"]], [1.0])
+        for k in range(10):
+            fmu.doStep(k * 1e-3, 1e-3)
+        return fmu.getReal([vr["v"]])[0]
+
+    first = push()
+    fmu.reset()  # pythonfmu constructs a new slave object here
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    assert fmu.getReal([vr["v"], vr["x"]]) == [0.0, 0.0]
+    assert push() == first

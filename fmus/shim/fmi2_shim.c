@@ -223,6 +223,17 @@ static void log_python_error(const Instance *inst, const char *call) {
     for (int i = 0; i < 5; i++) if (held[i]) py.DecRef(held[i]);
 }
 
+static void detach_fast_io(Instance *inst) {
+    if (!inst->refresh && !inst->step) return;
+    int gil = py.GILState_Ensure();
+    if (inst->refresh) py.DecRef(inst->refresh);
+    if (inst->step) py.DecRef(inst->step);
+    py.GILState_Release(gil);
+    inst->refresh = inst->step = NULL;
+    free(inst->in_slot);
+    inst->in_slot = inst->out_slot = NULL;
+}
+
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
@@ -257,14 +268,8 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
 void fmi2FreeInstance(fmi2Component c) {
     if (!c) return;
     Instance *inst = c;
-    if (inst->refresh) {
-        int gil = py.GILState_Ensure();
-        py.DecRef(inst->refresh);
-        py.DecRef(inst->step);
-        py.GILState_Release(gil);
-    }
+    detach_fast_io(inst);
     real.FreeInstance(inst->inner);
-    free(inst->in_slot);
     free(inst);
 }
 
@@ -279,7 +284,21 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean td, fmi2Real tol, fm
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return real.EnterInitializationMode(INNER(c)); }
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return real.ExitInitializationMode(INNER(c)); }
 fmi2Status fmi2Terminate(fmi2Component c) { return real.Terminate(INNER(c)); }
-fmi2Status fmi2Reset(fmi2Component c) { return real.Reset(INNER(c)); }
+/* pythonfmu's fmi2Reset constructs a new slave object: attach to that one. */
+fmi2Status fmi2Reset(fmi2Component c) {
+    Instance *inst = c;
+    if (!inst) return fmi2Error;
+    detach_fast_io(inst);
+    if (py_resolved) {
+        int gil = py.GILState_Ensure();
+        PyObject *stale = claim_slave();
+        if (stale) py.DecRef(stale);
+        py.GILState_Release(gil);
+    }
+    fmi2Status status = real.Reset(inst->inner);
+    if (status <= fmi2Warning && py_resolved) attach_fast_io(inst);
+    return status;
+}
 static int all_mapped(const Instance *inst, const long *slot, const fmi2ValueReference r[],
                       size_t n) {
     if (!inst->refresh) return 0;

@@ -101,7 +101,6 @@ class _Loop:
                  for name in instances}
         self.signals = (fmi2Real * sum(len(n) for n in names.values()))()
         self._signal_view = np.frombuffer(self.signals, dtype=float)
-        self._abs_scratch = np.empty_like(self._signal_view)
         self.outputs = {}
         self.channels = []
         offset = 0
@@ -189,7 +188,7 @@ class _Loop:
     def check(self, t: float, bound: float) -> None:
         """Raise DivergenceError if an output is non-finite or beyond its bound at t."""
         # One vector test over every output (NaN fails <=); the culprit is named after.
-        if not np.abs(self._signal_view, out=self._abs_scratch).max(initial=0.0) <= bound:
+        if not np.abs(self._signal_view).max(initial=0.0) <= bound:
             self._blame(t, bound)
         for comp, var, limit, values, j in self.bounds:
             if abs(values[j]) > limit:
