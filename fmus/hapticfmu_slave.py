@@ -16,6 +16,7 @@ from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 
 import hapticfmu
 from hapticfmu.signals import parameter_signals
@@ -24,16 +25,22 @@ _VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _CASTS = {"Real": float, "Integer": int, "Boolean": bool}
 _ALL = object()
 _UNRESOLVED = object()
-_last_created = None
 
 
-def claim():
-    """The slave constructed since the last claim, or None: the shim calls this around
-    fmi2Instantiate to find the instance it attaches to its fast get/set/doStep path."""
-    global _last_created
-    slave, _last_created = _last_created, None
-    return slave
+def instantiate(module_name: str, instance_name: str, resources: str, visible: bool):
+    """The slave of ``module_name`` (its ModelSlave subclass): hapticfmu's FMU runtime calls
+    this from fmi2Instantiate (fmus/runtime/hapticfmu_runtime.c)."""
+    import importlib
 
+    module = importlib.import_module(module_name)
+    classes = [v for v in vars(module).values() if isinstance(v, type)
+               and issubclass(v, ModelSlave) and v.__module__ == module.__name__]
+    if len(classes) != 1:
+        raise TypeError(f"{module_name} defines {len(classes)} ModelSlave classes, not one")
+    return classes[0](instance_name=instance_name, resources=resources, visible=bool(visible))
+
+
+_VALUE_CODES = {"r": "d", "i": "i", "b": "i"}  # fmi2Real, fmi2Integer, fmi2Boolean (int)
 
 
 class ModelSlave(Fmi2Slave):
@@ -54,7 +61,8 @@ class ModelSlave(Fmi2Slave):
         # Fixed-size arrays the shim reads and writes directly (never resized: stable addresses).
         self._u = array("d", [float(row.start) for row in cls.INPUTS])
         self._y_shared = array("d", bytes(8 * len(cls.OUTPUTS)))
-        self._valid = array("b", [0])  # [0]: _y and _y_shared hold the current outputs
+        # [0]: _y and _y_shared hold the current outputs; [1]: log messages are waiting.
+        self._valid = array("b", [0, 0])
         self._t0 = 0.0
         self._t = 0.0
         self._model = None
@@ -70,8 +78,6 @@ class ModelSlave(Fmi2Slave):
             self._register(row, Fmi2Causality.output, Fmi2Variability.continuous,
                            Fmi2Initial.calculated, getter=self._output_getter(i), setter=None)
 
-        global _last_created
-        _last_created = self
         by_name = {var.name: vr for vr, var in self.vars.items()}
         self._input_slot = {by_name[row.name]: i for i, row in enumerate(cls.INPUTS)}
         self._output_slot = {by_name[row.name]: i for i, row in enumerate(cls.OUTPUTS)}
@@ -122,6 +128,36 @@ class ModelSlave(Fmi2Slave):
                     _ALL if slots == list(range(len(slot_of))) else tuple(slots))
             plans[key] = plan
         return plan
+
+    # --- the protocol of hapticfmu's runtime (fmus/runtime): values and logs as bytes ------
+    def _get_values(self, kind: str, vrs: bytes) -> bytes:
+        refs = array("I", vrs).tolist()
+        get = {"r": self.get_real, "i": self.get_integer, "b": self.get_boolean}[kind]
+        return array(_VALUE_CODES[kind], [int(v) if kind != "r" else v
+                                          for v in get(refs)]).tobytes()
+
+    def _set_values(self, kind: str, vrs: bytes, values: bytes) -> None:
+        refs = array("I", vrs).tolist()
+        data = array(_VALUE_CODES[kind], values).tolist()
+        if kind == "r":
+            self.set_real(refs, data)
+        elif kind == "i":
+            self.set_integer(refs, data)
+        else:
+            self.set_boolean(refs, [bool(v) for v in data])
+
+    def log(self, msg, status=Fmi2Status.ok, category=None, debug=None):
+        super().log(msg, status, category, debug)
+        self._valid[1] = 1
+
+    def _take_log(self, logging_on: int) -> bytes:
+        """Queued messages as "status\\x1fcategory\\x1ftext\\x1e" records (fmi2OK ones only
+        with logging on), and the queue emptied."""
+        records = [f"{int(m.status)}\x1f{m.category or ''}\x1f{m.msg}\x1e"
+                   for m in self.log_queue if logging_on or int(m.status) > 0]
+        self.log_queue.clear()
+        self._valid[1] = 0
+        return "".join(records).encode()
 
     def _register(self, row, causality, variability, initial, getter, setter):
         var_type = _VARIABLE_TYPES[row.type]

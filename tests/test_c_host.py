@@ -79,14 +79,17 @@ def test_fmu_runs_in_a_c_host_and_matches_fmpy(fmus, c_host, key, tmp_path):
                                rtol=1e-12, atol=1e-12)
 
 
-def test_missing_runtime_is_reported_by_name(fmus, c_host, tmp_path):
+@pytest.mark.parametrize("missing, said", [
+    ("resources/slavemodule.txt", "cannot read the slave module's name from"),
+    ("resources/hapticfmu_slave.py", "cannot import hapticfmu_slave from"),
+])
+def test_a_broken_fmu_is_reported_by_what_it_lacks(fmus, c_host, tmp_path, missing, said):
     path = fmus["wall"]
     md = read_model_description(str(path))
     zipfile.ZipFile(path).extractall(tmp_path)
-    (tmp_path / "binaries" / "linux64" / "pythonfmu-runtime.so").unlink()
+    (tmp_path / missing).unlink()
     binary = tmp_path / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     proc = subprocess.run([str(c_host), str(binary), str(tmp_path), md.guid, "1", "0.001", "-",
                            "-", "-"], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 4
-    assert "cannot load the pythonfmu runtime" in proc.stderr
-    assert "pythonfmu-runtime.so" in proc.stderr
+    assert proc.returncode == 4  # fmi2Instantiate returned NULL
+    assert said in proc.stderr and str(tmp_path / "resources") in proc.stderr

@@ -45,8 +45,7 @@ BUILTIN_FMUS: dict[str, tuple[str, type]] = {
     "controller6": ("hapticfmu_controller6", models.Controller6),
 }
 ADAPTER = "hapticfmu_slave.py"
-SHIM = "shim/fmi2_shim.c"
-RUNTIME = "pythonfmu-runtime.so"  # pythonfmu's binary, loaded by the shim (see fmus/shim)
+RUNTIME = "runtime/hapticfmu_runtime.c"  # our Linux FMU binary, in place of pythonfmu's
 
 
 def libpython() -> str | None:
@@ -58,24 +57,25 @@ def libpython() -> str | None:
     return str(path) if path.is_file() else None
 
 
-def _compile_shim(out_dir: Path, guid: str) -> Path | None:
-    """The shim binary for Linux, or None (with a warning) where it cannot be built."""
+def _compile_runtime(out_dir: Path, guid: str) -> Path | None:
+    """Our FMU binary for Linux, or None (with a warning) where it cannot be built."""
     import fmpy
 
     compiler = shutil.which("cc") or shutil.which("gcc")
     library = libpython()
     if not sys.platform.startswith("linux") or compiler is None or library is None:
-        print("hapticfmu: warning: FMUs built without the C-host shim (needs Linux, a C "
-              "compiler and a shared libpython); they load in Python hosts only",
+        print("hapticfmu: warning: FMUs built with pythonfmu's runtime, not ours (ours needs "
+              "Linux, a C compiler and a shared libpython): they load in Python hosts only",
               file=sys.stderr)
         return None
-    out = out_dir / "shim.so"
+    out = out_dir / "runtime.so"
     headers = Path(fmpy.__file__).parent / "c-code"
     proc = subprocess.run([compiler, "-shared", "-fPIC", "-O2", "-I", str(headers),
                            f'-DLIBPYTHON="{library}"', f'-DGUID="{guid}"', "-o", str(out),
-                           str(fmu_sources_dir() / SHIM), "-ldl"], capture_output=True, text=True)
+                           str(fmu_sources_dir() / RUNTIME), "-ldl"], capture_output=True,
+                          text=True)
     if proc.returncode != 0:
-        raise BuildError(f"compiling {SHIM} failed: {proc.stderr.strip()}")
+        raise BuildError(f"compiling {RUNTIME} failed: {proc.stderr.strip()}")
     return out
 
 
@@ -137,7 +137,7 @@ def _digest(key: str) -> str:
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
     h.update(f"libpython {libpython()} cc {shutil.which('cc') or shutil.which('gcc')}\n".encode())
-    parts = [script, fmu_sources_dir() / ADAPTER, fmu_sources_dir() / SHIM, Path(__file__),
+    parts = [script, fmu_sources_dir() / ADAPTER, fmu_sources_dir() / RUNTIME, Path(__file__),
              Path(model_description.__file__)]
     parts += [f for f, _ in _bundled_sources()]
     for part in parts:
@@ -188,16 +188,15 @@ def _build_one(key: str, dest: Path) -> Path:
         out = dest / f"{model_identifier(key)}.fmu"
         with zipfile.ZipFile(raw) as src:
             guid = ET.fromstring(src.read("modelDescription.xml")).get("guid")
-        shim = _compile_shim(Path(tmp), guid)
+        runtime = _compile_runtime(Path(tmp), guid)
         linux_binary = f"binaries/linux64/{model_identifier(key)}.so"
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
                 data = src.read(item)
                 if item.filename == "modelDescription.xml":
                     data = model_description.decorate(data, model_class, tool)
-                if item.filename == linux_binary and shim is not None:
-                    dst.writestr(f"binaries/linux64/{RUNTIME}", data)
-                    data = shim.read_bytes()
+                if item.filename == linux_binary and runtime is not None:
+                    data = runtime.read_bytes()
                 dst.writestr(item.filename, data)
         return out
 
