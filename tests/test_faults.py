@@ -247,3 +247,30 @@ def test_guid_mismatch_is_refused_by_the_fmu(run_cli, fmus, tmp_path):
                         'parameters = { K = 200.0, B = 1.0 }\n')
     proc = run_cli("run", str(scenario), "--stop-time", "0.01", "-o", str(tmp_path / "r.mcap"))
     _one_line(proc, 3, "component 'wall'", "fmi2Instantiate", "GUID mismatch")
+
+
+@pytest.mark.parametrize("few", [True, False])
+def test_divergence_check_names_the_culprit_and_passes_large_but_bounded_values(few):
+    """The fast test (sum of |values| or numpy's max) only gates the exact one."""
+    import types
+
+    import numpy as np
+
+    from orchestrator.errors import DivergenceError
+    from orchestrator.master import _Loop
+
+    def loop(values):
+        view = np.array(values, dtype=float)
+        port = types.SimpleNamespace(names=[f"y{i}" for i in range(len(values))], values=view)
+        return types.SimpleNamespace(_few_signals=few, _signal_memory=view.data,
+                                     _signal_view=view, checked=[("c", port)], bounds=[],
+                                     _blame=lambda t, b: _Loop._blame(fake, t, b))
+
+    for values, culprit in (([0.6e6] * 14, None), ([1.0, float("nan")], "y1"),
+                            ([1.0, -2e6, 3.0], "y1"), ([float("inf")], "y0")):
+        fake = loop(values)
+        if culprit is None:
+            _Loop.check(fake, 0.5, 1e6)  # sum of |values| 8.4e6 > bound, each within it
+        else:
+            with pytest.raises(DivergenceError, match=rf"component 'c': output '{culprit}'"):
+                _Loop.check(fake, 0.5, 1e6)

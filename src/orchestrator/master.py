@@ -29,7 +29,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .errors import DivergenceError, HapticFmuError, outcome_of
+from .errors import DivergenceError, FmuError, HapticFmuError, outcome_of
 from fmpy.fmi2 import fmi2Real
 
 from .fmu import FmuInstance, RealPort
@@ -101,6 +101,8 @@ class _Loop:
                  for name in instances}
         self.signals = (fmi2Real * sum(len(n) for n in names.values()))()
         self._signal_view = np.frombuffer(self.signals, dtype=float)
+        self._signal_memory = self._signal_view.data
+        self._few_signals = len(self.signals) < 50
         self.outputs = {}
         self.channels = []
         offset = 0
@@ -133,6 +135,7 @@ class _Loop:
             self.stepping.append((n, inst))
         # checked in evaluation order, so a NaN is blamed on the component that produced it
         self.checked = [(name, self.outputs[name]) for name in order]
+        self._calls()
         self.bounds = [
             (comp, var, limit, self.outputs[comp].values, self.outputs[comp].names.index(var))
             for comp, var, limit in system.bounds
@@ -153,42 +156,79 @@ class _Loop:
             copies.append((port.values, i, src.values, src.names.index(c.src_var)))
         return port, copies
 
-    def resolve_gauss_seidel(self, k: int) -> None:
-        for n, inst, port, copies, out in self.gs_plan:
+    # The hot path: every FMI call is the raw ctypes function on pre-built arrays, its
+    # arguments bound once per run in these plans (no attribute lookups per step).
+    def _calls(self) -> None:
+        def raw(inst: FmuInstance, port: RealPort | None):
+            return () if port is None else (inst.fmu.component, port.vr, port.n, port.values)
+
+        self._gs = [(n, inst, copies, inst._set_real, raw(inst, port), inst._get_real,
+                     raw(inst, out)) for n, inst, port, copies, out in self.gs_plan]
+        self._late = [(n, inst, copies, inst._set_real, raw(inst, port))
+                      for n, inst, port, copies in self.late]
+        self._jacobi = [(n, inst, copies, inst._set_real, raw(inst, port))
+                        for n, inst, port, copies in self.jacobi_inputs]
+        self._steps = [(n, inst, inst._do_step, inst.fmu.component) for n, inst in self.stepping]
+
+    @staticmethod
+    def _failed(inst: FmuInstance, call: str, status: int, t: float) -> FmuError:
+        inst.time = t
+        return inst._fail(call, status)
+
+    def resolve_gauss_seidel(self, k: int, t: float) -> None:
+        for n, inst, copies, set_real, set_args, get_real, get_args in self._gs:
             if k % n:
                 continue
-            if port is not None:
+            if copies:
                 for dst, i, src, j in copies:
                     dst[i] = src[j]
-                inst.set(port)
-            inst.get(out)
-        for n, inst, port, copies in self.late:
+                status = set_real(*set_args)
+                if status > 1:
+                    raise self._failed(inst, "fmi2SetReal", status, t)
+            status = get_real(*get_args)
+            if status > 1:
+                raise self._failed(inst, "fmi2GetReal", status, t)
+        for n, inst, copies, set_real, set_args in self._late:
             if k % n:
                 continue
             for dst, i, src, j in copies:
                 dst[i] = src[j]
-            inst.set(port)
+            status = set_real(*set_args)
+            if status > 1:
+                raise self._failed(inst, "fmi2SetReal", status, t)
 
-    def resolve_jacobi(self, k: int) -> None:
-        for n, inst, _, _, out in self.gs_plan:
+    def resolve_jacobi(self, k: int, t: float) -> None:
+        for n, inst, _, _, _, get_real, get_args in self._gs:
             if not k % n:
-                inst.get(out)
-        for n, inst, port, copies in self.jacobi_inputs:
+                status = get_real(*get_args)
+                if status > 1:
+                    raise self._failed(inst, "fmi2GetReal", status, t)
+        for n, inst, copies, set_real, set_args in self._jacobi:
             if k % n:
                 continue
             for dst, i, src, j in copies:
                 dst[i] = src[j]
-            inst.set(port)
+            status = set_real(*set_args)
+            if status > 1:
+                raise self._failed(inst, "fmi2SetReal", status, t)
 
     def step(self, k: int, t: float, h: float) -> None:
-        for n, inst in self.stepping:
+        for n, inst, do_step, component in self._steps:
             if not k % n:
-                inst.do_step(t, n * h)
+                status = do_step(component, t, n * h, 1)
+                if status > 1:
+                    raise self._failed(inst, "fmi2DoStep", status, t)
+                inst.time = t + n * h
 
     def check(self, t: float, bound: float) -> None:
         """Raise DivergenceError if an output is non-finite or beyond its bound at t."""
-        # One vector test over every output (NaN fails <=); the culprit is named after.
-        if not np.abs(self._signal_view).max(initial=0.0) <= bound:
+        # One test over every output, NaN failing <=; the culprit is named in _blame. Below
+        # ~50 signals a sum of |values| (<= bound implies each is) beats numpy's call overhead.
+        if self._few_signals:
+            ok = sum(map(abs, self._signal_memory)) <= bound
+        else:
+            ok = np.abs(self._signal_view).max(initial=0.0) <= bound
+        if not ok:
             self._blame(t, bound)
         for comp, var, limit, values, j in self.bounds:
             if abs(values[j]) > limit:
@@ -261,7 +301,7 @@ def simulate(
                 while True:
                     t = exp.start_time + k * h
                     current_ns[0] = start_ns + k * step_ns
-                    resolve(k)
+                    resolve(k, t)
                     loop.check(t, bound)
                     for obs in started:
                         obs.record(k, current_ns[0])

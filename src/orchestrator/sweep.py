@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import itertools
 import math
+import collections
 import multiprocessing
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .errors import DivergenceError, ScenarioError
 from .scenario import parse_value
@@ -118,7 +120,8 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
               executor: str = "processes", scheduler: str | None = None) -> list[PointResult]:
     """Every point; results in grid order.
 
-    ``executor``: "processes" (``jobs`` local worker processes; serial when jobs is 1) or
+    ``executor``: "processes" (``jobs`` points at a time: this process and jobs - 1 worker
+    processes; serial when jobs is 1) or
     "dask": a Dask distributed cluster at ``scheduler`` (tcp://HOST:PORT; its workers need
     hapticfmu installed and build the FMUs into their own cache), or a LocalCluster of
     ``jobs`` worker processes when no scheduler is given.
@@ -128,25 +131,56 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
         return _run_dask(scenario, points, base, stop_time, jobs, on_done, scheduler)
     if executor != "processes":
         raise ScenarioError(f"--executor {executor}: expected 'processes' or 'dask'")
-    if jobs <= 1:
-        for point in points:
-            results[point] = run_point(scenario, base, point, stop_time)
-            if on_done:
-                on_done(results[point])
-    else:
-        # forkserver: workers fork from a clean server process that has imported the
-        # orchestrator once (no inherited FMU libraries or threads, no per-worker imports)
-        context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["orchestrator.sweep", "orchestrator.master",
-                                        "hapticfmu.analysis"])
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=context,
-                                 initializer=_skip_teardown_at_exit) as pool:
-            futures = {pool.submit(run_point, scenario, base, p, stop_time): p for p in points}
-            for future in as_completed(futures):
-                results[futures[future]] = future.result()
+    # One BLAS thread: the analysis's matrices are tiny (two threads made each point 25 %
+    # slower even alone), and with workers beside this process they would oversubscribe.
+    with threadpool_limits(1):
+        if jobs <= 1:
+            for point in points:
+                results[point] = run_point(scenario, base, point, stop_time)
                 if on_done:
-                    on_done(results[futures[future]])
+                    on_done(results[point])
+        else:
+            _run_local(scenario, points, base, stop_time, jobs, on_done, results)
     return [results[p] for p in points]
+
+
+def _run_local(scenario, points, base, stop_time, jobs, on_done, results) -> None:
+    """``jobs`` points at a time: jobs - 1 worker processes, and this process runs points too.
+
+    Starting workers costs about a second (a forkserver importing the orchestrator and the
+    analysis); this process is warm, so it computes from the start instead of waiting, and
+    keeps two points queued per worker so none idles.
+    """
+    # forkserver: workers fork from a clean server process that has imported the
+    # orchestrator once (no inherited FMU libraries or threads, no per-worker imports)
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["orchestrator.sweep", "orchestrator.master",
+                                    "hapticfmu.analysis"])
+    pending = collections.deque(points)
+
+    def record(point: Point, result: PointResult) -> None:
+        results[point] = result
+        if on_done:
+            on_done(result)
+
+    with ProcessPoolExecutor(max_workers=jobs - 1, mp_context=context,
+                             initializer=_worker_setup) as pool:
+        queued: dict = {}
+
+        def top_up() -> None:
+            for done in [f for f in queued if f.done()]:
+                record(queued.pop(done), done.result())
+            while pending and len(queued) < 2 * (jobs - 1):
+                point = pending.popleft()
+                queued[pool.submit(run_point, scenario, base, point, stop_time)] = point
+
+        top_up()
+        while pending:
+            point = pending.popleft()
+            record(point, run_point(scenario, base, point, stop_time))
+            top_up()
+        for future in as_completed(list(queued)):
+            record(queued.pop(future), future.result())
 
 
 def _run_dask(scenario, points, base, stop_time, jobs, on_done, scheduler):
@@ -166,6 +200,7 @@ def _run_dask(scenario, points, base, stop_time, jobs, on_done, scheduler):
     except OSError as exc:
         raise ScenarioError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     try:
+        client.run(_one_blas_thread)
         futures = {client.submit(run_point, scenario, list(base), p, stop_time, pure=False): p
                    for p in points}
         results = {}
@@ -180,11 +215,17 @@ def _run_dask(scenario, points, base, stop_time, jobs, on_done, scheduler):
             cluster.close()
 
 
-def _skip_teardown_at_exit() -> None:
-    """Workers load pythonfmu FMUs, whose teardown can abort at exit (see orchestrator.cli)."""
+def _one_blas_thread() -> None:
+    threadpool_limits(1)
+
+
+def _worker_setup() -> None:
+    """One BLAS thread per worker (points run side by side; the analysis's small matrices gain
+    nothing from more), and no library teardown at exit (see orchestrator.cli)."""
     import atexit
     import os
 
+    _one_blas_thread()
     atexit.register(os._exit, 0)
 
 
