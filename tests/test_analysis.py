@@ -81,6 +81,28 @@ def test_sweep_in_worker_processes_equals_serial(fmus):
         by[("wall.K=200.0", "controller.Bc=0.0")]["overshoot"]
 
 
+def test_reset_instances_give_a_fresh_runs_results(fmus):
+    """A pool's instances, reset between runs, give bit-identical results to fresh ones."""
+    from orchestrator import prepare
+    from orchestrator.fmu import InstancePool
+    from orchestrator.master import simulate
+
+    def final(assignments, pool=None):
+        return simulate(prepare("paper-proposed", assignments, stop_time=1.0), [],
+                        pool=pool).final
+
+    fresh = final(["wall.K=500", "controller.Bc=2"])
+    pool = InstancePool()
+    try:
+        final(["wall.K=500", "controller.Bc=2"], pool)
+        final(["wall.K=900", "dob.cutoff=60"], pool)  # other parameters in between
+        again = final(["wall.K=500", "controller.Bc=2"], pool)
+        assert pool._made == 6  # one instance per component, reused by all three runs
+    finally:
+        pool.close()
+    assert again == fresh
+
+
 def test_sweep_cli_writes_the_table(run_cli, tmp_path):
     out = tmp_path / "t.csv"
     proc = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time", "3",

@@ -106,12 +106,17 @@ class FmuInstance:
             raise self._fail(call, 3)
 
     def initialize(self, start_time: float, stop_time: float) -> None:
+        """Instantiate (or, for an instance kept from an earlier run, fmi2Reset), then set up,
+        apply parameters and start values and leave initialization mode."""
         c = self.component
         self.time = start_time
-        self._guard("fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=self._callbacks,
-                                                         loggingOn=True))
-        self._instantiated = True
-        self._forget_slave_module()
+        if self._instantiated:
+            self._guard("fmi2Reset", self.fmu.reset)
+        else:
+            self._guard("fmi2Instantiate", lambda: self.fmu.instantiate(
+                callbacks=self._callbacks, loggingOn=True))
+            self._instantiated = True
+            self._forget_slave_module()
         self._guard("fmi2SetupExperiment",
                     lambda: self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time))
         self._apply(c.parameters)
@@ -156,6 +161,18 @@ class FmuInstance:
             raise self._fail("fmi2DoStep", status)
         self.time = t + h
 
+    @property
+    def reusable(self) -> bool:
+        """Instantiated and never failed: fmi2Reset can bring it back for another run."""
+        return self._instantiated and self._worst_status < 2
+
+    def rebind(self, component: Component, log_sink: LogSink) -> None:
+        """Serve another run's component of the same FMU (its parameters, its log)."""
+        self.component = component
+        self.name = component.name
+        self._log_sink = log_sink
+        self.last_problem = ""
+
     def close(self) -> None:
         """Terminate and free the instance and unload the library; never raises.
 
@@ -178,3 +195,47 @@ class FmuInstance:
                 self.fmu.freeLibrary()
         except Exception:  # noqa: BLE001
             pass
+
+
+class InstancePool:
+    """FMU instances kept across the runs of one process (a sweep's points): a run takes an
+    instance of the same FMU if one is free, and ``initialize`` resets it (fmi2Reset) rather
+    than extracting, loading and instantiating the FMU again. Thread-safe."""
+
+    def __init__(self) -> None:
+        import tempfile
+        import threading
+
+        self._dir = tempfile.TemporaryDirectory(prefix="hapticfmu-pool-")
+        self._free: dict[tuple[str, str], list[FmuInstance]] = {}
+        self._lock = threading.Lock()
+        self._made = 0
+
+    def take(self, component: Component, log_sink: LogSink) -> FmuInstance:
+        key = (component.name, str(component.fmu_path))
+        with self._lock:
+            free_ones = self._free.get(key)
+            if free_ones:
+                inst = free_ones.pop()
+                inst.rebind(component, log_sink)
+                return inst
+            self._made += 1
+            workdir = Path(self._dir.name) / str(self._made)
+        workdir.mkdir()
+        return FmuInstance(component, workdir, log_sink)
+
+    def give_back(self, inst: FmuInstance) -> None:
+        if not inst.reusable:
+            inst.close()
+            return
+        with self._lock:
+            self._free.setdefault((inst.component.name, str(inst.component.fmu_path)),
+                                  []).append(inst)
+
+    def close(self) -> None:
+        with self._lock:
+            instances = [i for free_ones in self._free.values() for i in free_ones]
+            self._free.clear()
+        for inst in instances:
+            inst.close()
+        self._dir.cleanup()

@@ -18,6 +18,7 @@ Time is the integer step index k; floats appear only at the FMI boundary.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import math
 import tempfile
@@ -32,7 +33,7 @@ import numpy as np
 from .errors import DivergenceError, FmuError, HapticFmuError, outcome_of
 from fmpy.fmi2 import fmi2Real
 
-from .fmu import FmuInstance, RealPort
+from .fmu import FmuInstance, InstancePool, RealPort
 from .system import System
 
 
@@ -259,8 +260,12 @@ def simulate(
     observers: Sequence[Observer] = (),
     stop: StopRequest | None = None,
     stop_reason: Callable[[], HapticFmuError] | None = None,
+    pool: InstancePool | None = None,
 ) -> RunResult:
     """Run ``system`` to its stop time; observers see every point, and ``finish`` always runs.
+
+    With ``pool`` the FMU instances come from it and go back to it (reset by the next run)
+    instead of being extracted for this run and freed after it.
 
     When ``stop`` is set the run ends after the current step, raising ``stop_reason()``.
     Raises the error that stopped the run (FmuError, DivergenceError, Interrupted) after the
@@ -282,10 +287,16 @@ def simulate(
         log.append(LogMessage(component, status, category, message, current_ns[0]))
 
     try:
-        with tempfile.TemporaryDirectory(prefix="hapticfmu-run-") as workdir:
+        with contextlib.ExitStack() as scope:
+            if pool is None:
+                workdir = Path(scope.enter_context(
+                    tempfile.TemporaryDirectory(prefix="hapticfmu-run-")))
+                take, give_back = (lambda c: FmuInstance(c, workdir, sink)), FmuInstance.close
+            else:
+                take, give_back = (lambda c: pool.take(c, sink)), pool.give_back
             try:
                 for name, comp in system.components.items():
-                    instances[name] = FmuInstance(comp, Path(workdir), sink)
+                    instances[name] = take(comp)
                 for inst in instances.values():
                     inst.initialize(exp.start_time, exp.stop_time)
                 loop = _Loop(system, instances)
@@ -320,7 +331,7 @@ def simulate(
                 }
             finally:
                 for inst in instances.values():
-                    inst.close()
+                    give_back(inst)
     except BaseException as exc:
         result.outcome = outcome_of(exc)
         result.wall_seconds = time.perf_counter() - wall_start

@@ -12,6 +12,7 @@ import itertools
 import math
 import collections
 import multiprocessing
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -92,7 +93,7 @@ def run_point(scenario: str, base: Sequence[str], point: Point,
         return result
     rec = ArrayRecorder()
     try:
-        simulate(system, [rec])
+        simulate(system, [rec], pool=_process_pool())
         diverged = False
     except DivergenceError:
         diverged = True
@@ -112,6 +113,26 @@ def run_point(scenario: str, base: Sequence[str], point: Point,
     except (NotImplementedError, ValueError):
         metrics["peak_admittance"] = metrics["J"] = math.nan
     return result
+
+
+_pool = None
+
+
+def _process_pool():
+    """This process's FMU instances, reused from point to point (fmi2Reset, no extraction)."""
+    global _pool
+    if _pool is None:
+        from .fmu import InstancePool
+
+        _pool = InstancePool()
+    return _pool
+
+
+def _close_process_pool() -> None:
+    global _pool
+    if _pool is not None:
+        _pool.close()
+        _pool = None
 
 
 def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
@@ -134,51 +155,71 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
     # One BLAS thread: the analysis's matrices are tiny (two threads made each point 25 %
     # slower even alone), and with workers beside this process they would oversubscribe.
     with threadpool_limits(1):
-        if jobs <= 1:
-            for point in points:
-                results[point] = run_point(scenario, base, point, stop_time)
-                if on_done:
-                    on_done(results[point])
-        else:
-            _run_local(scenario, points, base, stop_time, jobs, on_done, results)
+        try:
+            if jobs <= 1:
+                for point in points:
+                    results[point] = run_point(scenario, base, point, stop_time)
+                    if on_done:
+                        on_done(results[point])
+            else:
+                _run_local(scenario, points, base, stop_time, jobs, on_done, results)
+        finally:
+            _close_process_pool()
     return [results[p] for p in points]
 
 
 def _run_local(scenario, points, base, stop_time, jobs, on_done, results) -> None:
     """``jobs`` points at a time: jobs - 1 worker processes, and this process runs points too.
 
-    Starting workers costs about a second (a forkserver importing the orchestrator and the
+    Starting workers costs about 1.5 s (a forkserver importing the orchestrator and the
     analysis); this process is warm, so it computes from the start instead of waiting, and
-    keeps two points queued per worker so none idles.
+    keeps two points queued per worker so none idles. Each process reuses its FMU instances
+    from point to point (fmi2Reset).
     """
     # forkserver: workers fork from a clean server process that has imported the
     # orchestrator once (no inherited FMU libraries or threads, no per-worker imports)
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["orchestrator.sweep", "orchestrator.master",
                                     "hapticfmu.analysis"])
+    # The first submit waits until the forkserver has imported all that (~1.5 s): a thread
+    # starts it and queues the workers' first points, while this process computes its own.
+    from multiprocessing import forkserver
+
     pending = collections.deque(points)
+    lock = threading.Lock()
+    workers_up = threading.Event()
 
     def record(point: Point, result: PointResult) -> None:
         results[point] = result
         if on_done:
             on_done(result)
 
+    def next_point() -> Point | None:
+        with lock:
+            return pending.popleft() if pending else None
+
     with ProcessPoolExecutor(max_workers=jobs - 1, mp_context=context,
                              initializer=_worker_setup) as pool:
         queued: dict = {}
 
         def top_up() -> None:
-            for done in [f for f in queued if f.done()]:
-                record(queued.pop(done), done.result())
-            while pending and len(queued) < 2 * (jobs - 1):
-                point = pending.popleft()
+            while len(queued) < 2 * (jobs - 1) and (point := next_point()) is not None:
                 queued[pool.submit(run_point, scenario, base, point, stop_time)] = point
 
-        top_up()
-        while pending:
-            point = pending.popleft()
-            record(point, run_point(scenario, base, point, stop_time))
+        def start_workers() -> None:
+            forkserver.ensure_running()
             top_up()
+            workers_up.set()
+
+        starter = threading.Thread(target=start_workers, daemon=True)
+        starter.start()
+        while (point := next_point()) is not None:
+            record(point, run_point(scenario, base, point, stop_time))
+            if workers_up.is_set():
+                for done in [f for f in queued if f.done()]:
+                    record(queued.pop(done), done.result())
+                top_up()
+        starter.join()
         for future in as_completed(list(queued)):
             record(queued.pop(future), future.result())
 
@@ -227,6 +268,7 @@ def _worker_setup() -> None:
 
     _one_blas_thread()
     atexit.register(os._exit, 0)
+    atexit.register(_close_process_pool)  # runs first (atexit is last in, first out)
 
 
 def rows(results: Sequence[PointResult]) -> Iterator[dict[str, object]]:
