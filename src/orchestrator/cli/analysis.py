@@ -23,7 +23,8 @@ def sweep(
     stop_time: Annotated[Optional[float], typer.Option(
         "--stop-time", help="Stop time in seconds (default: the scenario's).")] = None,
     jobs: Annotated[int, typer.Option(
-        "--jobs", "-j", min=0, help="Worker processes (0: one per core).")] = 0,
+        "--jobs", "-j", min=0,
+        help="Points computed at a time: this process and JOBS - 1 workers (0: one per core).")] = 0,
     output: Annotated[Optional[Path], typer.Option(
         "-o", "--output", help="Also write the table as CSV.")] = None,
     executor: Annotated[str, typer.Option(
