@@ -58,7 +58,7 @@ class ModelSlave(Fmi2Slave):
         self.description = cls.DESCRIPTION
         self._param_rows = parameter_signals(cls.Params)
         self._params = {row.name: row.start for row in self._param_rows}
-        # Fixed-size arrays the shim reads and writes directly (never resized: stable addresses).
+        # Fixed-size arrays our runtime reads and writes in place (never resized: stable addresses).
         self._u = array("d", [float(row.start) for row in cls.INPUTS])
         self._y_shared = array("d", bytes(8 * len(cls.OUTPUTS)))
         # [0]: _y and _y_shared hold the current outputs; [1]: log messages are waiting.
@@ -217,11 +217,11 @@ class ModelSlave(Fmi2Slave):
         return self._y
 
     def _refresh(self) -> None:
-        """The shim's call when its outputs are stale."""
+        """Our runtime's call when its outputs are stale."""
         self._outputs()
 
     def _fast_io(self) -> bytes:
-        """For the shim: buffer addresses, and the value references of inputs and outputs
+        """For our runtime: buffer addresses, and the value references of inputs and outputs
         in slot order (int64: u, y, valid, n_in, n_out, n_map, input vrs, output vrs)."""
         ins, outs = sorted(self._input_slot, key=self._input_slot.get), \
             sorted(self._output_slot, key=self._output_slot.get)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import zipfile
 
@@ -34,7 +35,8 @@ def test_terms_equal_the_numpy_model(kernel):
     compiled = _pair(kernel)[1]._engine
     buffers = [np.zeros((6, 6)), np.zeros(6), np.zeros(6), np.zeros((6, 6)), np.zeros(6),
                np.zeros(6)]
-    ptr = lambda a: a.ctypes.data_as(plant6_kernel.ctypes.POINTER(plant6_kernel.ctypes.c_double))  # noqa: E731
+    double_p = ctypes.POINTER(ctypes.c_double)
+    ptr = lambda a: a.ctypes.data_as(double_p)  # noqa: E731
     for _ in range(50):
         q = RNG.uniform(-1, 1, 6) * WORKSPACE
         qd = RNG.uniform(-1, 1, 6) * np.array([0.2, 0.2, 0.2, 2.0, 2.0, 2.0])

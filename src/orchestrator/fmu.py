@@ -77,7 +77,9 @@ class FmuInstance:
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
         def logger(env, instance, status, category, message):
-            text = (message or b"").decode(errors="replace")
+            # A printf format (FMI); ctypes cannot read its arguments. Ours pass none and
+            # double their '%', as a format must.
+            text = (message or b"").decode(errors="replace").replace("%%", "%")
             if status >= 1:
                 self.last_problem = " ".join(text.split())
             self._log_sink(self.name, status, (category or b"").decode(errors="replace"), text)

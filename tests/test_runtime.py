@@ -1,4 +1,4 @@
-"""The shim's fast fmi2GetReal/SetReal/DoStep path against pythonfmu's runtime path."""
+"""Our FMU runtime (fmus/runtime): shared buffers against the Python path, errors, reset."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import fmpy.fmi2 as fmi2
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
+from pythonfmu.enums import Fmi2Status
 
 
 @pytest.fixture
@@ -39,7 +40,7 @@ def test_fast_and_runtime_paths_see_the_same_inputs_and_outputs(open_fmu):
     fmu, vr = open_fmu("wall")
     fmu.setReal([vr["x"], vr["v"]], [0.01, 0.2])  # inputs only: the fast path
     fast = fmu.getReal([vr["F"]])
-    # A parameter in the list sends the whole call through pythonfmu's runtime.
+    # A parameter in the list sends the whole call through Python (ModelSlave._get_values).
     slow = fmu.getReal([vr["F"], vr["K"]])
     assert fast[0] == slow[0] == pytest.approx(-(200.0 * 0.01 + 1.0 * 0.2))
     assert slow[1] == 200.0
@@ -88,3 +89,27 @@ def test_after_reset_the_fast_path_drives_the_new_slave(open_fmu):
     fmu.exitInitializationMode()
     assert fmu.getReal([vr["v"], vr["x"]]) == [0.0, 0.0]
     assert push() == first
+
+
+def test_what_the_slave_logs_reaches_the_host(open_fmu):
+    import gc
+    import sys
+
+    messages = []
+    callbacks = fmi2.fmi2CallbackFunctions()
+    callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(
+        lambda env, name, status, category, message: messages.append(
+            (status, category, message)))
+    callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+    callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
+    fmu, vr = open_fmu("wall", callbacks)
+    # In this Python host the FMU's slave lives in this interpreter: find it and log from it.
+    slave_class = sys.modules["hapticfmu_slave"].ModelSlave
+    slave = next(o for o in gc.get_objects()
+                 if isinstance(o, slave_class) and o.instance_name == "wall")
+    slave.log("100% fine", Fmi2Status.warning)
+    fmu.doStep(0.0, 1e-3)
+    # The message is a printf format (FMI): its '%' doubled, so it prints as "100% fine".
+    assert (1, b"logStatusWarning", b"100%% fine") in messages
+    fmu.doStep(1e-3, 1e-3)
+    assert sum(m[2] == b"100%% fine" for m in messages) == 1  # sent once, then cleared
