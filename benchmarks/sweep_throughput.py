@@ -3,11 +3,11 @@ measured side by side.
 
 Usage: python benchmarks/sweep_throughput.py [--stop-time S] [--jobs N]
 
-Serial runs in this (warmed-up) process. Local processes pay for starting their forkserver
-(a fresh Python importing numpy, scipy, control: about 1.5 s here) once per process: the
-first sweep includes it, a second one (the forkserver already up) shows the throughput. A Dask
-LocalCluster pays for its start on every sweep; a cluster that is already running
-(``--scheduler``) pays nothing per sweep. Each figure is the best of --repeat.
+Serial runs in this (warmed-up) process; local workers fork from it at the start of each
+sweep, so they start warm. A Dask LocalCluster pays for its start (fresh interpreters
+importing numpy, scipy, control: ~1.5 s each) on every sweep; a cluster that is already
+running (``--scheduler``) pays nothing per sweep. Each figure is the best of --repeat, but the
+first sweep's, which is measured once.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def main() -> None:
     run_sweep("paper-proposed", p16[:1], stop_time=args.stop_time)  # imports, first load
     common = dict(stop_time=args.stop_time)
     best = lambda **kw: min(seconds(p16, **kw, **common) for _ in range(args.repeat))  # noqa: E731
-    first = seconds(p16, jobs=args.jobs, **common)  # starts this process's forkserver
+    first = seconds(p16, jobs=args.jobs, **common)
     serial = best(jobs=1) / 16
     local = best(jobs=args.jobs)
     dask16 = best(jobs=args.jobs, executor="dask")
@@ -52,9 +52,8 @@ def main() -> None:
     print(f"16 points of paper-proposed, {args.stop_time:g} s each, {args.jobs} cores; "
           f"x = points per second over serial's")
     rows = [("serial, this process", 16 * serial, 1.0),
-            (f"{args.jobs} processes, first sweep (starting the forkserver)", first,
-             16 * serial / first),
-            (f"{args.jobs} processes, forkserver up", local, 16 * serial / local),
+            (f"{args.jobs} processes, first sweep", first, 16 * serial / first),
+            (f"{args.jobs} processes, best of the next", local, 16 * serial / local),
             (f"Dask LocalCluster, one-shot (16 points, with its start)", dask16,
              16 * serial / dask16),
             (f"Dask, cluster already running (16 points)", running16, 16 * serial / running16)]

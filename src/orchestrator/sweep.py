@@ -171,23 +171,18 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
 def _run_local(scenario, points, base, stop_time, jobs, on_done, results) -> None:
     """``jobs`` points at a time: jobs - 1 worker processes, and this process runs points too.
 
-    Starting workers costs about 1.5 s (a forkserver importing the orchestrator and the
-    analysis); this process is warm, so it computes from the start instead of waiting, and
-    keeps two points queued per worker so none idles. Each process reuses its FMU instances
-    from point to point (fmi2Reset).
+    A fresh interpreter would take ~1.5 s to import the stack, ~8 points' work: the workers
+    fork from this process instead, at the start, and this process computes beside them with
+    two points queued per worker so none idles. Each process reuses its FMU instances from
+    point to point (fmi2Reset).
     """
-    # forkserver: workers fork from a clean server process that has imported the
-    # orchestrator once (no inherited FMU libraries or threads, no per-worker imports)
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["orchestrator.sweep", "orchestrator.master",
-                                    "hapticfmu.analysis"])
-    # The first submit waits until the forkserver has imported all that (~1.5 s): a thread
-    # starts it and queues the workers' first points, while this process computes its own.
-    from multiprocessing import forkserver
+    # Workers fork from this process before it loads any FMU of this sweep: they start warm
+    # (the stack imported, no ~1.5 s start of a fresh interpreter) and hold no instance.
+    import hapticfmu.analysis  # noqa: F401 - imported once here, inherited by the workers
 
+    context = multiprocessing.get_context("fork")
     pending = collections.deque(points)
     lock = threading.Lock()
-    workers_up = threading.Event()
 
     def record(point: Point, result: PointResult) -> None:
         results[point] = result
@@ -206,20 +201,12 @@ def _run_local(scenario, points, base, stop_time, jobs, on_done, results) -> Non
             while len(queued) < 2 * (jobs - 1) and (point := next_point()) is not None:
                 queued[pool.submit(run_point, scenario, base, point, stop_time)] = point
 
-        def start_workers() -> None:
-            forkserver.ensure_running()
-            top_up()
-            workers_up.set()
-
-        starter = threading.Thread(target=start_workers, daemon=True)
-        starter.start()
+        top_up()  # forks the workers, here, before this process runs a point
         while (point := next_point()) is not None:
             record(point, run_point(scenario, base, point, stop_time))
-            if workers_up.is_set():
-                for done in [f for f in queued if f.done()]:
-                    record(queued.pop(done), done.result())
-                top_up()
-        starter.join()
+            for done in [f for f in queued if f.done()]:
+                record(queued.pop(done), done.result())
+            top_up()
         for future in as_completed(list(queued)):
             record(queued.pop(future), future.result())
 
