@@ -115,6 +115,27 @@ def test_sweep_cli_writes_the_table(run_cli, tmp_path):
     assert bad.returncode == 2 and "--set-grid" in bad.stderr and "Traceback" not in bad.stderr
 
 
+def test_sweep_records_each_point_on_request(run_cli, tmp_path):
+    from hapticfmu.results import read
+
+    mcaps = tmp_path / "points"
+    proc = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time",
+                   "1", "-j", "2", "--mcap-dir", str(mcaps))
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in mcaps.iterdir()) == ["wall.K_200.0.mcap", "wall.K_400.0.mcap"]
+    for k in (200.0, 400.0):
+        rec = read(mcaps / f"wall.K_{k}.mcap")
+        assert len(rec.time) == 1001 and rec.time[-1] == pytest.approx(1.0)
+        # F = -K (x - x_w) on the wall: each file holds its own point's stiffness
+        x, f = rec["plant.x"][-1], rec["wall.F"][-1]
+        assert f == pytest.approx(-k * x - 1.0 * rec["plant.v"][-1], rel=1e-6, abs=1e-9)
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    bad = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--mcap-dir",
+                  str(blocked / "sub"))
+    assert bad.returncode == 2 and "--mcap-dir" in bad.stderr and "Traceback" not in bad.stderr
+
+
 def test_stability_boundary_cosim_agrees_with_poles_and_passivity_lies_inside(fmus):
     """Colgate & Brown's Z-width for the 1-DOF device: over K for B = 0, 0.5, 1 the first
     unstable co-simulation is the first grid K past the exact discrete-pole boundary, and the

@@ -8,14 +8,17 @@ paper's linear 1-DOF loop, from the analysis of the same parameters).
 
 from __future__ import annotations
 
+import collections
+import functools
 import itertools
 import math
-import collections
 import multiprocessing
+import re
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -77,8 +80,9 @@ def _growing(v: np.ndarray) -> bool:
 
 
 def run_point(scenario: str, base: Sequence[str], point: Point,
-              stop_time: float | None) -> PointResult:
-    """One co-simulation and its metrics (runs in a worker process)."""
+              stop_time: float | None, mcap_dir: str | None = None) -> PointResult:
+    """One co-simulation and its metrics (runs in a worker process); with ``mcap_dir`` its
+    recording too, as ``mcap_dir/<point_file_name(point)>``."""
     from hapticfmu.analysis import LoopParams, index_frequency_domain, sampled_data_admittance
 
     from .master import ArrayRecorder, simulate
@@ -92,8 +96,13 @@ def run_point(scenario: str, base: Sequence[str], point: Point,
         result.error = str(exc)
         return result
     rec = ArrayRecorder()
+    observers = [rec]
+    if mcap_dir is not None:
+        from .recorder import McapRecorder
+
+        observers.append(McapRecorder(Path(mcap_dir) / point_file_name(point)))
     try:
-        simulate(system, [rec], pool=_process_pool())
+        simulate(system, observers, pool=_process_pool())
         diverged = False
     except DivergenceError:
         diverged = True
@@ -113,6 +122,12 @@ def run_point(scenario: str, base: Sequence[str], point: Point,
     except (NotImplementedError, ValueError):
         metrics["peak_admittance"] = metrics["J"] = math.nan
     return result
+
+
+def point_file_name(point: Point) -> str:
+    """``wall.K=200.0, controller.Bc=3.0`` -> ``wall.K_200.0-controller.Bc_3.0.mcap``."""
+    name = "-".join(a.replace("=", "_") for a in point.assignments)
+    return re.sub(r"[^A-Za-z0-9._+-]", "_", name) + ".mcap"
 
 
 _pool = None
@@ -138,8 +153,10 @@ def _close_process_pool() -> None:
 def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
               stop_time: float | None = None, jobs: int = 1,
               on_done: Callable[[PointResult], None] | None = None,
-              executor: str = "processes", scheduler: str | None = None) -> list[PointResult]:
-    """Every point; results in grid order.
+              executor: str = "processes", scheduler: str | None = None,
+              mcap_dir: str | Path | None = None) -> list[PointResult]:
+    """Every point; results in grid order. ``mcap_dir``: also record each point to MCAP there
+    (on the worker's file system, for a remote Dask cluster).
 
     ``executor``: "processes" (``jobs`` points at a time: this process and jobs - 1 worker
     processes; serial when jobs is 1) or
@@ -148,8 +165,16 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
     ``jobs`` worker processes when no scheduler is given.
     """
     results: dict[Point, PointResult] = {}
+    if mcap_dir is not None:
+        try:
+            Path(mcap_dir).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ScenarioError(f"--mcap-dir {mcap_dir}: cannot create: {exc.strerror}") \
+                from None
+        mcap_dir = str(mcap_dir)
+    task = functools.partial(run_point, mcap_dir=mcap_dir)
     if executor == "dask":
-        return _run_dask(scenario, points, base, stop_time, jobs, on_done, scheduler)
+        return _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler)
     if executor != "processes":
         raise ScenarioError(f"--executor {executor}: expected 'processes' or 'dask'")
     # One BLAS thread: the analysis's matrices are tiny (two threads made each point 25 %
@@ -158,17 +183,17 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
         try:
             if jobs <= 1:
                 for point in points:
-                    results[point] = run_point(scenario, base, point, stop_time)
+                    results[point] = task(scenario, base, point, stop_time)
                     if on_done:
                         on_done(results[point])
             else:
-                _run_local(scenario, points, base, stop_time, jobs, on_done, results)
+                _run_local(task, scenario, points, base, stop_time, jobs, on_done, results)
         finally:
             _close_process_pool()
     return [results[p] for p in points]
 
 
-def _run_local(scenario, points, base, stop_time, jobs, on_done, results) -> None:
+def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) -> None:
     """``jobs`` points at a time: jobs - 1 worker processes, and this process runs points too.
 
     A fresh interpreter would take ~1.5 s to import the stack, ~8 points' work: the workers
@@ -199,11 +224,11 @@ def _run_local(scenario, points, base, stop_time, jobs, on_done, results) -> Non
 
         def top_up() -> None:
             while len(queued) < 2 * (jobs - 1) and (point := next_point()) is not None:
-                queued[pool.submit(run_point, scenario, base, point, stop_time)] = point
+                queued[pool.submit(task, scenario, base, point, stop_time)] = point
 
         top_up()  # forks the workers, here, before this process runs a point
         while (point := next_point()) is not None:
-            record(point, run_point(scenario, base, point, stop_time))
+            record(point, task(scenario, base, point, stop_time))
             for done in [f for f in queued if f.done()]:
                 record(queued.pop(done), done.result())
             top_up()
@@ -211,7 +236,7 @@ def _run_local(scenario, points, base, stop_time, jobs, on_done, results) -> Non
             record(queued.pop(future), future.result())
 
 
-def _run_dask(scenario, points, base, stop_time, jobs, on_done, scheduler):
+def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler):
     try:
         from distributed import Client, LocalCluster, as_completed as dask_completed
     except ImportError:
@@ -229,7 +254,7 @@ def _run_dask(scenario, points, base, stop_time, jobs, on_done, scheduler):
         raise ScenarioError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     try:
         client.run(_one_blas_thread)
-        futures = {client.submit(run_point, scenario, list(base), p, stop_time, pure=False): p
+        futures = {client.submit(task, scenario, list(base), p, stop_time, pure=False): p
                    for p in points}
         results = {}
         for future in dask_completed(list(futures)):

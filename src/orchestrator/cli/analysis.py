@@ -32,6 +32,8 @@ def sweep(
         "processes",
     scheduler: Annotated[Optional[str], typer.Option(
         "--scheduler", help="Dask scheduler tcp://HOST:PORT (default: a LocalCluster).")] = None,
+    mcap_dir: Annotated[Optional[Path], typer.Option(
+        "--mcap-dir", help="Also record every point to DIR/<its assignments>.mcap.")] = None,
 ) -> None:
     """Run a grid of co-simulations in parallel and tabulate their metrics.
 
@@ -55,7 +57,7 @@ def sweep(
             results = run_sweep(scenario or "paper-proposed", points, assignments or [],
                                 stop_time, min(workers, len(points)),
                                 on_done=lambda r: progress.advance(task), executor=executor,
-                                scheduler=scheduler)
+                                scheduler=scheduler, mcap_dir=mcap_dir)
         table_rows = list(rows(results))
         columns = [*points[0].values(), *METRICS]
         table = Table(*columns, title=f"{len(points)} points")
