@@ -223,7 +223,12 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
         queued: dict = {}
 
         def top_up() -> None:
-            while len(queued) < 2 * (jobs - 1) and (point := next_point()) is not None:
+            # Feed the workers while more points remain than wait in their queues: at the end
+            # this process keeps as many as they hold, so all finish together.
+            while len(queued) < 2 * (jobs - 1) and len(pending) > len(queued) // (jobs - 1):
+                point = next_point()
+                if point is None:
+                    break
                 queued[pool.submit(task, scenario, base, point, stop_time)] = point
 
         top_up()  # forks the workers, here, before this process runs a point
