@@ -57,11 +57,15 @@ def libpython() -> str | None:
     return str(path) if path.is_file() else None
 
 
+def _c_compiler() -> str | None:
+    return shutil.which("cc") or shutil.which("gcc")
+
+
 def _compile_runtime(out_dir: Path, guid: str) -> Path | None:
     """Our FMU binary for Linux, or None (with a warning) where it cannot be built."""
     import fmpy
 
-    compiler = shutil.which("cc") or shutil.which("gcc")
+    compiler = _c_compiler()
     library = libpython()
     if not sys.platform.startswith("linux") or compiler is None or library is None:
         print("hapticfmu: warning: FMUs built with pythonfmu's runtime, not ours (ours needs "
@@ -81,7 +85,7 @@ def _compile_runtime(out_dir: Path, guid: str) -> Path | None:
 
 def compile_kernel(kernel, out: Path) -> Path | None:
     """Compile a model's C kernel module (``SOURCE`` -> ``out``); None without a C compiler."""
-    compiler = shutil.which("cc") or shutil.which("gcc")
+    compiler = _c_compiler()
     if compiler is None:
         return None
     # No -ffast-math: the kernel must round like the numpy reference it is tested against.
@@ -136,7 +140,7 @@ def _digest(key: str) -> str:
     script = fmu_sources_dir() / f"{BUILTIN_FMUS[key][0]}.py"
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
-    h.update(f"libpython {libpython()} cc {shutil.which('cc') or shutil.which('gcc')}\n".encode())
+    h.update(f"libpython {libpython()} cc {_c_compiler()}\n".encode())
     parts = [script, fmu_sources_dir() / ADAPTER, fmu_sources_dir() / RUNTIME, Path(__file__),
              Path(model_description.__file__)]
     parts += [f for f, _ in _bundled_sources()]

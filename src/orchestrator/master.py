@@ -219,7 +219,6 @@ class _Loop:
                 status = do_step(component, t, n * h, 1)
                 if status > 1:
                     raise self._failed(inst, "fmi2DoStep", status, t)
-                inst.time = t + n * h
 
     def check(self, t: float, bound: float) -> None:
         """Raise DivergenceError if an output is non-finite or beyond its bound at t."""

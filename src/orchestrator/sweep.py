@@ -14,7 +14,6 @@ import itertools
 import math
 import multiprocessing
 import re
-import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -207,16 +206,11 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
 
     context = multiprocessing.get_context("fork")
     pending = collections.deque(points)
-    lock = threading.Lock()
 
     def record(point: Point, result: PointResult) -> None:
         results[point] = result
         if on_done:
             on_done(result)
-
-    def next_point() -> Point | None:
-        with lock:
-            return pending.popleft() if pending else None
 
     with ProcessPoolExecutor(max_workers=jobs - 1, mp_context=context,
                              initializer=_worker_setup) as pool:
@@ -226,13 +220,12 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
             # Feed the workers while more points remain than wait in their queues: at the end
             # this process keeps as many as they hold, so all finish together.
             while len(queued) < 2 * (jobs - 1) and len(pending) > len(queued) // (jobs - 1):
-                point = next_point()
-                if point is None:
-                    break
+                point = pending.popleft()
                 queued[pool.submit(task, scenario, base, point, stop_time)] = point
 
         top_up()  # forks the workers, here, before this process runs a point
-        while (point := next_point()) is not None:
+        while pending:
+            point = pending.popleft()
             record(point, task(scenario, base, point, stop_time))
             for done in [f for f in queued if f.done()]:
                 record(queued.pop(done), done.result())
