@@ -91,6 +91,18 @@ def test_after_reset_the_fast_path_drives_the_new_slave(open_fmu):
     assert push() == first
 
 
+def test_the_host_import_path_is_left_as_it_was_through_instantiation_and_resets(open_fmu):
+    """The resources are importable while a slave is constructed only: sys.path does not grow
+    with each reset, and processes spawned afterwards import no FMU's bundled hapticfmu."""
+    import sys
+
+    before = list(sys.path)
+    fmu, _ = open_fmu("wall")
+    for _ in range(3):
+        fmu.reset()
+    assert sys.path == before
+
+
 def test_what_the_slave_logs_reaches_the_host(open_fmu):
     import gc
     import sys

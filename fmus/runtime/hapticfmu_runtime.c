@@ -228,6 +228,21 @@ static void release_slave(Instance *inst) {
     inst->n_map = 0;
 }
 
+/* sys.path.insert(0, dir), or with add = 0 sys.path.remove(dir). The resources are on the path
+ * only while the slave is constructed (its packages are imported by then): sys.path does not
+ * grow with every reset, and processes the host spawns later import no FMU's bundled copies. */
+static int resources_on_path(const char *dir, int add) {
+    PyObject *sys = py.Import_ImportModule("sys");
+    PyObject *sys_path = sys ? py.Object_GetAttrString(sys, "path") : NULL;
+    PyObject *done = !sys_path ? NULL
+                     : add ? py.Object_CallMethod(sys_path, "insert", "(is)", 0, dir)
+                           : py.Object_CallMethod(sys_path, "remove", "(s)", dir);
+    PyObject *held[] = {done, sys_path, sys};
+    for (int i = 0; i < 3; i++) if (held[i]) py.DecRef(held[i]);
+    if (!done && !add) py.Err_Clear();  /* the slave took it off itself: nothing to undo */
+    return done != NULL;
+}
+
 /* Construct the slave (hapticfmu_slave.instantiate); the caller holds the GIL. */
 static int create_slave(Instance *inst, fmi2Boolean visible) {
     char path[4200];
@@ -241,25 +256,20 @@ static int create_slave(Instance *inst, fmi2Boolean visible) {
     }
     fclose(file);
     module[strcspn(module, "\r\n")] = '\0';
-    PyObject *sys = py.Import_ImportModule("sys");
-    PyObject *sys_path = sys ? py.Object_GetAttrString(sys, "path") : NULL;
-    PyObject *done = sys_path ? py.Object_CallMethod(sys_path, "insert", "(is)", 0,
-                                                     inst->resources) : NULL;
-    PyObject *held[] = {done, sys_path, sys};
-    for (int i = 0; i < 3; i++) if (held[i]) py.DecRef(held[i]);
-    PyObject *adapter = done ? py.Import_ImportModule("hapticfmu_slave") : NULL;
+    int on_path = resources_on_path(inst->resources, 1);
+    PyObject *adapter = on_path ? py.Import_ImportModule("hapticfmu_slave") : NULL;
     if (!adapter) {
         log_python_error(inst, "fmi2Instantiate");
         report(inst->cb, inst->name, "cannot import hapticfmu_slave from", inst->resources);
+        if (on_path) resources_on_path(inst->resources, 0);
         return 0;
     }
     inst->slave = py.Object_CallMethod(adapter, "instantiate", "(sssi)", module, inst->name,
                                        inst->resources, (int)visible);
     py.DecRef(adapter);
-    if (!inst->slave) {
-        log_python_error(inst, "fmi2Instantiate");
-        return 0;
-    }
+    if (!inst->slave) log_python_error(inst, "fmi2Instantiate");
+    resources_on_path(inst->resources, 0);
+    if (!inst->slave) return 0;
     inst->step = py.Object_GetAttrString(inst->slave, "do_step");
     inst->refresh = py.Object_GetAttrString(inst->slave, "_refresh");
     if (!inst->step || !inst->refresh) {
