@@ -9,6 +9,7 @@ are present.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import importlib.resources
 import os
@@ -138,13 +139,22 @@ def _digest(key: str) -> str:
     import pythonfmu
 
     script = fmu_sources_dir() / f"{BUILTIN_FMUS[key][0]}.py"
-    h = hashlib.sha256()
-    h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
-    h.update(f"libpython {libpython()} cc {_c_compiler()}\n".encode())
     parts = [script, fmu_sources_dir() / ADAPTER, fmu_sources_dir() / RUNTIME, Path(__file__),
              Path(model_description.__file__)]
     parts += [f for f, _ in _bundled_sources()]
-    for part in parts:
+    header = f"pythonfmu {pythonfmu.__version__}\nlibpython {libpython()} cc {_c_compiler()}\n"
+    versions = tuple((str(p), st.st_mtime_ns, st.st_size) for p in parts for st in [p.stat()])
+    return _hash_sources(header, versions)
+
+
+@functools.lru_cache(maxsize=256)
+def _hash_sources(header: str, versions: tuple[tuple[str, int, int], ...]) -> str:
+    """The sources' content hash, read once per version of the files (a sweep asks for it
+    at every point)."""
+    h = hashlib.sha256()
+    h.update(header.encode())
+    for path, _, _ in versions:
+        part = Path(path)
         h.update(part.name.encode())
         h.update(part.read_bytes())
     return h.hexdigest()[:16]

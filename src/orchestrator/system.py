@@ -8,6 +8,7 @@ evaluation order derived from the outputs' declared direct dependencies. Errors 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from graphlib import CycleError, TopologicalSorter
@@ -82,15 +83,25 @@ def _resolve_fmu(scenario: Scenario, comp: str, ref: str) -> Path:
 
 def _read_description(comp: str, path: Path) -> ModelDescription:
     try:
-        check_archive(path)
+        st = path.stat()
+        return _parsed_description(str(path), st.st_mtime_ns, st.st_size, st.st_ino)
+    except OSError as exc:
+        raise FmuError(f"component '{comp}': {path}: cannot read: {exc.strerror}") from None
     except FmuError as exc:
         raise FmuError(f"component '{comp}': {exc}") from None
+
+
+@functools.lru_cache(maxsize=128)
+def _parsed_description(path: str, mtime_ns: int, size: int, inode: int) -> ModelDescription:
+    """Checked and parsed once per file version (a sweep builds a system per point); the
+    result is shared, read only."""
+    check_archive(Path(path))
     try:
-        md = read_model_description(str(path))
+        md = read_model_description(path)
     except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds for a bad archive
-        raise FmuError(f"component '{comp}': cannot read {path}: {exc}") from None
+        raise FmuError(f"cannot read {path}: {exc}") from None
     if md.coSimulation is None:
-        raise FmuError(f"component '{comp}': {path} is not a co-simulation FMU")
+        raise FmuError(f"{path} is not a co-simulation FMU")
     return md
 
 
