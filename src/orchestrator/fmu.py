@@ -11,6 +11,7 @@ call, the status and the simulation time.
 from __future__ import annotations
 
 import ctypes
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -74,6 +75,7 @@ class FmuInstance:
         self._get_real = dll.fmi2GetReal
         self._do_step = dll.fmi2DoStep
         self.time = 0.0
+        self.pool_key: tuple | None = None  # set by the InstancePool that made it
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
         def logger(env, instance, status, category, message):
@@ -200,44 +202,62 @@ class FmuInstance:
 
 
 class InstancePool:
-    """FMU instances kept across the runs of one process (a sweep's points): a run takes an
-    instance of the same FMU if one is free, and ``initialize`` resets it (fmi2Reset) rather
-    than extracting, loading and instantiating the FMU again. Thread-safe."""
+    """FMU instances kept across the runs of one process (a sweep's points, and later sweeps):
+    a run takes an instance of the same FMU file if one is free, and ``initialize`` resets it
+    (fmi2Reset) rather than extracting, loading and instantiating the FMU again. Thread-safe.
+
+    A process forked from the owner inherits copies of the free instances and uses them as its
+    own; only the owner frees them and removes the extraction directory."""
 
     def __init__(self) -> None:
         import tempfile
         import threading
 
+        self._owner = os.getpid()
         self._dir = tempfile.TemporaryDirectory(prefix="hapticfmu-pool-")
-        self._free: dict[tuple[str, str], list[FmuInstance]] = {}
+        self._free: dict[tuple, list[FmuInstance]] = {}
         self._lock = threading.Lock()
         self._made = 0
 
+    @staticmethod
+    def _key(component: Component) -> tuple:
+        # The file's identity too: an FMU rebuilt or replaced at the same path is a new FMU.
+        st = os.stat(component.fmu_path)
+        return component.name, str(component.fmu_path), st.st_mtime_ns, st.st_size, st.st_ino
+
     def take(self, component: Component, log_sink: LogSink) -> FmuInstance:
-        key = (component.name, str(component.fmu_path))
+        key = self._key(component)
         with self._lock:
             free_ones = self._free.get(key)
             if free_ones:
                 inst = free_ones.pop()
                 inst.rebind(component, log_sink)
                 return inst
+            stale = [i for k in [k for k in self._free if k[:2] == key[:2]]
+                     for i in self._free.pop(k)]
             self._made += 1
-            workdir = Path(self._dir.name) / str(self._made)
+            # pid: a forked process adds its own beside the owner's, in the owner's directory
+            workdir = Path(self._dir.name) / f"{os.getpid()}-{self._made}"
+        for inst in stale:
+            inst.close()
         workdir.mkdir()
-        return FmuInstance(component, workdir, log_sink)
+        inst = FmuInstance(component, workdir, log_sink)
+        inst.pool_key = key
+        return inst
 
     def give_back(self, inst: FmuInstance) -> None:
         if not inst.reusable:
             inst.close()
             return
         with self._lock:
-            self._free.setdefault((inst.component.name, str(inst.component.fmu_path)),
-                                  []).append(inst)
+            self._free.setdefault(inst.pool_key, []).append(inst)
 
     def close(self) -> None:
         with self._lock:
             instances = [i for free_ones in self._free.values() for i in free_ones]
             self._free.clear()
+        if os.getpid() != self._owner:
+            return  # a forked copy: the instances' originals and their files are the owner's
         for inst in instances:
             inst.close()
         self._dir.cleanup()

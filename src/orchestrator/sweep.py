@@ -13,7 +13,9 @@ import functools
 import itertools
 import math
 import multiprocessing
+import os
 import re
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -133,7 +135,9 @@ _pool = None
 
 
 def _process_pool():
-    """This process's FMU instances, reused from point to point (fmi2Reset, no extraction)."""
+    """This process's FMU instances, reused from point to point and from sweep to sweep
+    (fmi2Reset: no extraction, no instantiation); workers forked from this process inherit
+    the free ones."""
     global _pool
     if _pool is None:
         from .fmu import InstancePool
@@ -142,8 +146,14 @@ def _process_pool():
     return _pool
 
 
-def _close_process_pool() -> None:
+def release_instances() -> None:
+    """Stop the sweeps' worker processes and free the FMU instances sweeps keep in this
+    process (and their extracted files).
+
+    At interpreter exit the files go anyway; a program that ends with ``os._exit`` (the CLI)
+    calls this first."""
     global _pool
+    _stop_local_workers()  # theirs live in this pool's folder
     if _pool is not None:
         _pool.close()
         _pool = None
@@ -176,19 +186,20 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
         return _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler)
     if executor != "processes":
         raise ScenarioError(f"--executor {executor}: expected 'processes' or 'dask'")
-    # One BLAS thread: the analysis's matrices are tiny (two threads made each point 25 %
-    # slower even alone), and with workers beside this process they would oversubscribe.
+    # One BLAS thread: the analysis's matrices are tiny (two threads made its frequency
+    # response 15x slower even alone), and with workers beside this process they would
+    # oversubscribe. threadpoolctl limits only the BLAS libraries already loaded: the stack
+    # is imported first (and the forked workers inherit it).
+    import hapticfmu.analysis  # noqa: F401
+
     with threadpool_limits(1):
-        try:
-            if jobs <= 1:
-                for point in points:
-                    results[point] = task(scenario, base, point, stop_time)
-                    if on_done:
-                        on_done(results[point])
-            else:
-                _run_local(task, scenario, points, base, stop_time, jobs, on_done, results)
-        finally:
-            _close_process_pool()
+        if jobs <= 1:
+            for point in points:
+                results[point] = task(scenario, base, point, stop_time)
+                if on_done:
+                    on_done(results[point])
+        else:
+            _run_local(task, scenario, points, base, stop_time, jobs, on_done, results)
     return [results[p] for p in points]
 
 
@@ -196,15 +207,11 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
     """``jobs`` points at a time: jobs - 1 worker processes, and this process runs points too.
 
     A fresh interpreter would take ~1.5 s to import the stack, ~8 points' work: the workers
-    fork from this process instead, at the start, and this process computes beside them with
-    two points queued per worker so none idles. Each process reuses its FMU instances from
-    point to point (fmi2Reset).
+    fork from this process instead, and this process computes beside them with two points
+    queued per worker so none idles. Each process reuses its FMU instances from point to point
+    (fmi2Reset); the workers start with copies of this process's free ones, and stay for the
+    next sweep (see ``_local_workers``).
     """
-    # Workers fork from this process before it loads any FMU of this sweep: they start warm
-    # (the stack imported, no ~1.5 s start of a fresh interpreter) and hold no instance.
-    import hapticfmu.analysis  # noqa: F401 - imported once here, inherited by the workers
-
-    context = multiprocessing.get_context("fork")
     pending = collections.deque(points)
 
     def record(point: Point, result: PointResult) -> None:
@@ -212,18 +219,18 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
         if on_done:
             on_done(result)
 
-    with ProcessPoolExecutor(max_workers=jobs - 1, mp_context=context,
-                             initializer=_worker_setup) as pool:
-        queued: dict = {}
+    workers = _local_workers(jobs - 1)
+    queued: dict = {}
 
-        def top_up() -> None:
-            # Feed the workers while more points remain than wait in their queues: at the end
-            # this process keeps as many as they hold, so all finish together.
-            while len(queued) < 2 * (jobs - 1) and len(pending) > len(queued) // (jobs - 1):
-                point = pending.popleft()
-                queued[pool.submit(task, scenario, base, point, stop_time)] = point
+    def top_up() -> None:
+        # Feed the workers while more points remain than wait in their queues: at the end
+        # this process keeps as many as they hold, so all finish together.
+        while len(queued) < 2 * (jobs - 1) and len(pending) > len(queued) // (jobs - 1):
+            point = pending.popleft()
+            queued[workers.submit(task, scenario, base, point, stop_time)] = point
 
-        top_up()  # forks the workers, here, before this process runs a point
+    try:
+        top_up()  # (the first sweep forks the workers here, before this process runs a point)
         while pending:
             point = pending.popleft()
             record(point, task(scenario, base, point, stop_time))
@@ -232,6 +239,38 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
             top_up()
         for future in as_completed(list(queued)):
             record(queued.pop(future), future.result())
+    except BaseException:
+        _stop_local_workers()  # a worker that died, or an interrupt: none is left half-busy
+        raise
+
+
+_workers: tuple[tuple, ProcessPoolExecutor] | None = None
+
+
+def _local_workers(count: int) -> ProcessPoolExecutor:
+    """``count`` worker processes forked from this process, kept from sweep to sweep while
+    what they inherited still holds (working directory, environment, import path): a later
+    sweep pays no fork and no first-touch copying of the parent's memory (~5 % of a
+    16-point sweep), and finds each worker's FMU instances where the last one left them."""
+    global _workers
+    inherited = (count, os.getcwd(), tuple(sorted(os.environ.items())), tuple(sys.path))
+    # (_broken: set by the executor when a worker died, say killed while idle)
+    if _workers is not None and _workers[0] == inherited and not _workers[1]._broken:
+        return _workers[1]
+    _stop_local_workers()
+    _process_pool()  # forked with it: what the workers extract goes into its folder
+    context = multiprocessing.get_context("fork")
+    executor = ProcessPoolExecutor(max_workers=count, mp_context=context,
+                                   initializer=_worker_setup)
+    _workers = (inherited, executor)
+    return executor
+
+
+def _stop_local_workers() -> None:
+    global _workers
+    if _workers is not None:
+        _workers[1].shutdown(wait=True, cancel_futures=True)
+        _workers = None
 
 
 def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler):
@@ -267,18 +306,16 @@ def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler)
 
 
 def _one_blas_thread() -> None:
+    import hapticfmu.analysis  # noqa: F401 - loads every BLAS the points use, to be limited
+
     threadpool_limits(1)
 
 
 def _worker_setup() -> None:
-    """One BLAS thread per worker (points run side by side; the analysis's small matrices gain
-    nothing from more), and no library teardown at exit (see orchestrator.cli)."""
-    import atexit
-    import os
-
+    """One BLAS thread per worker: points run side by side, and the analysis's small matrices
+    gain nothing from more. (Workers end in os._exit, multiprocessing's way: no library
+    teardown at exit, see orchestrator.cli, and their pool's files are this process's.)"""
     _one_blas_thread()
-    atexit.register(os._exit, 0)
-    atexit.register(_close_process_pool)  # runs first (atexit is last in, first out)
 
 
 def rows(results: Sequence[PointResult]) -> Iterator[dict[str, object]]:

@@ -98,6 +98,9 @@ def main() -> None:
         code = 0
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    sweep = sys.modules.get("orchestrator.sweep")
+    if sweep is not None:
+        sweep.release_instances()  # the FMU files sweeps extracted (os._exit skips cleanup)
     # pythonfmu 0.7.0's libraries sometimes corrupt the heap in their teardown at process exit
     # (an abort after all work is done: seen here, and PITFALLS.md). Everything of ours is
     # closed by now (results finalized, FMUs freed, recorder waited for), so skip the teardown.

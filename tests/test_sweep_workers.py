@@ -1,0 +1,126 @@
+"""What sweeps keep in a process between points and between sweeps: FMU instances, reset
+rather than re-extracted, and worker processes, forked once and kept while what they inherited
+still holds."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from orchestrator import sweep
+from orchestrator.sweep import grid_points, run_sweep
+
+POINTS = grid_points(["wall.K=300,900", "controller.Bc=0,3"])
+
+
+@pytest.fixture
+def fresh_process_state(fmus):
+    sweep.release_instances()
+    yield
+    sweep.release_instances()
+
+
+def finals(results):
+    return [(r.point, r.metrics["force_error_N"], r.metrics["overshoot"]) for r in results]
+
+
+def test_a_second_sweep_reuses_every_instance_and_gives_the_same_results(fresh_process_state):
+    first = run_sweep("paper-proposed", POINTS, stop_time=0.5)
+    made = sweep._pool._made
+    assert made == 6  # one instance per component, for all four points
+    again = run_sweep("paper-proposed", POINTS, stop_time=0.5)
+    assert sweep._pool._made == made
+    assert finals(again) == finals(first)
+
+
+def test_workers_are_kept_for_the_next_sweep_while_their_environment_holds(
+        fresh_process_state, monkeypatch):
+    serial = run_sweep("paper-proposed", POINTS, stop_time=0.5)
+    first = run_sweep("paper-proposed", POINTS, stop_time=0.5, jobs=2)
+    workers = sweep._workers[1]
+    second = run_sweep("paper-proposed", POINTS, stop_time=0.5, jobs=2)
+    assert sweep._workers[1] is workers
+    monkeypatch.setenv("HAPTICFMU_SWEEP_TEST", "1")  # what a worker inherited changed
+    third = run_sweep("paper-proposed", POINTS, stop_time=0.5, jobs=2)
+    assert sweep._workers[1] is not workers
+    assert finals(first) == finals(second) == finals(third) == finals(serial)
+    folder = Path(sweep._pool._dir.name)
+    assert {p.name.split("-")[0] for p in folder.iterdir()} >= {str(os.getpid())}
+    sweep.release_instances()
+    assert sweep._workers is None and not folder.exists()  # the workers' files went too
+
+
+def test_a_dead_worker_is_replaced_by_the_next_sweep(fresh_process_state):
+    import signal
+    import time
+
+    serial = run_sweep("paper-proposed", POINTS, stop_time=0.2)
+    run_sweep("paper-proposed", POINTS, stop_time=0.2, jobs=2)
+    workers = sweep._workers[1]
+    for pid in list(workers._processes):
+        os.kill(pid, signal.SIGKILL)
+    deadline = time.monotonic() + 10
+    while not workers._broken and time.monotonic() < deadline:
+        time.sleep(0.01)
+    results = run_sweep("paper-proposed", POINTS, stop_time=0.2, jobs=2)
+    assert sweep._workers[1] is not workers
+    assert finals(results) == finals(serial)
+
+
+def _close_in_child(pool) -> None:
+    pool.close()
+
+
+def test_a_forked_copy_of_the_pool_leaves_the_owners_files(fmus):
+    from orchestrator import prepare
+    from orchestrator.fmu import InstancePool
+    from orchestrator.master import simulate
+
+    pool = InstancePool()
+    try:
+        system = prepare("paper-proposed", stop_time=0.1)
+        before = simulate(system, [], pool=pool).final
+        child = multiprocessing.get_context("fork").Process(target=_close_in_child,
+                                                             args=(pool,))
+        child.start()
+        child.join(30)
+        assert child.exitcode == 0
+        assert Path(pool._dir.name).is_dir()
+        assert simulate(system, [], pool=pool).final == before  # its instances still work
+        assert pool._made == 6
+    finally:
+        pool.close()
+
+
+def test_an_fmu_replaced_at_the_same_path_gets_a_new_instance(fmus, tmp_path):
+    from orchestrator import prepare
+    from orchestrator.fmu import InstancePool
+    from orchestrator.master import simulate
+
+    plant = tmp_path / "plant.fmu"
+    shutil.copy2(fmus["plant"], plant)
+    pool = InstancePool()
+    try:
+        def run():
+            system = prepare("paper-proposed", stop_time=0.1)
+            system.components["plant"] = _with_path(system.components["plant"], plant)
+            return simulate(system, [], pool=pool).final
+
+        first = run()
+        assert pool._made == 6
+        stat = plant.stat()
+        os.utime(plant, ns=(stat.st_atime_ns, stat.st_mtime_ns + 10**9))  # "rebuilt"
+        assert run() == first
+        assert pool._made == 7  # the plant again, from the new file; the rest reused
+    finally:
+        pool.close()
+
+
+def _with_path(component, path):
+    import dataclasses
+
+    return dataclasses.replace(component, fmu_path=path)
