@@ -21,6 +21,9 @@ def pytest_unconfigure(config):
     summary has been printed, turning a green run red."""
     status = config.stash.get(_EXIT_STATUS, None)
     if status is not None:
+        sweep = sys.modules.get("orchestrator.sweep")
+        if sweep is not None:
+            sweep.release_instances()  # the sweeps' kept workers and extracted FMUs
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)

@@ -124,3 +124,27 @@ def _with_path(component, path):
     import dataclasses
 
     return dataclasses.replace(component, fmu_path=path)
+
+
+def test_kept_workers_end_with_the_process_that_ended_without_stopping_them(fmus):
+    """A program that ends in os._exit skips the executor's shutdown; its workers must not
+    stay behind, waiting on its queue forever with its stdout open (run() would wait for
+    that stdout to close, to the timeout)."""
+    import subprocess
+    import sys
+    import time
+
+    script = ("import os\n"
+              "from orchestrator import sweep\n"
+              "sweep.run_sweep('paper-proposed', sweep.grid_points(['wall.K=300,900']),"
+              " stop_time=0.1, jobs=2)\n"
+              "print(*sweep._workers[1]._processes, flush=True)\n"
+              "os._exit(0)\n")
+    start = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60, env=os.environ.copy())
+    assert done.returncode == 0, done.stderr
+    assert time.monotonic() - start < 30
+    for pid in map(int, done.stdout.split() if sys.platform.startswith("linux") else []):
+        assert not Path(f"/proc/{pid}").exists() or \
+            Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"

@@ -261,7 +261,7 @@ def _local_workers(count: int) -> ProcessPoolExecutor:
     _process_pool()  # forked with it: what the workers extract goes into its folder
     context = multiprocessing.get_context("fork")
     executor = ProcessPoolExecutor(max_workers=count, mp_context=context,
-                                   initializer=_worker_setup)
+                                   initializer=_worker_setup, initargs=(os.getpid(),))
     _workers = (inherited, executor)
     return executor
 
@@ -311,11 +311,25 @@ def _one_blas_thread() -> None:
     threadpool_limits(1)
 
 
-def _worker_setup() -> None:
+def _worker_setup(parent: int) -> None:
     """One BLAS thread per worker: points run side by side, and the analysis's small matrices
     gain nothing from more. (Workers end in os._exit, multiprocessing's way: no library
     teardown at exit, see orchestrator.cli, and their pool's files are this process's.)"""
+    import threading
+
     _one_blas_thread()
+    threading.Thread(target=_exit_with, args=(parent,), daemon=True).start()
+
+
+def _exit_with(parent: int) -> None:
+    """Kept workers outlive a sweep, but not the process they serve: one that ends without
+    shutting them down (os._exit, a kill) would leave them waiting on its queue forever,
+    holding its stdout open."""
+    import time
+
+    while os.getppid() == parent:
+        time.sleep(0.5)
+    os._exit(0)
 
 
 def rows(results: Sequence[PointResult]) -> Iterator[dict[str, object]]:
