@@ -148,3 +148,54 @@ def test_kept_workers_end_with_the_process_that_ended_without_stopping_them(fmus
     for pid in map(int, done.stdout.split() if sys.platform.startswith("linux") else []):
         assert not Path(f"/proc/{pid}").exists() or \
             Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
+
+
+def test_a_fresh_process_sweeps_on_workers_that_never_import_python_control(fmus):
+    """In a fresh process the workers fork before python-control is imported (this process
+    imports it while they compute, and analyses their points): the same table as serially."""
+    import json
+    import subprocess
+    import sys
+
+    script = ("import json, sys\n"
+              "from orchestrator import sweep\n"
+              "points = sweep.grid_points(['wall.K=300,900', 'controller.Bc=0,3'])\n"
+              "worker = sweep.run_point('paper-proposed', [], points[0], 0.2, analyse=False)\n"
+              "alone = 'control' in sys.modules\n"
+              "results = sweep.run_sweep('paper-proposed', points, stop_time=0.5, jobs=2)\n"
+              "sweep.release_instances()\n"
+              "print(json.dumps([alone, worker.metrics, [r.metrics for r in results]]))\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120, env=os.environ.copy())
+    assert done.returncode == 0, done.stderr
+    imported_control, worker_metrics, metrics = json.loads(done.stdout)
+    assert not imported_control
+    assert set(worker_metrics) == {"stable", "force_error_N", "overshoot"}
+    serial = run_sweep("paper-proposed", POINTS, stop_time=0.5)
+    assert metrics == [r.metrics for r in serial]
+    assert all(set(m) == set(sweep.METRICS) for m in metrics)
+
+
+def test_a_sweeps_analysis_follows_the_scenarios_master(fmus, tmp_path):
+    """peak_admittance is that of the sampled loop as the scenario's master runs it."""
+    import math
+
+    import numpy as np
+
+    from hapticfmu.analysis import LoopParams, sampled_data_admittance
+    from orchestrator import prepare
+    from orchestrator.recorder import all_parameters
+
+    scenario = tmp_path / "typical-jacobi.toml"
+    scenario.write_text('extends = "paper-typical"\n[experiment]\nmaster = "jacobi"\n')
+    [result] = run_sweep(str(scenario), grid_points(["wall.K=300"]), stop_time=0.2)
+    system = prepare(str(scenario), ["wall.K=300"], stop_time=0.2)
+    parameters, step = all_parameters(system), system.experiment.step
+
+    def peak(master):
+        loop = LoopParams.from_parameters(parameters, step, master)
+        w = np.geomspace(0.1, math.pi / loop.T, 4000)
+        return float(np.abs(sampled_data_admittance(loop, w)).max())
+
+    assert abs(peak("jacobi") - peak("gauss-seidel")) > 1e-3 * peak("gauss-seidel")
+    assert result.metrics["peak_admittance"] == peak("jacobi")

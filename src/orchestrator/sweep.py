@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import collections
 import functools
+import importlib
 import itertools
 import math
 import multiprocessing
 import os
 import re
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -28,6 +30,7 @@ from .errors import DivergenceError, ScenarioError
 from .scenario import parse_value
 
 METRICS = ("stable", "force_error_N", "overshoot", "peak_admittance", "J")
+_ANALYSIS = "hapticfmu.analysis"  # python-control: ~1 s to import
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,8 @@ class PointResult:
     point: Point
     metrics: dict[str, float] = field(default_factory=dict)
     error: str = ""
+    # What the point's linear analysis reads: (every parameter, step, master algorithm)
+    loop: tuple[dict[str, str], float, str] | None = None
 
 
 def parse_axis(spec: str) -> list[str]:
@@ -81,11 +86,12 @@ def _growing(v: np.ndarray) -> bool:
 
 
 def run_point(scenario: str, base: Sequence[str], point: Point,
-              stop_time: float | None, mcap_dir: str | None = None) -> PointResult:
+              stop_time: float | None, mcap_dir: str | None = None,
+              analyse: bool | None = True) -> PointResult:
     """One co-simulation and its metrics (runs in a worker process); with ``mcap_dir`` its
-    recording too, as ``mcap_dir/<point_file_name(point)>``."""
-    from hapticfmu.analysis import LoopParams, index_frequency_domain, sampled_data_admittance
-
+    recording too, as ``mcap_dir/<point_file_name(point)>``. ``analyse=False`` leaves the
+    linear analysis's metrics to ``analyse_point`` (python-control is not imported); None
+    computes them if this process has imported the analysis already."""
     from .master import ArrayRecorder, simulate
     from .recorder import all_parameters
     from .runner import prepare
@@ -115,14 +121,29 @@ def run_point(scenario: str, base: Sequence[str], point: Point,
         else math.nan
     final = x[-1]
     metrics["overshoot"] = float((x.max() - final) / final) if not diverged and final else math.nan
+    exp = system.experiment
+    result.loop = (all_parameters(system), exp.step, exp.master)
+    if analyse or (analyse is None and _ANALYSIS in sys.modules):
+        analyse_point(result)
+    return result
+
+
+def analyse_point(result: PointResult) -> None:
+    """peak_admittance and J of the point's sampled-data loop (NaN where the linear analysis
+    does not model the point)."""
+    from hapticfmu.analysis import LoopParams, index_frequency_domain, sampled_data_admittance
+
+    if result.loop is None or "J" in result.metrics:
+        return  # a scenario error, or analysed already
+    parameters, step, master = result.loop
+    metrics = result.metrics
     try:
-        loop = LoopParams.from_parameters(all_parameters(system), system.experiment.step)
+        loop = LoopParams.from_parameters(parameters, step, master)
         w = np.geomspace(0.1, math.pi / loop.T, 4000)
         metrics["peak_admittance"] = float(np.abs(sampled_data_admittance(loop, w)).max())
         metrics["J"] = index_frequency_domain(loop)
     except (NotImplementedError, ValueError):
         metrics["peak_admittance"] = metrics["J"] = math.nan
-    return result
 
 
 def point_file_name(point: Point) -> str:
@@ -188,17 +209,17 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
         raise ScenarioError(f"--executor {executor}: expected 'processes' or 'dask'")
     # One BLAS thread: the analysis's matrices are tiny (two threads made its frequency
     # response 15x slower even alone), and with workers beside this process they would
-    # oversubscribe. threadpoolctl limits only the BLAS libraries already loaded: the stack
-    # is imported first (and the forked workers inherit it).
-    import hapticfmu.analysis  # noqa: F401
+    # oversubscribe. threadpoolctl limits only the BLAS libraries already loaded.
+    if jobs <= 1:
+        import hapticfmu.analysis  # noqa: F401 - loads scipy's BLAS, for the limit to see
 
-    with threadpool_limits(1):
-        if jobs <= 1:
+        with threadpool_limits(1):
             for point in points:
                 results[point] = task(scenario, base, point, stop_time)
                 if on_done:
                     on_done(results[point])
-        else:
+    else:
+        with threadpool_limits(1):
             _run_local(task, scenario, points, base, stop_time, jobs, on_done, results)
     return [results[p] for p in points]
 
@@ -210,35 +231,62 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
     fork from this process instead, and this process computes beside them with two points
     queued per worker so none idles. Each process reuses its FMU instances from point to point
     (fmi2Reset); the workers start with copies of this process's free ones, and stay for the
-    next sweep (see ``_local_workers``).
+    next sweep (see ``_local_workers``). Workers forked before python-control was imported
+    (a fresh process imports it after the fork, while they compute) only simulate; this
+    process analyses their points.
     """
+    import concurrent.futures
+
     pending = collections.deque(points)
-
-    def record(point: Point, result: PointResult) -> None:
-        results[point] = result
-        if on_done:
-            on_done(result)
-
+    worker_task = functools.partial(task, analyse=None)
     workers = _local_workers(jobs - 1)
     queued: dict = {}
+    unanalysed: list[PointResult] = []
+
+    def record(result: PointResult) -> None:
+        results[result.point] = result
+        if on_done:
+            on_done(result)
 
     def top_up() -> None:
         # Feed the workers while more points remain than wait in their queues: at the end
         # this process keeps as many as they hold, so all finish together.
         while len(queued) < 2 * (jobs - 1) and len(pending) > len(queued) // (jobs - 1):
             point = pending.popleft()
-            queued[workers.submit(task, scenario, base, point, stop_time)] = point
+            queued[workers.submit(worker_task, scenario, base, point, stop_time)] = point
 
     try:
         top_up()  # (the first sweep forks the workers here, before this process runs a point)
-        while pending:
-            point = pending.popleft()
-            record(point, task(scenario, base, point, stop_time))
-            for done in [f for f in queued if f.done()]:
-                record(queued.pop(done), done.result())
-            top_up()
-        for future in as_completed(list(queued)):
-            record(queued.pop(future), future.result())
+        if _ANALYSIS not in sys.modules:
+            # A fresh process: ~1 s importing python-control, after the fork (the workers
+            # need none of it), in a thread while this one keeps the workers fed.
+            importer = threading.Thread(target=importlib.import_module,
+                                        args=(_ANALYSIS,), daemon=True)
+            importer.start()
+            while importer.is_alive() and queued:
+                done, _ = concurrent.futures.wait(queued, timeout=0.05,
+                                                  return_when="FIRST_COMPLETED")
+                for future in done:
+                    del queued[future]
+                    unanalysed.append(future.result())
+                top_up()
+            importer.join()
+        with threadpool_limits(1):  # again: scipy's BLAS is loaded now
+            for result in unanalysed:
+                analyse_point(result)
+                record(result)
+            while pending:
+                point = pending.popleft()
+                record(task(scenario, base, point, stop_time))
+                for future in [f for f in queued if f.done()]:
+                    del queued[future]
+                    analyse_point(future.result())
+                    record(future.result())
+                top_up()
+            for future in as_completed(list(queued)):
+                del queued[future]
+                analyse_point(future.result())
+                record(future.result())
     except BaseException:
         _stop_local_workers()  # a worker that died, or an interrupt: none is left half-busy
         raise
@@ -253,7 +301,8 @@ def _local_workers(count: int) -> ProcessPoolExecutor:
     sweep pays no fork and no first-touch copying of the parent's memory (~5 % of a
     16-point sweep), and finds each worker's FMU instances where the last one left them."""
     global _workers
-    inherited = (count, os.getcwd(), tuple(sorted(os.environ.items())), tuple(sys.path))
+    inherited = (count, os.getcwd(), tuple(sorted(os.environ.items())), tuple(sys.path),
+                 _ANALYSIS in sys.modules)  # workers with the analysis analyse their points
     # (_broken: set by the executor when a worker died, say killed while idle)
     if _workers is not None and _workers[0] == inherited and not _workers[1]._broken:
         return _workers[1]
@@ -312,12 +361,10 @@ def _one_blas_thread() -> None:
 
 
 def _worker_setup(parent: int) -> None:
-    """One BLAS thread per worker: points run side by side, and the analysis's small matrices
-    gain nothing from more. (Workers end in os._exit, multiprocessing's way: no library
-    teardown at exit, see orchestrator.cli, and their pool's files are this process's.)"""
-    import threading
-
-    _one_blas_thread()
+    """One BLAS thread per worker: points run side by side. (Workers end in os._exit,
+    multiprocessing's way: no library teardown at exit, see orchestrator.cli, and their pool's
+    files are this process's.)"""
+    threadpool_limits(1)
     threading.Thread(target=_exit_with, args=(parent,), daemon=True).start()
 
 
