@@ -5,8 +5,9 @@ Usage: python benchmarks/sweep_throughput.py [--stop-time S] [--jobs N] [--repea
 
 Serial runs in this (warmed-up) process. Local workers fork from it for the first sweep
 (paying the fork and the first touch of the memory they share with it) and are kept for the
-next sweeps. The whole command, ``hapticfmu sweep`` in a fresh process, also pays the stack's
-import (python-control: ~1 s), serially, before any worker exists. A Dask LocalCluster pays for
+next sweeps. The whole command, ``hapticfmu sweep`` in a fresh process, also pays its start-up
+(~0.5 s) alone, and imports python-control (~1 s) while the workers compute, which leaves the
+analysis of their points to it. A Dask LocalCluster pays for
 its start (fresh interpreters importing numpy, scipy, control: ~1.5 s each) on every sweep; a
 cluster that is already running (``--scheduler``) pays nothing per sweep. Each figure is the
 best of --repeat.
