@@ -145,9 +145,17 @@ def test_kept_workers_end_with_the_process_that_ended_without_stopping_them(fmus
                           timeout=60, env=os.environ.copy())
     assert done.returncode == 0, done.stderr
     assert time.monotonic() - start < 30
+    def gone(pid: int) -> bool:  # exited: no process, or a zombie nobody reaps
+        try:
+            return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
+        except OSError:
+            return True
+
     for pid in map(int, done.stdout.split() if sys.platform.startswith("linux") else []):
-        assert not Path(f"/proc/{pid}").exists() or \
-            Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
+        deadline = time.monotonic() + 10  # closing its stdout is the end of its exit
+        while not gone(pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert gone(pid)
 
 
 def test_a_fresh_process_sweeps_on_workers_that_never_import_python_control(fmus):

@@ -19,7 +19,7 @@ import re
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -235,8 +235,6 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
     (a fresh process imports it after the fork, while they compute) only simulate; this
     process analyses their points.
     """
-    import concurrent.futures
-
     pending = collections.deque(points)
     worker_task = functools.partial(task, analyse=None)
     workers = _local_workers(jobs - 1)
@@ -244,6 +242,7 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
     unanalysed: list[PointResult] = []
 
     def record(result: PointResult) -> None:
+        analyse_point(result)  # a worker's that only simulated (the others are analysed)
         results[result.point] = result
         if on_done:
             on_done(result)
@@ -255,6 +254,10 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
             point = pending.popleft()
             queued[workers.submit(worker_task, scenario, base, point, stop_time)] = point
 
+    def collect(future) -> PointResult:
+        del queued[future]
+        return future.result()
+
     try:
         top_up()  # (the first sweep forks the workers here, before this process runs a point)
         if _ANALYSIS not in sys.modules:
@@ -264,29 +267,21 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
                                         args=(_ANALYSIS,), daemon=True)
             importer.start()
             while importer.is_alive() and queued:
-                done, _ = concurrent.futures.wait(queued, timeout=0.05,
-                                                  return_when="FIRST_COMPLETED")
-                for future in done:
-                    del queued[future]
-                    unanalysed.append(future.result())
+                done, _ = wait(queued, timeout=0.05, return_when=FIRST_COMPLETED)
+                unanalysed += map(collect, done)
                 top_up()
             importer.join()
         with threadpool_limits(1):  # again: scipy's BLAS is loaded now
             for result in unanalysed:
-                analyse_point(result)
                 record(result)
             while pending:
                 point = pending.popleft()
                 record(task(scenario, base, point, stop_time))
                 for future in [f for f in queued if f.done()]:
-                    del queued[future]
-                    analyse_point(future.result())
-                    record(future.result())
+                    record(collect(future))
                 top_up()
             for future in as_completed(list(queued)):
-                del queued[future]
-                analyse_point(future.result())
-                record(future.result())
+                record(collect(future))
     except BaseException:
         _stop_local_workers()  # a worker that died, or an interrupt: none is left half-busy
         raise
