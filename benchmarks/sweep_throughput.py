@@ -9,14 +9,15 @@ next sweeps. The whole command, ``hapticfmu sweep`` in a fresh process, also pay
 (~0.5 s) alone, and imports python-control (~1 s) while the workers compute, which leaves the
 analysis of their points to it. A Dask LocalCluster pays for
 its start (fresh interpreters importing numpy, scipy, control: ~1.5 s each) on every sweep; a
-cluster that is already running (``--scheduler``) pays nothing per sweep. Each figure is the
-best of --repeat.
+cluster that is already running (``--scheduler``) pays nothing per sweep. Serial and parallel
+sweeps are timed in alternating pairs; each figure is the median of the pairs' ratios.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -50,42 +51,52 @@ def command(stop_time, jobs) -> float:
     return time.perf_counter() - start
 
 
+def paired(serial, parallel, repeat) -> tuple[list[float], float]:
+    """Serial and parallel timed alternately: the ratio of each pair (the host's speed
+    drifts over minutes, less within a pair), and the median parallel time."""
+    ratios, times = [], []
+    for _ in range(repeat):
+        s, p = serial(), parallel()
+        ratios.append(s / p)
+        times.append(p)
+    return ratios, statistics.median(times)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stop-time", type=float, default=5.0)
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
     p16 = grid_points(AXES)
     prepare("paper-proposed")  # FMUs built before timing
     run_sweep("paper-proposed", p16[:1], stop_time=args.stop_time)  # imports, first load
     common = dict(stop_time=args.stop_time)
-    best = lambda **kw: min(seconds(p16, **kw, **common) for _ in range(args.repeat))  # noqa: E731
-    serial = best(jobs=1) / 16
-    first = min(first_sweep(p16, args.stop_time, args.jobs) for _ in range(args.repeat))
-    local = best(jobs=args.jobs)
+    serial = lambda: seconds(p16, jobs=1, **common)  # noqa: E731
+    rows = {
+        f"{args.jobs} processes, first sweep (workers forked for it)": paired(
+            serial, lambda: first_sweep(p16, args.stop_time, args.jobs), args.repeat),
+        f"{args.jobs} processes, next sweeps (workers kept)": paired(
+            serial, lambda: seconds(p16, jobs=args.jobs, **common), args.repeat),
+    }
     release_instances()
-    command1 = min(command(args.stop_time, 1) for _ in range(args.repeat))
-    command_n = min(command(args.stop_time, args.jobs) for _ in range(args.repeat))
-    dask16 = best(jobs=args.jobs, executor="dask")
+    rows[f"whole command -j {args.jobs} vs -j 1 (with start-up)"] = paired(
+        lambda: command(args.stop_time, 1), lambda: command(args.stop_time, args.jobs),
+        max(3, args.repeat // 2))
+    rows["Dask LocalCluster, one-shot (with its start)"] = paired(
+        serial, lambda: seconds(p16, jobs=args.jobs, executor="dask", **common), 3)
     with LocalCluster(n_workers=args.jobs, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
         address = cluster.scheduler_address
         run_sweep("paper-proposed", p16[:args.jobs], stop_time=0.01, executor="dask",
                   scheduler=address)  # the workers import and load once
-        running16 = best(executor="dask", scheduler=address)
+        rows["Dask, cluster already running"] = paired(
+            serial, lambda: seconds(p16, executor="dask", scheduler=address, **common), 3)
     print(f"16 points of paper-proposed, {args.stop_time:g} s each, {args.jobs} cores; "
-          f"x = points per second over serial's")
-    rows = [("serial, this process", 16 * serial, 1.0),
-            (f"{args.jobs} processes, first sweep (workers forked for it)", first,
-             16 * serial / first),
-            (f"{args.jobs} processes, next sweeps (workers kept)", local, 16 * serial / local),
-            (f"whole command -j {args.jobs} vs -j 1 (with start-up)", command_n,
-             command1 / command_n),
-            ("Dask LocalCluster, one-shot (with its start)", dask16, 16 * serial / dask16),
-            ("Dask, cluster already running", running16, 16 * serial / running16)]
-    for label, wall, ratio in rows:
-        print(f"  {label:58s}: {wall:6.2f} s  {ratio:4.2f}x")
+          f"x = points per second over serial's, median (range) of serial/parallel pairs")
+    for label, (ratios, wall) in rows.items():
+        print(f"  {label:58s}: {wall:6.2f} s  {statistics.median(ratios):4.2f}x "
+              f"({min(ratios):.2f}-{max(ratios):.2f})")
 
 
 if __name__ == "__main__":
