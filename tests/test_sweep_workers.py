@@ -138,20 +138,22 @@ def test_kept_workers_end_with_the_process_that_ended_without_stopping_them(fmus
               "from orchestrator import sweep\n"
               "sweep.run_sweep('paper-proposed', sweep.grid_points(['wall.K=300,900']),"
               " stop_time=0.1, jobs=2)\n"
-              "print(*sweep._workers[1]._processes, flush=True)\n"
+              "print(sweep._pool._dir.name, *sweep._workers[1]._processes, flush=True)\n"
               "os._exit(0)\n")
     start = time.monotonic()
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           timeout=60, env=os.environ.copy())
     assert done.returncode == 0, done.stderr
     assert time.monotonic() - start < 30
+    folder, *pids = done.stdout.split()
+    shutil.rmtree(folder)  # what os._exit left behind, by this test's design
     def gone(pid: int) -> bool:  # exited: no process, or a zombie nobody reaps
         try:
             return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
         except OSError:
             return True
 
-    for pid in map(int, done.stdout.split() if sys.platform.startswith("linux") else []):
+    for pid in map(int, pids if sys.platform.startswith("linux") else []):
         deadline = time.monotonic() + 10  # closing its stdout is the end of its exit
         while not gone(pid) and time.monotonic() < deadline:
             time.sleep(0.05)
