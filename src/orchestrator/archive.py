@@ -13,6 +13,12 @@ def _escapes(member: str) -> bool:
     return name.startswith("/") or ":" in name or ".." in PurePosixPath(name).parts
 
 
+def file_version(path: Path) -> tuple[str, int, int, int]:
+    """(path, mtime, size, inode): what keys work done once per version of a file."""
+    st = path.stat()
+    return str(path), st.st_mtime_ns, st.st_size, st.st_ino
+
+
 def check_archive(fmu_path: Path) -> list[str]:
     """The member names of an FMU; refuses a non-zip and members that escape the archive."""
     try:

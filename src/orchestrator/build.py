@@ -27,6 +27,7 @@ import hapticfmu
 from hapticfmu import models
 
 from . import model_description
+from .archive import file_version
 from .errors import BuildError
 
 # Built-in FMU key -> (slave script stem, model class). The key is what scenarios name.
@@ -143,17 +144,16 @@ def _digest(key: str) -> str:
              Path(model_description.__file__)]
     parts += [f for f, _ in _bundled_sources()]
     header = f"pythonfmu {pythonfmu.__version__}\nlibpython {libpython()} cc {_c_compiler()}\n"
-    versions = tuple((str(p), st.st_mtime_ns, st.st_size) for p in parts for st in [p.stat()])
-    return _hash_sources(header, versions)
+    return _hash_sources(header, tuple(file_version(p) for p in parts))
 
 
 @functools.lru_cache(maxsize=256)
-def _hash_sources(header: str, versions: tuple[tuple[str, int, int], ...]) -> str:
+def _hash_sources(header: str, versions: tuple[tuple[str, int, int, int], ...]) -> str:
     """The sources' content hash, read once per version of the files (a sweep asks for it
     at every point)."""
     h = hashlib.sha256()
     h.update(header.encode())
-    for path, _, _ in versions:
+    for path, *_ in versions:
         part = Path(path)
         h.update(part.name.encode())
         h.update(part.read_bytes())

@@ -26,7 +26,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 
-from .archive import safe_extract
+from .archive import file_version, safe_extract
 from .errors import FmuError
 from .system import Component
 
@@ -222,8 +222,7 @@ class InstancePool:
     @staticmethod
     def _key(component: Component) -> tuple:
         # The file's identity too: an FMU rebuilt or replaced at the same path is a new FMU.
-        st = os.stat(component.fmu_path)
-        return component.name, str(component.fmu_path), st.st_mtime_ns, st.st_size, st.st_ino
+        return component.name, *file_version(Path(component.fmu_path))
 
     def take(self, component: Component, log_sink: LogSink) -> FmuInstance:
         key = self._key(component)
@@ -233,8 +232,8 @@ class InstancePool:
                 inst = free_ones.pop()
                 inst.rebind(component, log_sink)
                 return inst
-            stale = [i for k in [k for k in self._free if k[:2] == key[:2]]
-                     for i in self._free.pop(k)]
+            older_versions = [k for k in self._free if k[:2] == key[:2]]
+            stale = [i for k in older_versions for i in self._free.pop(k)]
             self._made += 1
             # pid: a forked process adds its own beside the owner's, in the owner's directory
             workdir = Path(self._dir.name) / f"{os.getpid()}-{self._made}"

@@ -18,7 +18,7 @@ from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from . import build
-from .archive import check_archive
+from .archive import check_archive, file_version
 from .errors import FmuError, ScenarioError
 from .scenario import Scenario, line_of
 
@@ -83,8 +83,7 @@ def _resolve_fmu(scenario: Scenario, comp: str, ref: str) -> Path:
 
 def _read_description(comp: str, path: Path) -> ModelDescription:
     try:
-        st = path.stat()
-        return _parsed_description(str(path), st.st_mtime_ns, st.st_size, st.st_ino)
+        return _parsed_description(*file_version(path))
     except OSError as exc:
         raise FmuError(f"component '{comp}': {path}: cannot read: {exc.strerror}") from None
     except FmuError as exc:
