@@ -97,7 +97,7 @@ def test_the_host_import_path_is_left_as_it_was_through_instantiation_and_resets
     import sys
 
     before = list(sys.path)
-    fmu, _ = open_fmu("wall")
+    fmu, _ = open_fmu("zoh")  # not "wall": the log test below finds its slave by that name
     for _ in range(3):
         fmu.reset()
     assert sys.path == before
@@ -117,6 +117,7 @@ def test_what_the_slave_logs_reaches_the_host(open_fmu):
     fmu, vr = open_fmu("wall", callbacks)
     # In this Python host the FMU's slave lives in this interpreter: find it and log from it.
     slave_class = sys.modules["hapticfmu_slave"].ModelSlave
+    gc.collect()  # slaves of instances freed (or reset) before this one are gone
     slave = next(o for o in gc.get_objects()
                  if isinstance(o, slave_class) and o.instance_name == "wall")
     slave.log("100% fine", Fmi2Status.warning)
