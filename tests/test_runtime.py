@@ -16,13 +16,14 @@ from pythonfmu.enums import Fmi2Status
 def open_fmu(fmus, tmp_path):
     opened = []
 
-    def open_(key, logger=None):
+    def open_(key, logger=None, instance_name=None):
         path = fmus[key]
         md = read_model_description(str(path))
         where = tmp_path / key
         zipfile.ZipFile(path).extractall(where)
         fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(where),
-                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=key)
+                        modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName=instance_name or key)
         fmu.instantiate(loggingOn=True, **({"callbacks": logger} if logger else {}))
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
@@ -97,7 +98,7 @@ def test_the_host_import_path_is_left_as_it_was_through_instantiation_and_resets
     import sys
 
     before = list(sys.path)
-    fmu, _ = open_fmu("zoh")  # not "wall": the log test below finds its slave by that name
+    fmu, _ = open_fmu("zoh")
     for _ in range(3):
         fmu.reset()
     assert sys.path == before
@@ -114,12 +115,12 @@ def test_what_the_slave_logs_reaches_the_host(open_fmu):
             (status, category, message)))
     callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
     callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
-    fmu, vr = open_fmu("wall", callbacks)
+    # A name no other instance has: the sweeps' instance pool keeps "wall" slaves alive.
+    fmu, vr = open_fmu("wall", callbacks, instance_name="wall-log-test")
     # In this Python host the FMU's slave lives in this interpreter: find it and log from it.
     slave_class = sys.modules["hapticfmu_slave"].ModelSlave
-    gc.collect()  # slaves of instances freed (or reset) before this one are gone
     slave = next(o for o in gc.get_objects()
-                 if isinstance(o, slave_class) and o.instance_name == "wall")
+                 if isinstance(o, slave_class) and o.instance_name == "wall-log-test")
     slave.log("100% fine", Fmi2Status.warning)
     fmu.doStep(0.0, 1e-3)
     # The message is a printf format (FMI): its '%' doubled, so it prints as "100% fine".
