@@ -16,17 +16,19 @@ import math
 import multiprocessing
 import os
 import re
+import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .errors import DivergenceError, ScenarioError
+from .errors import DivergenceError, FmuError, HapticFmuError, ScenarioError
 from .scenario import parse_value
 
 METRICS = ("stable", "force_error_N", "overshoot", "peak_admittance", "J")
@@ -49,6 +51,7 @@ class PointResult:
     error: str = ""
     # What the point's linear analysis reads: (every parameter, step, master algorithm)
     loop: tuple[dict[str, str], float, str] | None = None
+    error_code: int = 0  # the CLI's exit code for ``error`` (2 invalid point, 3 FMU failure)
 
 
 def parse_axis(spec: str) -> list[str]:
@@ -85,13 +88,32 @@ def _growing(v: np.ndarray) -> bool:
     return bool(last > second and last > 1e-12)
 
 
+# The signals the metrics read: a 1-DOF loop's, or the x axis of a 6-DOF one (the paper's step)
+_AXES = ("", "_x")
+_SIGNALS = ("plant.x", "plant.v", "wall.F", "operator.F")
+
+
+def metric_signals(system) -> tuple[str, ...]:
+    """plant.x, plant.v, wall.F, operator.F, or their ``_x`` names in a 6-DOF system."""
+    outputs = {f"{name}.{var.name}" for name, comp in system.components.items()
+               for var in comp.model_description.modelVariables if var.causality == "output"}
+    for suffix in _AXES:
+        names = tuple(signal + suffix for signal in _SIGNALS)
+        if outputs.issuperset(names):
+            return names
+    raise ScenarioError(f"scenario '{system.scenario.name}': a sweep's metrics read the outputs "
+                        f"{', '.join(_SIGNALS)} (or their x axis, plant.x_x, ...), and it has "
+                        f"not all of them")
+
+
 def run_point(scenario: str, base: Sequence[str], point: Point,
               stop_time: float | None, mcap_dir: str | None = None,
-              analyse: bool | None = True) -> PointResult:
+              analyse: bool | None = True, stop=None, stop_reason=None) -> PointResult:
     """One co-simulation and its metrics (runs in a worker process); with ``mcap_dir`` its
     recording too, as ``mcap_dir/<point_file_name(point)>``. ``analyse=False`` leaves the
     linear analysis's metrics to ``analyse_point`` (python-control is not imported); None
-    computes them if this process has imported the analysis already."""
+    computes them if this process has imported the analysis already. ``stop``: as in
+    ``master.simulate`` (the point's run raises ``stop_reason()``)."""
     from .master import ArrayRecorder, simulate
     from .recorder import all_parameters
     from .runner import prepare
@@ -99,8 +121,9 @@ def run_point(scenario: str, base: Sequence[str], point: Point,
     result = PointResult(point)
     try:
         system = prepare(scenario, [*base, *point.assignments], stop_time=stop_time)
+        x_name, v_name, wall_name, operator_name = metric_signals(system)
     except ScenarioError as exc:
-        result.error = str(exc)
+        result.error, result.error_code = str(exc), exc.exit_code
         return result
     rec = ArrayRecorder()
     observers = [rec]
@@ -109,18 +132,25 @@ def run_point(scenario: str, base: Sequence[str], point: Point,
 
         observers.append(McapRecorder(Path(mcap_dir) / point_file_name(point)))
     try:
-        simulate(system, observers, pool=_process_pool())
+        simulate(system, observers, pool=_process_pool(), stop=stop, stop_reason=stop_reason)
         diverged = False
     except DivergenceError:
         diverged = True
+    except FmuError as exc:  # this point's: the sweep goes on
+        result.error, result.error_code = str(exc), exc.exit_code
+        return result
     y = rec.arrays()
-    x, v = y["plant.x"], y["plant.v"]
+    x, v = y[x_name], y[v_name]
     metrics = result.metrics
     metrics["stable"] = float(not diverged and not _growing(v))
-    metrics["force_error_N"] = float(y["wall.F"][-1] + y["operator.F"][-1]) if not diverged \
-        else math.nan
-    final = x[-1]
-    metrics["overshoot"] = float((x.max() - final) / final) if not diverged and final else math.nan
+    metrics["force_error_N"] = metrics["overshoot"] = math.nan
+    if not diverged:
+        metrics["force_error_N"] = float(y[wall_name][-1] + y[operator_name][-1])
+        if x[-1]:
+            metrics["overshoot"] = float((x.max() - x[-1]) / x[-1])
+    if x_name != "plant.x":  # 6-DOF: the linear analysis models the 1-DOF loop only
+        metrics["peak_admittance"] = metrics["J"] = math.nan
+        return result
     exp = system.experiment
     result.loop = (all_parameters(system), exp.step, exp.master)
     if analyse or (analyse is None and _ANALYSIS in sys.modules):
@@ -184,9 +214,14 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
               stop_time: float | None = None, jobs: int = 1,
               on_done: Callable[[PointResult], None] | None = None,
               executor: str = "processes", scheduler: str | None = None,
-              mcap_dir: str | Path | None = None) -> list[PointResult]:
+              mcap_dir: str | Path | None = None, stop=None,
+              stop_reason: Callable[[], HapticFmuError] | None = None) -> list[PointResult]:
     """Every point; results in grid order. ``mcap_dir``: also record each point to MCAP there
     (on the worker's file system, for a remote Dask cluster).
+
+    A point that is invalid, whose FMU fails or whose worker process dies is a result with an
+    ``error`` (see ``first_error``); the others still run. When ``stop`` is set (an Event)
+    the sweep stops, raising ``stop_reason()``: ``on_done`` has seen every finished point.
 
     ``executor``: "processes" (``jobs`` points at a time: this process and jobs - 1 worker
     processes; serial when jobs is 1) or
@@ -203,8 +238,11 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
                 from None
         mcap_dir = str(mcap_dir)
     task = functools.partial(run_point, mcap_dir=mcap_dir)
+    stop = stop or threading.Event()
+    stopped = stop_reason or KeyboardInterrupt
     if executor == "dask":
-        return _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler)
+        return _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler,
+                         stop, stopped)
     if executor != "processes":
         raise ScenarioError(f"--executor {executor}: expected 'processes' or 'dask'")
     # One BLAS thread: the analysis's matrices are tiny (two threads made its frequency
@@ -215,16 +253,34 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
 
         with threadpool_limits(1):
             for point in points:
-                results[point] = task(scenario, base, point, stop_time)
+                if stop.is_set():
+                    raise stopped()
+                results[point] = task(scenario, base, point, stop_time, stop=stop,
+                                      stop_reason=stopped)
                 if on_done:
                     on_done(results[point])
     else:
         with threadpool_limits(1):
-            _run_local(task, scenario, points, base, stop_time, jobs, on_done, results)
+            _run_local(task, scenario, points, base, stop_time, jobs, on_done, results,
+                       stop, stopped)
     return [results[p] for p in points]
 
 
-def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) -> None:
+def first_error(results: Sequence[PointResult]) -> HapticFmuError | None:
+    """The error to exit with when points failed: the first failed point's, with the count."""
+    failed = [r for r in results if r.error]
+    if not failed:
+        return None
+    first = failed[0]
+    error = (ScenarioError if first.error_code == ScenarioError.exit_code else FmuError)(
+        f"{len(failed)} of {len(results)} points failed; the first, "
+        f"{', '.join(first.point.assignments)}: {first.error}")
+    error.exit_code = first.error_code or FmuError.exit_code
+    return error
+
+
+def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results,
+               stop, stopped) -> None:
     """``jobs`` points at a time: jobs - 1 worker processes, and this process runs points too.
 
     A fresh interpreter would take ~1.5 s to import the stack, ~8 points' work: the workers
@@ -237,11 +293,16 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
     """
     pending = collections.deque(points)
     worker_task = functools.partial(task, analyse=None)
-    workers = _local_workers(jobs - 1)
+    own_task = functools.partial(task, stop=stop, stop_reason=stopped)
+    workers = [_local_workers(jobs - 1)]
     queued: dict = {}
     unanalysed: list[PointResult] = []
+    importer: threading.Thread | None = None
 
-    def record(result: PointResult) -> None:
+    def deliver(result: PointResult) -> None:
+        if importer is not None and importer.is_alive():
+            unanalysed.append(result)  # analysed once python-control is imported
+            return
         analyse_point(result)  # a worker's that only simulated (the others are analysed)
         results[result.point] = result
         if on_done:
@@ -252,11 +313,39 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
         # this process keeps as many as they hold, so all finish together.
         while len(queued) < 2 * (jobs - 1) and len(pending) > len(queued) // (jobs - 1):
             point = pending.popleft()
-            queued[workers.submit(worker_task, scenario, base, point, stop_time)] = point
+            try:
+                queued[workers[0].submit(worker_task, scenario, base, point, stop_time)] = point
+            except BrokenProcessPool:  # a worker died before its futures said so
+                pending.appendleft(point)
+                replace_workers()
 
-    def collect(future) -> PointResult:
-        del queued[future]
-        return future.result()
+    def harvest(timeout: float | None = 0.0) -> None:
+        """Deliver the workers' finished points (waiting up to ``timeout`` for one)."""
+        done, _ = wait(queued, timeout=timeout, return_when=FIRST_COMPLETED)
+        broken = [f for f in done if isinstance(f.exception(), BrokenProcessPool)]
+        for future in done:
+            if future not in broken:
+                del queued[future]
+                deliver(future.result())
+        if broken:
+            replace_workers()
+        if stop.is_set():
+            raise stopped()
+
+    def replace_workers() -> None:
+        """A worker died (an FMU that crashes its process), and every point queued to the
+        workers failed with it: each runs again in a process of its own, which names the one
+        that kills its process, and new workers take the rest."""
+        orphans = sorted(queued.values(), key=points.index)
+        queued.clear()
+        if importer is not None:
+            importer.join()  # a fork while it holds the import lock would deadlock
+        _stop_local_workers()
+        for point in orphans:
+            if stop.is_set():
+                raise stopped()
+            deliver(_run_isolated(worker_task, scenario, base, point, stop_time))
+        workers[0] = _local_workers(jobs - 1)
 
     try:
         top_up()  # (the first sweep forks the workers here, before this process runs a point)
@@ -267,24 +356,63 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results) 
                                         args=(_ANALYSIS,), daemon=True)
             importer.start()
             while importer.is_alive() and queued:
-                done, _ = wait(queued, timeout=0.05, return_when=FIRST_COMPLETED)
-                unanalysed += map(collect, done)
+                harvest(timeout=0.05)
                 top_up()
             importer.join()
         with threadpool_limits(1):  # again: scipy's BLAS is loaded now
             for result in unanalysed:
-                record(result)
+                deliver(result)
             while pending:
                 point = pending.popleft()
-                record(task(scenario, base, point, stop_time))
-                for future in [f for f in queued if f.done()]:
-                    record(collect(future))
+                deliver(own_task(scenario, base, point, stop_time))
+                harvest()
                 top_up()
-            for future in as_completed(list(queued)):
-                record(collect(future))
+            while queued:
+                harvest(timeout=0.1)
     except BaseException:
-        _stop_local_workers()  # a worker that died, or an interrupt: none is left half-busy
+        # An interrupt, or a bug: no worker is left running a point nobody waits for, and the
+        # points finished before it are kept (those simulated while python-control was
+        # importing unanalysed: no J)
+        finished = [f.result() for f in queued if f.done() and f.exception() is None]
+        _stop_local_workers(kill=True)
+        analysable = importer is None or not importer.is_alive()
+        for result in [*unanalysed, *finished]:
+            if result.point not in results:
+                if analysable:
+                    analyse_point(result)
+                results[result.point] = result
+                if on_done:
+                    on_done(result)
         raise
+
+
+def _run_isolated(task, scenario, base, point, stop_time) -> PointResult:
+    """``point`` in a process of its own: its result, or the error of a process that died."""
+    context = multiprocessing.get_context("fork")
+    receiver, sender = context.Pipe(duplex=False)
+    child = context.Process(target=_isolated, daemon=True,
+                            args=(sender, os.getpid(), task, scenario, base, point, stop_time))
+    child.start()
+    sender.close()
+    try:
+        result = receiver.recv()
+    except EOFError:
+        child.join()
+        code = child.exitcode
+        how = (f"killed by {signal.Signals(-code).name}" if code is not None and code < 0
+               else f"exit code {code}")
+        result = PointResult(point, error=f"the process running it died ({how})",
+                             error_code=FmuError.exit_code)
+    finally:
+        receiver.close()
+    child.join()
+    return result
+
+
+def _isolated(sender, parent, task, scenario, base, point, stop_time) -> None:
+    _worker_setup(parent)
+    sender.send(task(scenario, base, point, stop_time))
+    sender.close()
 
 
 _workers: tuple[tuple, ProcessPoolExecutor] | None = None
@@ -310,14 +438,20 @@ def _local_workers(count: int) -> ProcessPoolExecutor:
     return executor
 
 
-def _stop_local_workers() -> None:
+def _stop_local_workers(kill: bool = False) -> None:
+    """Shut the kept workers down; ``kill``: without letting them finish their points."""
     global _workers
     if _workers is not None:
-        _workers[1].shutdown(wait=True, cancel_futures=True)
+        executor = _workers[1]
+        if kill:
+            for process in list((getattr(executor, "_processes", None) or {}).values()):
+                process.kill()
+        executor.shutdown(wait=True, cancel_futures=True)
         _workers = None
 
 
-def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler):
+def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler, stop,
+              stopped):
     try:
         from distributed import Client, LocalCluster, as_completed as dask_completed
     except ImportError:
@@ -342,6 +476,9 @@ def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler)
             results[futures[future]] = future.result()
             if on_done:
                 on_done(results[futures[future]])
+            if stop.is_set():  # seen when a point finishes: the others are cancelled
+                client.cancel(list(futures))
+                raise stopped()
         return [results[p] for p in points]
     finally:
         client.close()
@@ -358,7 +495,10 @@ def _one_blas_thread() -> None:
 def _worker_setup(parent: int) -> None:
     """One BLAS thread per worker: points run side by side. (Workers end in os._exit,
     multiprocessing's way: no library teardown at exit, see orchestrator.cli, and their pool's
-    files are this process's.)"""
+    files are this process's.) Ctrl-C and SIGTERM are this process's to act on: it stops
+    the workers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     threadpool_limits(1)
     threading.Thread(target=_exit_with, args=(parent,), daemon=True).start()
 

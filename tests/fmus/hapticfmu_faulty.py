@@ -1,10 +1,13 @@
 """A fault-injection FMU for the tests only: passes u to y, then misbehaves at fail_time.
 
 mode 0: never fails; 1: do_step returns False (fmi2Discard); 2: do_step raises (fmi2Fatal);
-3: y becomes NaN; 4: y becomes 1e12; 5: fmi2GetReal raises.
+3: y becomes NaN; 4: y becomes 1e12; 5: fmi2GetReal raises; 6: the process is killed (an FMU
+that crashes its host, SIGKILL for no core dump).
 """
 
 import math
+import os
+import signal
 import sys
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -51,5 +54,7 @@ class HapticFaulty(Fmi2Slave):
                 self._poison = 1e12
             if self.mode == 5:
                 self._broken_get = True
+            if self.mode == 6:
+                os.kill(os.getpid(), signal.SIGKILL)
         self.count += 1
         return True

@@ -8,7 +8,8 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from .app import reported, app, err, out
+from ..errors import ScenarioError
+from .app import reported, stop_on_signals, app, err, out
 
 
 @app.command()
@@ -40,37 +41,74 @@ def sweep(
     Metrics: stable (no divergence, no growing oscillation), force_error_N (wall.F + F_h at the
     end), overshoot of x, peak_admittance (peak |Yt| of the sampled-data loop, m/(N s)) and J
     (Eq. 12, Yv = s/(Bs+K), 60 Hz weight)."""
-    import csv
     import os
 
     from rich.progress import Progress
 
     from ..runner import prepare
-    from ..sweep import METRICS, grid_points, rows, run_sweep
+    from ..sweep import PointResult, first_error, grid_points, metric_signals, run_sweep
 
     with reported():
         points = grid_points(grid)
-        prepare(scenario, [*(assignments or []), *points[0].assignments], stop_time=stop_time)
+        metric_signals(prepare(scenario, [*(assignments or []), *points[0].assignments],
+                               stop_time=stop_time))
         workers = jobs or os.cpu_count() or 1
-        with Progress(console=err, transient=True) as progress:
-            task = progress.add_task(f"{len(points)} co-simulations", total=len(points))
-            results = run_sweep(scenario or "paper-proposed", points, assignments or [],
-                                stop_time, min(workers, len(points)),
-                                on_done=lambda r: progress.advance(task), executor=executor,
-                                scheduler=scheduler, mcap_dir=mcap_dir)
-        table_rows = list(rows(results))
-        columns = [*points[0].values(), *METRICS]
-        table = Table(*columns, title=f"{len(points)} points")
-        for row in table_rows:
-            table.add_row(*(f"{row[c]:.6g}" if isinstance(row[c], float) else str(row[c])
-                            for c in columns))
-        out.print(table)
-        if output:
-            with open(output, "w", newline="") as f:
+        done: dict = {}
+        try:
+            with stop_on_signals() as (stop, reason), \
+                    Progress(console=err, transient=True,
+                             disable=not err.is_terminal) as progress:
+                task = progress.add_task(f"{len(points)} co-simulations", total=len(points))
+
+                def finished(result: PointResult) -> None:
+                    done[result.point] = result
+                    progress.advance(task)
+
+                run_sweep(scenario or "paper-proposed", points, assignments or [], stop_time,
+                          min(workers, len(points)), on_done=finished, executor=executor,
+                          scheduler=scheduler, mcap_dir=mcap_dir, stop=stop, stop_reason=reason)
+        except BaseException as exc:
+            # What finished is kept: the table has every point, those not run say why
+            why = f"not run: {exc or type(exc).__name__}"
+            _report_sweep(points, [done.get(p) or PointResult(p, error=why) for p in points],
+                          output)
+            raise
+        results = [done[p] for p in points]
+        _report_sweep(points, results, output)
+        failed = first_error(results)
+        if failed:
+            raise failed
+
+
+def _report_sweep(points, results, output: Optional[Path]) -> None:
+    """The table on stdout and, with ``output``, as CSV (replaced whole, never half-written)."""
+    import csv
+    import os
+
+    from ..sweep import METRICS, rows
+
+    table_rows = list(rows(results))
+    columns = [*points[0].values(), *METRICS]
+    table = Table(*columns, title=f"{len(points)} points")
+    for row in table_rows:
+        table.add_row(*(f"{row[c]:.6g}" if isinstance(row[c], float) else str(row[c])
+                        for c in columns))
+    out.print(table)
+    for result in results:
+        if result.error:
+            out.print(f"{', '.join(result.point.assignments)}: {result.error}", markup=False)
+    if output:
+        partial = output.with_name(output.name + ".partial")
+        try:
+            with open(partial, "w", newline="") as f:
                 writer = csv.DictWriter(f, fieldnames=[*columns, "error"], restval="")
                 writer.writeheader()
                 writer.writerows(table_rows)
-            out.print(f"table: {output}")
+            os.replace(partial, output)
+        except OSError as exc:
+            raise ScenarioError(f"-o {output}: cannot write the table: {exc.strerror}") \
+                from None
+        out.print(f"table: {output}")
 
 
 def _grid(spec: str, name: str) -> list[float]:

@@ -1,0 +1,104 @@
+"""Sweeps that meet failures: a point whose FMU fails or kills its process, an interrupt, and
+what they keep (every other point, a whole table); and sweeps of the 6-DOF loop."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from hapticfmu.results import summarize
+from orchestrator.sweep import first_error, grid_points, run_sweep
+
+
+def _table(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _error_lines(stderr):
+    return [line for line in stderr.strip().splitlines() if "warning:" not in line]
+
+
+def test_a_point_whose_fmu_fails_is_an_error_row_and_the_others_run(fmus, fault_scenario):
+    # mode 2: the FMU's do_step raises at fail_time (fmi2Fatal); 5 s is after the stop time
+    points = grid_points(["fault.fail_time=0.05,5"])
+    failed, fine = run_sweep(str(fault_scenario(2)), points, stop_time=0.2)
+    assert "component 'fault'" in failed.error and failed.error_code == 3
+    assert math.isnan(failed.metrics.get("stable", math.nan))
+    assert not fine.error and fine.metrics["stable"] == 1.0
+    error = first_error([failed, fine])
+    assert error.exit_code == 3
+    assert str(error).startswith("1 of 2 points failed; the first, fault.fail_time=0.05: ")
+
+
+def test_a_point_that_kills_its_worker_is_named_and_every_other_point_is_kept(
+        run_cli, fault_scenario, tmp_path):
+    """mode 6 kills the process at fail_time. The first two points go to the worker (the CLI
+    process computes the later ones), so the worker dies; the sweep reruns its queued points
+    one by one in processes of their own, names the one that dies, and goes on."""
+    table = tmp_path / "sweep.csv"
+    grid = "fault.fail_time=0.05,5,6,7"
+    proc = run_cli("sweep", str(fault_scenario(6)), "--set-grid", grid, "--stop-time", "0.2",
+                   "-j", "2", "-o", str(table))
+    assert proc.returncode == 3, proc.stderr
+    [line] = _error_lines(proc.stderr)
+    assert line == ("hapticfmu: error: 1 of 4 points failed; the first, fault.fail_time=0.05: "
+                    "the process running it died (killed by SIGKILL)")
+    rows = _table(table)
+    assert [float(r["fault.fail_time"]) for r in rows] == [0.05, 5.0, 6.0, 7.0]
+    assert rows[0]["error"] == "the process running it died (killed by SIGKILL)"
+    # The others never reach fail_time: each is the plain loop, identical to a serial run's
+    [serial] = run_sweep(str(fault_scenario(0)), grid_points(["fault.fail_time=5"]),
+                         stop_time=0.2)
+    for row in rows[1:]:
+        assert row["error"] == ""
+        assert float(row["force_error_N"]) == serial.metrics["force_error_N"]
+        assert float(row["J"]) == serial.metrics["J"]
+
+
+def test_an_interrupted_sweep_keeps_the_points_it_finished_in_a_whole_table(fmus, tmp_path):
+    table, mcaps = tmp_path / "sweep.csv", tmp_path / "points"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "orchestrator.cli", "sweep", "paper-proposed", "--set-grid",
+         "wall.K=100:800:8", "--stop-time", "30", "-j", "2", "-o", str(table), "--mcap-dir",
+         str(mcaps)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(mcaps.glob("*.mcap")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)  # its point's result on its way back
+    proc.send_signal(signal.SIGTERM)
+    # communicate() returns once every process holding the pipes is gone: no worker stays
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 143, stderr
+    assert _error_lines(stderr) == ["hapticfmu: error: interrupted by SIGTERM"]
+    rows = _table(table)
+    assert len(rows) == 8
+    finished = [r for r in rows if not r["error"]]
+    assert finished and len(finished) < 8
+    assert all(r["error"] == "not run: interrupted by SIGTERM" for r in rows if r["error"])
+    assert all(float(r["stable"]) == 1.0 and abs(float(r["force_error_N"])) < 1e-9
+               for r in finished)  # the DOB's loop holds the full 2 N at 30 s
+    assert not list(tmp_path.glob("*.partial"))
+    for path in mcaps.iterdir():  # every recording finalized: completed or cut short
+        assert path.suffix == ".mcap"
+        assert summarize(path)["metadata"]["hapticfmu.run"]["outcome"]
+
+
+@pytest.mark.parametrize("scenario, force_error", [("paper6-typical", 0.5),
+                                                   ("paper6-dob", 0.0)])
+def test_a_six_dof_sweep_measures_the_x_axis(fmus, scenario, force_error):
+    """At 5 s the x wall holds F_h less what gravity takes (0.5 N) without the DOB, all of it
+    with: the same for any wall stiffness. The linear analysis models the 1-DOF loop only."""
+    results = run_sweep(scenario, grid_points(["wall.K_x=200,400"]), stop_time=5.0, jobs=2)
+    for result in results:
+        assert not result.error
+        assert result.metrics["stable"] == 1.0
+        assert result.metrics["force_error_N"] == pytest.approx(force_error, abs=1e-2)  # settling
+        assert math.isnan(result.metrics["J"]) and math.isnan(result.metrics["peak_admittance"])
