@@ -102,3 +102,12 @@ def test_a_six_dof_sweep_measures_the_x_axis(fmus, scenario, force_error):
         assert result.metrics["stable"] == 1.0
         assert result.metrics["force_error_N"] == pytest.approx(force_error, abs=1e-2)  # settling
         assert math.isnan(result.metrics["J"]) and math.isnan(result.metrics["peak_admittance"])
+
+
+def test_a_point_that_kills_its_dask_workers_is_named_and_the_others_are_kept(
+        fmus, fault_scenario):
+    points = grid_points(["fault.fail_time=0.05,5"])
+    killer, fine = run_sweep(str(fault_scenario(6)), points, stop_time=0.2, jobs=2,
+                             executor="dask")
+    assert killer.error == "the Dask workers running it died" and killer.error_code == 3
+    assert not fine.error and fine.metrics["stable"] == 1.0

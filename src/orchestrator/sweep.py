@@ -12,6 +12,7 @@ import collections
 import functools
 import importlib
 import itertools
+import logging
 import math
 import multiprocessing
 import os
@@ -453,7 +454,7 @@ def _stop_local_workers(kill: bool = False) -> None:
 def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler, stop,
               stopped):
     try:
-        from distributed import Client, LocalCluster, as_completed as dask_completed
+        from distributed import Client, KilledWorker, LocalCluster, as_completed as dask_completed
     except ImportError:
         raise ScenarioError("--executor dask needs dask.distributed: pip install "
                             "'hapticfmu[dask]'") from None
@@ -462,8 +463,10 @@ def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler,
         if scheduler:
             client = Client(scheduler, timeout="30s")
         else:
+            # (silence_logs: its workers' restarts are Dask's business; its errors still show)
             cluster = LocalCluster(n_workers=max(jobs, 1), threads_per_worker=1,
-                                   processes=True, dashboard_address=None)
+                                   processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
             client = Client(cluster)
     except OSError as exc:
         raise ScenarioError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
@@ -473,9 +476,14 @@ def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler,
                    for p in points}
         results = {}
         for future in dask_completed(list(futures)):
-            results[futures[future]] = future.result()
+            point = futures[future]
+            try:
+                results[point] = future.result()
+            except KilledWorker:  # the point killed every worker the scheduler gave it to
+                results[point] = PointResult(point, error="the Dask workers running it died",
+                                             error_code=FmuError.exit_code)
             if on_done:
-                on_done(results[futures[future]])
+                on_done(results[point])
             if stop.is_set():  # seen when a point finishes: the others are cancelled
                 client.cancel(list(futures))
                 raise stopped()
