@@ -300,14 +300,18 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results,
     unanalysed: list[PointResult] = []
     importer: threading.Thread | None = None
 
-    def deliver(result: PointResult) -> None:
-        if importer is not None and importer.is_alive():
-            unanalysed.append(result)  # analysed once python-control is imported
-            return
-        analyse_point(result)  # a worker's that only simulated (the others are analysed)
+    def record(result: PointResult, analyse: bool = True) -> None:
+        if analyse:
+            analyse_point(result)  # a worker's that only simulated (the others are analysed)
         results[result.point] = result
         if on_done:
             on_done(result)
+
+    def deliver(result: PointResult) -> None:
+        if importer is not None and importer.is_alive():
+            unanalysed.append(result)  # analysed once python-control is imported
+        else:
+            record(result)
 
     def top_up() -> None:
         # Feed the workers while more points remain than wait in their queues: at the end
@@ -345,7 +349,8 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results,
         for point in orphans:
             if stop.is_set():
                 raise stopped()
-            deliver(_run_isolated(worker_task, scenario, base, point, stop_time))
+            deliver(_run_isolated(worker_task, scenario, base, point, stop_time, stop,
+                                  stopped))
         workers[0] = _local_workers(jobs - 1)
 
     try:
@@ -376,18 +381,13 @@ def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results,
         # importing unanalysed: no J)
         finished = [f.result() for f in queued if f.done() and f.exception() is None]
         _stop_local_workers(kill=True)
-        analysable = importer is None or not importer.is_alive()
         for result in [*unanalysed, *finished]:
             if result.point not in results:
-                if analysable:
-                    analyse_point(result)
-                results[result.point] = result
-                if on_done:
-                    on_done(result)
+                record(result, analyse=importer is None or not importer.is_alive())
         raise
 
 
-def _run_isolated(task, scenario, base, point, stop_time) -> PointResult:
+def _run_isolated(task, scenario, base, point, stop_time, stop, stopped) -> PointResult:
     """``point`` in a process of its own: its result, or the error of a process that died."""
     context = multiprocessing.get_context("fork")
     receiver, sender = context.Pipe(duplex=False)
@@ -396,6 +396,11 @@ def _run_isolated(task, scenario, base, point, stop_time) -> PointResult:
     child.start()
     sender.close()
     try:
+        while not receiver.poll(0.1):  # (ready at the result, or at EOF when the child died)
+            if stop.is_set():
+                child.kill()
+                child.join()
+                raise stopped()
         result = receiver.recv()
     except EOFError:
         child.join()
