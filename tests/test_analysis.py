@@ -230,3 +230,29 @@ def test_sixteen_point_sweep_is_identical_serial_processes_and_dask(fmus):
         assert a.point == b.point == c.point
         assert a.metrics == pytest.approx(b.metrics, nan_ok=True, rel=0, abs=0)
         assert a.metrics == pytest.approx(c.metrics, nan_ok=True, rel=0, abs=0)
+
+
+def test_the_sweep_command_on_a_running_dask_cluster(run_cli, fmus, tmp_path):
+    """--scheduler: the points go to a cluster the command did not start, and record to its
+    workers' file system; the table is the serial one."""
+    import csv
+
+    from distributed import LocalCluster
+
+    from orchestrator.sweep import grid_points, run_sweep
+
+    table, recordings = tmp_path / "sweep.csv", tmp_path / "points"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        proc = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time",
+                       "1", "--executor", "dask", "--scheduler", cluster.scheduler_address,
+                       "-o", str(table), "--mcap-dir", str(recordings))
+    assert proc.returncode == 0, proc.stderr
+    with open(table, newline="") as f:
+        rows = list(csv.DictReader(f))
+    serial = run_sweep("paper-typical", grid_points(["wall.K=200,400"]), stop_time=1.0)
+    for row, expected in zip(rows, serial, strict=True):
+        for metric, value in expected.metrics.items():
+            assert float(row[metric]) == pytest.approx(value, rel=1e-15, nan_ok=True)
+    assert sorted(p.name for p in recordings.iterdir()) == ["wall.K_200.0.mcap",
+                                                            "wall.K_400.0.mcap"]

@@ -111,3 +111,14 @@ def test_a_point_that_kills_its_dask_workers_is_named_and_the_others_are_kept(
                              executor="dask")
     assert killer.error == "the Dask workers running it died" and killer.error_code == 3
     assert not fine.error and fine.metrics["stable"] == 1.0
+
+
+def test_a_sweep_that_fails_before_any_point_leaves_an_existing_table_alone(run_cli, tmp_path):
+    table = tmp_path / "sweep.csv"
+    table.write_text("an earlier sweep's table\n")
+    proc = run_cli("sweep", "--set-grid", "wall.K=200,400", "--executor", "bogus", "-o",
+                   str(table))
+    assert proc.returncode == 2
+    assert _error_lines(proc.stderr) == [
+        "hapticfmu: error: --executor bogus: expected 'processes' or 'dask'"]
+    assert table.read_text() == "an earlier sweep's table\n" and proc.stdout == ""

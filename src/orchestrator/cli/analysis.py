@@ -68,10 +68,12 @@ def sweep(
                           min(workers, len(points)), on_done=finished, executor=executor,
                           scheduler=scheduler, mcap_dir=mcap_dir, stop=stop, stop_reason=reason)
         except BaseException as exc:
-            # What finished is kept: the table has every point, those not run say why
-            why = f"not run: {exc or type(exc).__name__}"
-            _report_sweep(points, [done.get(p) or PointResult(p, error=why) for p in points],
-                          output)
+            # What finished is kept: the table has every point, those not run say why (with
+            # none finished, an existing table is left as it was)
+            if done:
+                why = f"not run: {exc or type(exc).__name__}"
+                _report_sweep(points, [done.get(p) or PointResult(p, error=why)
+                                       for p in points], output)
             raise
         results = [done[p] for p in points]
         _report_sweep(points, results, output)
