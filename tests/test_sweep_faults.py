@@ -122,3 +122,17 @@ def test_a_sweep_that_fails_before_any_point_leaves_an_existing_table_alone(run_
     assert _error_lines(proc.stderr) == [
         "hapticfmu: error: --executor bogus: expected 'processes' or 'dask'"]
     assert table.read_text() == "an earlier sweep's table\n" and proc.stdout == ""
+
+
+@pytest.mark.parametrize("address, message", [
+    ("tcp://127.0.0.1:1", "cannot connect: Connection refused"),
+    ("127.0.0.1:8786", "expected tcp://HOST:PORT (or tls://)"),
+    ("tcp://127.0.0.1", "expected tcp://HOST:PORT (or tls://)"),
+])
+def test_a_scheduler_address_that_cannot_work_is_refused_at_once(run_cli, address, message):
+    """(Dask itself retries a refused connection for its whole timeout, 30 s, and then says
+    'Timed out trying to connect'.)"""
+    proc = run_cli("sweep", "--set-grid", "wall.K=200,400", "--executor", "dask",
+                   "--scheduler", address)
+    assert proc.returncode == 2
+    assert _error_lines(proc.stderr) == [f"hapticfmu: error: --scheduler {address}: {message}"]

@@ -466,6 +466,7 @@ def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler,
     cluster = None
     try:
         if scheduler:
+            _reachable(scheduler)
             client = Client(scheduler, timeout="30s")
         else:
             # (silence_logs: its workers' restarts are Dask's business; its errors still show)
@@ -497,6 +498,26 @@ def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler,
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _reachable(scheduler: str) -> None:
+    """Refuse a malformed or refused address at once (Dask retries a refused connection for
+    its whole timeout)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    where = urlsplit(scheduler)
+    try:
+        port = where.port
+    except ValueError:
+        port = None
+    if where.scheme not in ("tcp", "tls") or not where.hostname or port is None:
+        raise ScenarioError(f"--scheduler {scheduler}: expected tcp://HOST:PORT (or tls://)")
+    try:
+        socket.create_connection((where.hostname, port), timeout=10).close()
+    except OSError as exc:
+        raise ScenarioError(f"--scheduler {scheduler}: cannot connect: "
+                            f"{exc.strerror or exc}") from None
 
 
 def _one_blas_thread() -> None:
