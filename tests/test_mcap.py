@@ -161,6 +161,20 @@ def test_plot_writes_a_png_with_one_axis_per_unit(run_cli, default_run, tmp_path
     assert proc.returncode == 2 and "plant.q" in proc.stderr and "Traceback" not in proc.stderr
 
 
+def test_plot_defaults_to_the_x_axis_of_a_six_dof_recording(run_cli, tmp_path):
+    run6, only_v = tmp_path / "six.mcap", tmp_path / "v.mcap"
+    assert run_cli("run", "paper6-typical", "--stop-time", "0.01", "-o", str(run6)).returncode == 0
+    out = tmp_path / "six.png"
+    proc = run_cli("plot", str(run6), "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert run_cli("run", "--stop-time", "0.01", "--record", "plant.v", "-o",
+                   str(only_v)).returncode == 0
+    proc = run_cli("plot", str(only_v), "-o", str(out))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "records none of the default signals" in proc.stderr and "plant.v" in proc.stderr
+
+
 def test_inspect_shows_rates_and_outcome(run_cli, default_run):
     proc = run_cli("inspect", str(default_run))
     assert proc.returncode == 0

@@ -8,6 +8,8 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
+from hapticfmu.results.errors import ResultsFileError
+
 from .app import Master, reported, stop_on_signals, warn, app, out
 
 
@@ -149,7 +151,8 @@ def export(
 def plot(
     file: Annotated[Path, typer.Argument(help="An MCAP file written by `hapticfmu run`.")],
     signals: Annotated[Optional[list[str]], typer.Argument(
-        help="COMPONENT.VARIABLE patterns (default: plant.x and the forces).")] = None,
+        help="COMPONENT.VARIABLE patterns (default: plant.x and the forces; their x axis in "
+        "a 6-DOF recording).")] = None,
     output: Annotated[Path, typer.Option("-o", "--output", help="PNG to write.")] = Path(
         "plot.png"),
 ) -> None:
@@ -160,14 +163,20 @@ def plot(
 
     with reported():
         rec = read(file)
-        patterns = signals or ["plant.x", "operator.F", "wall.F", "zoh.F", "dob.d_hat"]
-        if not signals:
-            patterns = [p for p in patterns if p in rec]
+        patterns = signals or [name for default in _PLOTTED for name in (default, default + "_x")
+                               if name in rec]
+        if not patterns:
+            raise ResultsFileError(f"{file}: records none of the default signals "
+                                   f"({', '.join(_PLOTTED)}); name some: hapticfmu plot FILE "
+                                   f"COMPONENT.VARIABLE ... (recorded: {', '.join(rec)})")
         keys = select(rec, patterns)
         title = rec.metadata.get("hapticfmu.run", {}).get("scenario", file.stem)
         out.print(str(plot_signals(rec, keys, output, title)))
 
 
+
+
+_PLOTTED = ("plant.x", "operator.F", "wall.F", "zoh.F", "dob.d_hat")
 
 
 @app.command("export-ssp")
