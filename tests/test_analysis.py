@@ -115,6 +115,18 @@ def test_sweep_cli_writes_the_table(run_cli, tmp_path):
     assert bad.returncode == 2 and "--set-grid" in bad.stderr and "Traceback" not in bad.stderr
 
 
+@pytest.mark.parametrize("axis, message", [
+    ("wall.K=a:b:c", "expected START:STOP:COUNT, two numbers and an integer"),
+    ("wall.K=1:2:3:4", "expected START:STOP:COUNT, two numbers and an integer"),
+    ("wall.K=1:2:0", "COUNT must be at least 1"),
+])
+def test_a_bad_grid_axis_is_one_line_that_quotes_it(run_cli, axis, message):
+    proc = run_cli("sweep", "--set-grid", axis)
+    assert proc.returncode == 2
+    # (as typed: rich would print ":b:" as an emoji)
+    assert proc.stderr.strip() == f"hapticfmu: error: --set-grid {axis}: {message}"
+
+
 def test_sweep_records_each_point_on_request(run_cli, tmp_path):
     from hapticfmu.results import read
 

@@ -63,10 +63,17 @@ def parse_axis(spec: str) -> list[str]:
                             f"or COMPONENT.PARAMETER=V1,V2,...")
     try:
         if ":" in values:
-            start, stop, count = values.split(":")
-            grid = np.linspace(float(start), float(stop), int(count)).tolist()
-            if int(count) < 1:
+            parts = values.split(":")
+            try:
+                start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+                if len(parts) != 3:
+                    raise ValueError
+            except (ValueError, IndexError):
+                raise ValueError("expected START:STOP:COUNT, two numbers and an integer") \
+                    from None
+            if count < 1:
                 raise ValueError("COUNT must be at least 1")
+            grid = np.linspace(start, stop, count).tolist()
         else:
             grid = [parse_value(v) for v in values.split(",")]
             grid = [float(v) if not isinstance(v, bool) else v for v in grid]

@@ -27,8 +27,9 @@ app = typer.Typer(
     help="FMI 2.0 co-simulation of transparency-optimized haptic control (Kim et al.).\n\n"
     "Exit codes: " + "; ".join(f"{code} {text}" for code, text in EXIT_CODES.items()),
 )
-out = Console(highlight=False, soft_wrap=True)
-err = Console(stderr=True, highlight=False, soft_wrap=True)
+# emoji=False: ":b:" in a user's text (wall.K=a:b:c) must not print as an emoji
+out = Console(highlight=False, soft_wrap=True, emoji=False)
+err = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False)
 _state = {"debug": False}
 
 
