@@ -191,6 +191,26 @@ def test_unwritable_output(run_cli, tmp_path):
               "cannot write")
 
 
+@pytest.mark.parametrize("args, message", [
+    (("export", "{run}", "--csv", "{file}/out"), "{file}/out: Not a directory"),
+    (("build", "-o", "{file}/fmus"), "{file}/fmus: Not a directory"),
+    (("optimize", "--range", "5", "1", "--no-cosim"), "--range 5 1: LOW must be below HIGH"),
+    (("optimize", "--reading", "printed", "--no-cosim"),
+     "--reading printed: expected 'wall' or 'paper'"),
+    (("optimize", "--weight-hz", "-5", "--no-cosim"),
+     "--weight-hz -5: expected a positive frequency [Hz]"),
+    (("stability", "--K", "1:2"), "--K 1:2: expected START:STOP:COUNT, two numbers and an integer"),
+])
+def test_bad_command_line_values_are_one_line_errors(run_cli, tmp_path, args, message):
+    a_file, run = tmp_path / "a-file", tmp_path / "run.mcap"
+    a_file.write_text("")
+    if "{run}" in args:
+        assert run_cli("run", "--stop-time", "0.01", "-o", str(run)).returncode == 0
+    fill = {"run": str(run), "file": str(a_file)}
+    line = _one_line(run_cli(*(a.format(**fill) for a in args)), 2)
+    assert line == f"hapticfmu: error: {message.format(**fill)}"
+
+
 def test_check_validates_without_running(run_cli, tmp_path):
     proc = run_cli("check", "paper-proposed", cwd=tmp_path)
     assert proc.returncode == 0 and "ok" in proc.stdout

@@ -75,6 +75,8 @@ class McapRecorder:
         if every < 1:
             raise ScenarioError(f"--record-every must be at least 1, got {every}")
         self.path = Path(path)
+        if not self.path.parent.is_dir():  # said before the run, not by the recording process
+            raise ResultsFileError(f"{self.path}: cannot write: no directory {self.path.parent}")
         self.command_line = list(command_line if command_line is not None else sys.argv)
         self.keep_partial = keep_partial
         self.patterns = [p.strip() for item in (record or ["*"]) for p in item.split(",")

@@ -62,24 +62,26 @@ def parse_axis(spec: str) -> list[str]:
         raise ScenarioError(f"--set-grid {spec}: expected COMPONENT.PARAMETER=START:STOP:COUNT "
                             f"or COMPONENT.PARAMETER=V1,V2,...")
     try:
-        if ":" in values:
-            parts = values.split(":")
-            try:
-                start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
-                if len(parts) != 3:
-                    raise ValueError
-            except (ValueError, IndexError):
-                raise ValueError("expected START:STOP:COUNT, two numbers and an integer") \
-                    from None
-            if count < 1:
-                raise ValueError("COUNT must be at least 1")
-            grid = np.linspace(start, stop, count).tolist()
-        else:
-            grid = [parse_value(v) for v in values.split(",")]
-            grid = [float(v) if not isinstance(v, bool) else v for v in grid]
+        return [f"{name}={v!r}" for v in axis_values(values)]
     except ValueError as exc:
         raise ScenarioError(f"--set-grid {spec}: {exc}") from None
-    return [f"{name}={v!r}" for v in grid]
+
+
+def axis_values(values: str) -> list[float | bool]:
+    """``100:2000:20`` (COUNT values, ends included) or ``0,1,2``; ValueError says why not."""
+    if ":" not in values:
+        grid = [parse_value(v) for v in values.split(",")]
+        return [float(v) if not isinstance(v, bool) else v for v in grid]
+    parts = values.split(":")
+    try:
+        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+        if len(parts) != 3:
+            raise ValueError
+    except (ValueError, IndexError):
+        raise ValueError("expected START:STOP:COUNT, two numbers and an integer") from None
+    if count < 1:
+        raise ValueError("COUNT must be at least 1")
+    return np.linspace(start, stop, count).tolist()
 
 
 def grid_points(axes: Sequence[str]) -> list[Point]:

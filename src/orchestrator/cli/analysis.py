@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -114,9 +115,12 @@ def _report_sweep(points, results, output: Optional[Path]) -> None:
 
 
 def _grid(spec: str, name: str) -> list[float]:
-    from ..sweep import parse_axis
+    from ..sweep import axis_values
 
-    return [float(a.partition("=")[2]) for a in parse_axis(f"wall.{name}={spec}")]
+    try:
+        return [float(v) for v in axis_values(spec)]
+    except ValueError as exc:
+        raise ScenarioError(f"--{name} {spec}: {exc}") from None
 
 
 @app.command()
@@ -183,6 +187,12 @@ def optimize(
     from ..optimize import index_curves
 
     with reported():
+        if not span[0] < span[1]:
+            raise ScenarioError(f"--range {span[0]:g} {span[1]:g}: LOW must be below HIGH")
+        if reading not in ("wall", "paper"):
+            raise ScenarioError(f"--reading {reading}: expected 'wall' or 'paper'")
+        if not 0.0 < weight_hz < math.inf:
+            raise ScenarioError(f"--weight-hz {weight_hz:g}: expected a positive frequency [Hz]")
         curves = index_curves(scenario or "paper-proposed", param, span, points, reading,
                               weight_hz, cosim, assignments or [])
         columns = ["value", "J Eq.12 continuous", "J Eq.12 sampled", "J Eq.11 co-sim",

@@ -51,6 +51,12 @@ def reported() -> Iterator[None]:
     except KeyboardInterrupt:
         err.print("hapticfmu: interrupted", markup=False)
         raise typer.Exit(130) from None
+    except OSError as exc:
+        if _state["debug"] or not exc.filename:
+            raise
+        # A path given on the command line that cannot be written (or read)
+        err.print(f"hapticfmu: error: {exc.filename}: {exc.strerror}", markup=False)
+        raise typer.Exit(2) from None
 
 
 @app.callback()
