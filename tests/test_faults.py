@@ -200,6 +200,7 @@ def test_unwritable_output(run_cli, tmp_path):
     (("optimize", "--weight-hz", "-5", "--no-cosim"),
      "--weight-hz -5: expected a positive frequency [Hz]"),
     (("stability", "--K", "1:2"), "--K 1:2: expected START:STOP:COUNT, two numbers and an integer"),
+    (("run", "--stop-time", "inf"), "--stop-time: Input should be a finite number"),
 ])
 def test_bad_command_line_values_are_one_line_errors(run_cli, tmp_path, args, message):
     a_file, run = tmp_path / "a-file", tmp_path / "run.mcap"

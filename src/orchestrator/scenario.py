@@ -42,9 +42,9 @@ class ComponentSpec(_Strict):
 
 
 class ExperimentSpec(_Strict):
-    start_time: float = 0.0
-    stop_time: float
-    step: float = Field(gt=0.0, description="Base communication step [s]")
+    start_time: float = Field(default=0.0, allow_inf_nan=False)
+    stop_time: float = Field(allow_inf_nan=False)
+    step: float = Field(gt=0.0, allow_inf_nan=False, description="Base communication step [s]")
     master: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
     divergence_bound: float = Field(
         default=1e6, gt=0.0, description="Stop when any output's magnitude exceeds this"
