@@ -268,3 +268,22 @@ def test_the_sweep_command_on_a_running_dask_cluster(run_cli, fmus, tmp_path):
             assert float(row[metric]) == pytest.approx(value, rel=1e-15, nan_ok=True)
     assert sorted(p.name for p in recordings.iterdir()) == ["wall.K_200.0.mcap",
                                                             "wall.K_400.0.mcap"]
+
+
+@pytest.mark.parametrize("assignments, stop_time, stable", [
+    # a lightly damped step response whose quarters of the run are shorter than its period
+    (("wall.K=371.4",), 0.5, True),
+    (("wall.K=371.4",), 0.3, True),
+    # a resonance building up to its steady amplitude, not growing without bound
+    (("operator.waveform=1", "operator.omega=17.44"), 3.0, True),
+    # past the Z-width boundary, 2(b + B)/T = 3132 N/m for B = 0: growing from the start
+    (("plant.load=0", "wall.K=3000", "wall.B=0"), 1.0, True),
+    (("plant.load=0", "wall.K=3400", "wall.B=0"), 1.0, False),
+    # negative total damping: the velocity runs away without oscillating
+    (("wall.K=0", "wall.B=-3"), 2.0, False),
+])
+def test_the_sweeps_stability_metric_on_short_runs(fmus, assignments, stop_time, stable):
+    from orchestrator.sweep import Point, run_sweep
+
+    [result] = run_sweep("paper-typical", [Point(assignments)], stop_time=stop_time)
+    assert result.metrics["stable"] == float(stable)

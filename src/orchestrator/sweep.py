@@ -89,13 +89,34 @@ def grid_points(axes: Sequence[str]) -> list[Point]:
 
 
 def _growing(v: np.ndarray) -> bool:
-    """Unstable if the oscillation's envelope grows: the last quarter peaks above the second."""
+    """Unstable if the velocity's oscillation grows without levelling off, or it runs away
+    without oscillating.
+
+    Oscillation: the largest swing between successive extrema (peak to trough, whatever the
+    mean: windows of whole half-periods, not phase-dependent maxima) in each of the last three
+    quarters, A, B, C. Growing if C > B and the growth does not level off, ln(C/B) at least
+    half of ln(B/A): exponential growth keeps its rate, a resonance building up to its steady
+    amplitude slows down. Running away: over the last quarter |v| rises ever faster, above
+    anything before it (a first-order approach to a constant decelerates).
+    """
     n = len(v)
     if n < 16:
         return False
-    centred = v - v[-n // 8:].mean()
-    second, last = np.abs(centred[n // 4:n // 2]).max(), np.abs(centred[3 * n // 4:]).max()
-    return bool(last > second and last > 1e-12)
+    scale = np.abs(v).max()
+    if not scale > 1e-12:
+        return False
+    d = np.diff(v)
+    turns = np.flatnonzero(d[1:] * d[:-1] < 0) + 1  # the samples where v turns
+    swings, ends = np.abs(np.diff(v[turns])), turns[1:]
+    quarters = [swings[(ends >= k * n // 4) & (ends < (k + 1) * n // 4)] for k in (1, 2, 3)]
+    if all(len(q) for q in quarters):
+        a, b, c = (q.max() + 1e-12 * scale for q in quarters)
+        if c > b * (1 + 1e-6) and math.log(c / b) >= 0.5 * math.log(b / a):
+            return True
+    tail = np.abs(v[3 * n // 4:])
+    rise = np.diff(tail)
+    return bool(tail[-1] > np.abs(v[:3 * n // 4]).max() and (rise > 0).all()
+                and (np.diff(rise) > 0).all())
 
 
 # The signals the metrics read: a 1-DOF loop's, or the x axis of a 6-DOF one (the paper's step)

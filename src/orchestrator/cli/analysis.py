@@ -39,7 +39,7 @@ def sweep(
 ) -> None:
     """Run a grid of co-simulations in parallel and tabulate their metrics.
 
-    Metrics: stable (no divergence, no growing oscillation), force_error_N (wall.F + F_h at the
+    Metrics: stable (no divergence, no growing oscillation or runaway velocity), force_error_N (wall.F + F_h at the
     end), overshoot of x, peak_admittance (peak |Yt| of the sampled-data loop, m/(N s)) and J
     (Eq. 12, Yv = s/(Bs+K), 60 Hz weight)."""
     import os
