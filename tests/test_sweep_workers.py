@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator import sweep
+from orchestrator import sweep, sweep_local
 from orchestrator.sweep import grid_points, run_sweep
 
 POINTS = grid_points(["wall.K=300,900", "controller.Bc=0,3"])
@@ -41,17 +41,17 @@ def test_workers_are_kept_for_the_next_sweep_while_their_environment_holds(
         fresh_process_state, monkeypatch):
     serial = run_sweep("paper-proposed", POINTS, stop_time=0.5)
     first = run_sweep("paper-proposed", POINTS, stop_time=0.5, jobs=2)
-    workers = sweep._workers[1]
+    workers = sweep_local._workers[1]
     second = run_sweep("paper-proposed", POINTS, stop_time=0.5, jobs=2)
-    assert sweep._workers[1] is workers
+    assert sweep_local._workers[1] is workers
     monkeypatch.setenv("HAPTICFMU_SWEEP_TEST", "1")  # what a worker inherited changed
     third = run_sweep("paper-proposed", POINTS, stop_time=0.5, jobs=2)
-    assert sweep._workers[1] is not workers
+    assert sweep_local._workers[1] is not workers
     assert finals(first) == finals(second) == finals(third) == finals(serial)
     folder = Path(sweep._pool._dir.name)
     assert {p.name.split("-")[0] for p in folder.iterdir()} >= {str(os.getpid())}
     sweep.release_instances()
-    assert sweep._workers is None and not folder.exists()  # the workers' files went too
+    assert sweep_local._workers is None and not folder.exists()  # the workers' files went too
 
 
 def test_a_dead_worker_is_replaced_by_the_next_sweep(fresh_process_state):
@@ -60,14 +60,14 @@ def test_a_dead_worker_is_replaced_by_the_next_sweep(fresh_process_state):
 
     serial = run_sweep("paper-proposed", POINTS, stop_time=0.2)
     run_sweep("paper-proposed", POINTS, stop_time=0.2, jobs=2)
-    workers = sweep._workers[1]
+    workers = sweep_local._workers[1]
     for pid in list(workers._processes):
         os.kill(pid, signal.SIGKILL)
     deadline = time.monotonic() + 10
     while not workers._broken and time.monotonic() < deadline:
         time.sleep(0.01)
     results = run_sweep("paper-proposed", POINTS, stop_time=0.2, jobs=2)
-    assert sweep._workers[1] is not workers
+    assert sweep_local._workers[1] is not workers
     assert finals(results) == finals(serial)
 
 
@@ -135,10 +135,10 @@ def test_kept_workers_end_with_the_process_that_ended_without_stopping_them(fmus
     import time
 
     script = ("import os\n"
-              "from orchestrator import sweep\n"
+              "from orchestrator import sweep, sweep_local\n"
               "sweep.run_sweep('paper-proposed', sweep.grid_points(['wall.K=300,900']),"
               " stop_time=0.1, jobs=2)\n"
-              "print(sweep._pool._dir.name, *sweep._workers[1]._processes, flush=True)\n"
+              "print(sweep._pool._dir.name, *sweep_local._workers[1]._processes, flush=True)\n"
               "os._exit(0)\n")
     start = time.monotonic()
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,

@@ -1,4 +1,5 @@
-"""Grids of co-simulations, run in worker processes, tabulated by the metrics users compare.
+"""Grids of co-simulations, a point's run and its metrics, and the sweep over them (local
+worker processes: sweep_local; Dask: sweep_dask).
 
 A grid is the Cartesian product of ``NAME=START:STOP:COUNT`` (COUNT values, ends included) and
 ``NAME=V1,V2,...`` axes over scenario parameters. Each point is one full co-simulation through
@@ -8,21 +9,13 @@ paper's linear 1-DOF loop, from the analysis of the same parameters).
 
 from __future__ import annotations
 
-import collections
 import functools
-import importlib
 import itertools
-import logging
 import math
-import multiprocessing
-import os
 import re
-import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -235,7 +228,9 @@ def release_instances() -> None:
     At interpreter exit the files go anyway; a program that ends with ``os._exit`` (the CLI)
     calls this first."""
     global _pool
-    _stop_local_workers()  # theirs live in this pool's folder
+    from .sweep_local import stop_workers
+
+    stop_workers()  # theirs live in this pool's folder
     if _pool is not None:
         _pool.close()
         _pool = None
@@ -272,7 +267,9 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
     stop = stop or threading.Event()
     stopped = stop_reason or KeyboardInterrupt
     if executor == "dask":
-        return _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler,
+        from .sweep_dask import run_dask
+
+        return run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler,
                          stop, stopped)
     if executor != "processes":
         raise ScenarioError(f"--executor {executor}: expected 'processes' or 'dask'")
@@ -292,7 +289,9 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
                     on_done(results[point])
     else:
         with threadpool_limits(1):
-            _run_local(task, scenario, points, base, stop_time, jobs, on_done, results,
+            from .sweep_local import run_local
+
+            run_local(task, scenario, points, base, stop_time, jobs, on_done, results,
                        stop, stopped)
     return [results[p] for p in points]
 
@@ -308,274 +307,6 @@ def first_error(results: Sequence[PointResult]) -> HapticFmuError | None:
         f"{', '.join(first.point.assignments)}: {first.error}")
     error.exit_code = first.error_code or FmuError.exit_code
     return error
-
-
-def _run_local(task, scenario, points, base, stop_time, jobs, on_done, results,
-               stop, stopped) -> None:
-    """``jobs`` points at a time: jobs - 1 worker processes, and this process runs points too.
-
-    A fresh interpreter would take ~1.5 s to import the stack, ~8 points' work: the workers
-    fork from this process instead, and this process computes beside them with two points
-    queued per worker so none idles. Each process reuses its FMU instances from point to point
-    (fmi2Reset); the workers start with copies of this process's free ones, and stay for the
-    next sweep (see ``_local_workers``). Workers forked before python-control was imported
-    (a fresh process imports it after the fork, while they compute) only simulate; this
-    process analyses their points.
-    """
-    pending = collections.deque(points)
-    worker_task = functools.partial(task, analyse=None)
-    own_task = functools.partial(task, stop=stop, stop_reason=stopped)
-    workers = [_local_workers(jobs - 1)]
-    queued: dict = {}
-    unanalysed: list[PointResult] = []
-    importer: threading.Thread | None = None
-
-    def record(result: PointResult, analyse: bool = True) -> None:
-        if analyse:
-            analyse_point(result)  # a worker's that only simulated (the others are analysed)
-        results[result.point] = result
-        if on_done:
-            on_done(result)
-
-    def deliver(result: PointResult) -> None:
-        if importer is not None and importer.is_alive():
-            unanalysed.append(result)  # analysed once python-control is imported
-        else:
-            record(result)
-
-    def top_up() -> None:
-        # Feed the workers while more points remain than wait in their queues: at the end
-        # this process keeps as many as they hold, so all finish together.
-        while len(queued) < 2 * (jobs - 1) and len(pending) > len(queued) // (jobs - 1):
-            point = pending.popleft()
-            try:
-                queued[workers[0].submit(worker_task, scenario, base, point, stop_time)] = point
-            except BrokenProcessPool:  # a worker died before its futures said so
-                pending.appendleft(point)
-                replace_workers()
-
-    def harvest(timeout: float | None = 0.0) -> None:
-        """Deliver the workers' finished points (waiting up to ``timeout`` for one)."""
-        done, _ = wait(queued, timeout=timeout, return_when=FIRST_COMPLETED)
-        broken = [f for f in done if isinstance(f.exception(), BrokenProcessPool)]
-        for future in done:
-            if future not in broken:
-                del queued[future]
-                deliver(future.result())
-        if broken:
-            replace_workers()
-        if stop.is_set():
-            raise stopped()
-
-    def replace_workers() -> None:
-        """A worker died (an FMU that crashes its process), and every point queued to the
-        workers failed with it: each runs again in a process of its own, which names the one
-        that kills its process, and new workers take the rest."""
-        orphans = sorted(queued.values(), key=points.index)
-        queued.clear()
-        if importer is not None:
-            importer.join()  # a fork while it holds the import lock would deadlock
-        _stop_local_workers()
-        for point in orphans:
-            if stop.is_set():
-                raise stopped()
-            deliver(_run_isolated(worker_task, scenario, base, point, stop_time, stop,
-                                  stopped))
-        workers[0] = _local_workers(jobs - 1)
-
-    try:
-        top_up()  # (the first sweep forks the workers here, before this process runs a point)
-        if _ANALYSIS not in sys.modules:
-            # A fresh process: ~1 s importing python-control, after the fork (the workers
-            # need none of it), in a thread while this one keeps the workers fed.
-            importer = threading.Thread(target=importlib.import_module,
-                                        args=(_ANALYSIS,), daemon=True)
-            importer.start()
-            while importer.is_alive() and queued:
-                harvest(timeout=0.05)
-                top_up()
-            importer.join()
-        with threadpool_limits(1):  # again: scipy's BLAS is loaded now
-            for result in unanalysed:
-                deliver(result)
-            while pending:
-                point = pending.popleft()
-                deliver(own_task(scenario, base, point, stop_time))
-                harvest()
-                top_up()
-            while queued:
-                harvest(timeout=0.1)
-    except BaseException:
-        # An interrupt, or a bug: no worker is left running a point nobody waits for, and the
-        # points finished before it are kept (those simulated while python-control was
-        # importing unanalysed: no J)
-        finished = [f.result() for f in queued if f.done() and f.exception() is None]
-        _stop_local_workers(kill=True)
-        for result in [*unanalysed, *finished]:
-            if result.point not in results:
-                record(result, analyse=importer is None or not importer.is_alive())
-        raise
-
-
-def _run_isolated(task, scenario, base, point, stop_time, stop, stopped) -> PointResult:
-    """``point`` in a process of its own: its result, or the error of a process that died."""
-    context = multiprocessing.get_context("fork")
-    receiver, sender = context.Pipe(duplex=False)
-    child = context.Process(target=_isolated, daemon=True,
-                            args=(sender, os.getpid(), task, scenario, base, point, stop_time))
-    child.start()
-    sender.close()
-    try:
-        while not receiver.poll(0.1):  # (ready at the result, or at EOF when the child died)
-            if stop.is_set():
-                child.kill()
-                child.join()
-                raise stopped()
-        result = receiver.recv()
-    except EOFError:
-        child.join()
-        code = child.exitcode
-        how = (f"killed by {signal.Signals(-code).name}" if code is not None and code < 0
-               else f"exit code {code}")
-        result = PointResult(point, error=f"the process running it died ({how})",
-                             error_code=FmuError.exit_code)
-    finally:
-        receiver.close()
-    child.join()
-    return result
-
-
-def _isolated(sender, parent, task, scenario, base, point, stop_time) -> None:
-    _worker_setup(parent)
-    sender.send(task(scenario, base, point, stop_time))
-    sender.close()
-
-
-_workers: tuple[tuple, ProcessPoolExecutor] | None = None
-
-
-def _local_workers(count: int) -> ProcessPoolExecutor:
-    """``count`` worker processes forked from this process, kept from sweep to sweep while
-    what they inherited still holds (working directory, environment, import path): a later
-    sweep pays no fork and no first-touch copying of the parent's memory (~5 % of a
-    16-point sweep), and finds each worker's FMU instances where the last one left them."""
-    global _workers
-    inherited = (count, os.getcwd(), tuple(sorted(os.environ.items())), tuple(sys.path),
-                 _ANALYSIS in sys.modules)  # workers with the analysis analyse their points
-    # (_broken: set by the executor when a worker died, say killed while idle)
-    if _workers is not None and _workers[0] == inherited and not _workers[1]._broken:
-        return _workers[1]
-    _stop_local_workers()
-    _process_pool()  # forked with it: what the workers extract goes into its folder
-    context = multiprocessing.get_context("fork")
-    executor = ProcessPoolExecutor(max_workers=count, mp_context=context,
-                                   initializer=_worker_setup, initargs=(os.getpid(),))
-    _workers = (inherited, executor)
-    return executor
-
-
-def _stop_local_workers(kill: bool = False) -> None:
-    """Shut the kept workers down; ``kill``: without letting them finish their points."""
-    global _workers
-    if _workers is not None:
-        executor = _workers[1]
-        if kill:
-            for process in list((getattr(executor, "_processes", None) or {}).values()):
-                process.kill()
-        executor.shutdown(wait=True, cancel_futures=True)
-        _workers = None
-
-
-def _run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler, stop,
-              stopped):
-    try:
-        from distributed import Client, KilledWorker, LocalCluster, as_completed as dask_completed
-    except ImportError:
-        raise ScenarioError("--executor dask needs dask.distributed: pip install "
-                            "'hapticfmu[dask]'") from None
-    cluster = None
-    try:
-        if scheduler:
-            _reachable(scheduler)
-            client = Client(scheduler, timeout="30s")
-        else:
-            # (silence_logs: its workers' restarts are Dask's business; its errors still show)
-            cluster = LocalCluster(n_workers=max(jobs, 1), threads_per_worker=1,
-                                   processes=True, dashboard_address=None,
-                                   silence_logs=logging.ERROR)
-            client = Client(cluster)
-    except OSError as exc:
-        raise ScenarioError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
-    try:
-        client.run(_one_blas_thread)
-        futures = {client.submit(task, scenario, list(base), p, stop_time, pure=False): p
-                   for p in points}
-        results = {}
-        for future in dask_completed(list(futures)):
-            point = futures[future]
-            try:
-                results[point] = future.result()
-            except KilledWorker:  # the point killed every worker the scheduler gave it to
-                results[point] = PointResult(point, error="the Dask workers running it died",
-                                             error_code=FmuError.exit_code)
-            if on_done:
-                on_done(results[point])
-            if stop.is_set():  # seen when a point finishes: the others are cancelled
-                client.cancel(list(futures))
-                raise stopped()
-        return [results[p] for p in points]
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
-def _reachable(scheduler: str) -> None:
-    """Refuse a malformed or refused address at once (Dask retries a refused connection for
-    its whole timeout)."""
-    import socket
-    from urllib.parse import urlsplit
-
-    where = urlsplit(scheduler)
-    try:
-        port = where.port
-    except ValueError:
-        port = None
-    if where.scheme not in ("tcp", "tls") or not where.hostname or port is None:
-        raise ScenarioError(f"--scheduler {scheduler}: expected tcp://HOST:PORT (or tls://)")
-    try:
-        socket.create_connection((where.hostname, port), timeout=10).close()
-    except OSError as exc:
-        raise ScenarioError(f"--scheduler {scheduler}: cannot connect: "
-                            f"{exc.strerror or exc}") from None
-
-
-def _one_blas_thread() -> None:
-    import hapticfmu.analysis  # noqa: F401 - loads every BLAS the points use, to be limited
-
-    threadpool_limits(1)
-
-
-def _worker_setup(parent: int) -> None:
-    """One BLAS thread per worker: points run side by side. (Workers end in os._exit,
-    multiprocessing's way: no library teardown at exit, see orchestrator.cli, and their pool's
-    files are this process's.) Ctrl-C and SIGTERM are this process's to act on: it stops
-    the workers."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    threadpool_limits(1)
-    threading.Thread(target=_exit_with, args=(parent,), daemon=True).start()
-
-
-def _exit_with(parent: int) -> None:
-    """Kept workers outlive a sweep, but not the process they serve: one that ends without
-    shutting them down (os._exit, a kill) would leave them waiting on its queue forever,
-    holding its stdout open."""
-    import time
-
-    while os.getppid() == parent:
-        time.sleep(0.5)
-    os._exit(0)
 
 
 def rows(results: Sequence[PointResult]) -> Iterator[dict[str, object]]:

@@ -1,0 +1,81 @@
+"""A sweep on a Dask distributed cluster: a running one at a scheduler address, or a
+LocalCluster started for the sweep."""
+
+from __future__ import annotations
+
+import logging
+
+from threadpoolctl import threadpool_limits
+
+from .errors import FmuError, ScenarioError
+from .sweep import PointResult
+
+
+def run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler, stop,
+             stopped):
+    try:
+        from distributed import Client, KilledWorker, LocalCluster, as_completed as dask_completed
+    except ImportError:
+        raise ScenarioError("--executor dask needs dask.distributed: pip install "
+                            "'hapticfmu[dask]'") from None
+    cluster = None
+    try:
+        if scheduler:
+            _reachable(scheduler)
+            client = Client(scheduler, timeout="30s")
+        else:
+            # (silence_logs: its workers' restarts are Dask's business; its errors still show)
+            cluster = LocalCluster(n_workers=max(jobs, 1), threads_per_worker=1,
+                                   processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+            client = Client(cluster)
+    except OSError as exc:
+        raise ScenarioError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+    try:
+        client.run(_one_blas_thread)
+        futures = {client.submit(task, scenario, list(base), p, stop_time, pure=False): p
+                   for p in points}
+        results = {}
+        for future in dask_completed(list(futures)):
+            point = futures[future]
+            try:
+                results[point] = future.result()
+            except KilledWorker:  # the point killed every worker the scheduler gave it to
+                results[point] = PointResult(point, error="the Dask workers running it died",
+                                             error_code=FmuError.exit_code)
+            if on_done:
+                on_done(results[point])
+            if stop.is_set():  # seen when a point finishes: the others are cancelled
+                client.cancel(list(futures))
+                raise stopped()
+        return [results[p] for p in points]
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _reachable(scheduler: str) -> None:
+    """Refuse a malformed or refused address at once (Dask retries a refused connection for
+    its whole timeout)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    where = urlsplit(scheduler)
+    try:
+        port = where.port
+    except ValueError:
+        port = None
+    if where.scheme not in ("tcp", "tls") or not where.hostname or port is None:
+        raise ScenarioError(f"--scheduler {scheduler}: expected tcp://HOST:PORT (or tls://)")
+    try:
+        socket.create_connection((where.hostname, port), timeout=10).close()
+    except OSError as exc:
+        raise ScenarioError(f"--scheduler {scheduler}: cannot connect: "
+                            f"{exc.strerror or exc}") from None
+
+
+def _one_blas_thread() -> None:
+    import hapticfmu.analysis  # noqa: F401 - loads every BLAS the points use, to be limited
+
+    threadpool_limits(1)

@@ -1,0 +1,218 @@
+"""A sweep's local worker processes: forked from the sweeping process, fed beside it, kept
+from sweep to sweep, and replaced when one dies."""
+
+from __future__ import annotations
+
+import collections
+import functools
+import importlib
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+
+from threadpoolctl import threadpool_limits
+
+from .errors import FmuError
+from .sweep import _ANALYSIS, PointResult, _process_pool, analyse_point
+
+
+def run_local(task, scenario, points, base, stop_time, jobs, on_done, results,
+              stop, stopped) -> None:
+    """``jobs`` points at a time: jobs - 1 worker processes, and this process runs points too.
+
+    A fresh interpreter would take ~1.5 s to import the stack, ~8 points' work: the workers
+    fork from this process instead, and this process computes beside them with two points
+    queued per worker so none idles. Each process reuses its FMU instances from point to point
+    (fmi2Reset); the workers start with copies of this process's free ones, and stay for the
+    next sweep (see ``_local_workers``). Workers forked before python-control was imported
+    (a fresh process imports it after the fork, while they compute) only simulate; this
+    process analyses their points.
+    """
+    pending = collections.deque(points)
+    worker_task = functools.partial(task, analyse=None)
+    own_task = functools.partial(task, stop=stop, stop_reason=stopped)
+    workers = [_local_workers(jobs - 1)]
+    queued: dict = {}
+    unanalysed: list[PointResult] = []
+    importer: threading.Thread | None = None
+
+    def record(result: PointResult, analyse: bool = True) -> None:
+        if analyse:
+            analyse_point(result)  # a worker's that only simulated (the others are analysed)
+        results[result.point] = result
+        if on_done:
+            on_done(result)
+
+    def deliver(result: PointResult) -> None:
+        if importer is not None and importer.is_alive():
+            unanalysed.append(result)  # analysed once python-control is imported
+        else:
+            record(result)
+
+    def top_up() -> None:
+        # Feed the workers while more points remain than wait in their queues: at the end
+        # this process keeps as many as they hold, so all finish together.
+        while len(queued) < 2 * (jobs - 1) and len(pending) > len(queued) // (jobs - 1):
+            point = pending.popleft()
+            try:
+                queued[workers[0].submit(worker_task, scenario, base, point, stop_time)] = point
+            except BrokenProcessPool:  # a worker died before its futures said so
+                pending.appendleft(point)
+                replace_workers()
+
+    def harvest(timeout: float | None = 0.0) -> None:
+        """Deliver the workers' finished points (waiting up to ``timeout`` for one)."""
+        done, _ = wait(queued, timeout=timeout, return_when=FIRST_COMPLETED)
+        broken = [f for f in done if isinstance(f.exception(), BrokenProcessPool)]
+        for future in done:
+            if future not in broken:
+                del queued[future]
+                deliver(future.result())
+        if broken:
+            replace_workers()
+        if stop.is_set():
+            raise stopped()
+
+    def replace_workers() -> None:
+        """A worker died (an FMU that crashes its process), and every point queued to the
+        workers failed with it: each runs again in a process of its own, which names the one
+        that kills its process, and new workers take the rest."""
+        orphans = sorted(queued.values(), key=points.index)
+        queued.clear()
+        if importer is not None:
+            importer.join()  # a fork while it holds the import lock would deadlock
+        stop_workers()
+        for point in orphans:
+            if stop.is_set():
+                raise stopped()
+            deliver(_run_isolated(worker_task, scenario, base, point, stop_time, stop,
+                                  stopped))
+        workers[0] = _local_workers(jobs - 1)
+
+    try:
+        top_up()  # (the first sweep forks the workers here, before this process runs a point)
+        if _ANALYSIS not in sys.modules:
+            # A fresh process: ~1 s importing python-control, after the fork (the workers
+            # need none of it), in a thread while this one keeps the workers fed.
+            importer = threading.Thread(target=importlib.import_module,
+                                        args=(_ANALYSIS,), daemon=True)
+            importer.start()
+            while importer.is_alive() and queued:
+                harvest(timeout=0.05)
+                top_up()
+            importer.join()
+        with threadpool_limits(1):  # again: scipy's BLAS is loaded now
+            for result in unanalysed:
+                deliver(result)
+            while pending:
+                point = pending.popleft()
+                deliver(own_task(scenario, base, point, stop_time))
+                harvest()
+                top_up()
+            while queued:
+                harvest(timeout=0.1)
+    except BaseException:
+        # An interrupt, or a bug: no worker is left running a point nobody waits for, and the
+        # points finished before it are kept (those simulated while python-control was
+        # importing unanalysed: no J)
+        finished = [f.result() for f in queued if f.done() and f.exception() is None]
+        stop_workers(kill=True)
+        for result in [*unanalysed, *finished]:
+            if result.point not in results:
+                record(result, analyse=importer is None or not importer.is_alive())
+        raise
+
+
+def _run_isolated(task, scenario, base, point, stop_time, stop, stopped) -> PointResult:
+    """``point`` in a process of its own: its result, or the error of a process that died."""
+    context = multiprocessing.get_context("fork")
+    receiver, sender = context.Pipe(duplex=False)
+    child = context.Process(target=_isolated, daemon=True,
+                            args=(sender, os.getpid(), task, scenario, base, point, stop_time))
+    child.start()
+    sender.close()
+    try:
+        while not receiver.poll(0.1):  # (ready at the result, or at EOF when the child died)
+            if stop.is_set():
+                child.kill()
+                child.join()
+                raise stopped()
+        result = receiver.recv()
+    except EOFError:
+        child.join()
+        code = child.exitcode
+        how = (f"killed by {signal.Signals(-code).name}" if code is not None and code < 0
+               else f"exit code {code}")
+        result = PointResult(point, error=f"the process running it died ({how})",
+                             error_code=FmuError.exit_code)
+    finally:
+        receiver.close()
+    child.join()
+    return result
+
+
+def _isolated(sender, parent, task, scenario, base, point, stop_time) -> None:
+    _worker_setup(parent)
+    sender.send(task(scenario, base, point, stop_time))
+    sender.close()
+
+
+_workers: tuple[tuple, ProcessPoolExecutor] | None = None
+
+
+def _local_workers(count: int) -> ProcessPoolExecutor:
+    """``count`` worker processes forked from this process, kept from sweep to sweep while
+    what they inherited still holds (working directory, environment, import path): a later
+    sweep pays no fork and no first-touch copying of the parent's memory (~5 % of a
+    16-point sweep), and finds each worker's FMU instances where the last one left them."""
+    global _workers
+    inherited = (count, os.getcwd(), tuple(sorted(os.environ.items())), tuple(sys.path),
+                 _ANALYSIS in sys.modules)  # workers with the analysis analyse their points
+    # (_broken: set by the executor when a worker died, say killed while idle)
+    if _workers is not None and _workers[0] == inherited and not _workers[1]._broken:
+        return _workers[1]
+    stop_workers()
+    _process_pool()  # forked with it: what the workers extract goes into its folder
+    context = multiprocessing.get_context("fork")
+    executor = ProcessPoolExecutor(max_workers=count, mp_context=context,
+                                   initializer=_worker_setup, initargs=(os.getpid(),))
+    _workers = (inherited, executor)
+    return executor
+
+
+def stop_workers(kill: bool = False) -> None:
+    """Shut the kept workers down; ``kill``: without letting them finish their points."""
+    global _workers
+    if _workers is not None:
+        executor = _workers[1]
+        if kill:
+            for process in list((getattr(executor, "_processes", None) or {}).values()):
+                process.kill()
+        executor.shutdown(wait=True, cancel_futures=True)
+        _workers = None
+
+
+def _worker_setup(parent: int) -> None:
+    """One BLAS thread per worker: points run side by side. (Workers end in os._exit,
+    multiprocessing's way: no library teardown at exit, see orchestrator.cli, and their pool's
+    files are this process's.) Ctrl-C and SIGTERM are this process's to act on: it stops
+    the workers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    threadpool_limits(1)
+    threading.Thread(target=_exit_with, args=(parent,), daemon=True).start()
+
+
+def _exit_with(parent: int) -> None:
+    """Kept workers outlive a sweep, but not the process they serve: one that ends without
+    shutting them down (os._exit, a kill) would leave them waiting on its queue forever,
+    holding its stdout open."""
+    import time
+
+    while os.getppid() == parent:
+        time.sleep(0.5)
+    os._exit(0)
