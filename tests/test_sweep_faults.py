@@ -63,12 +63,15 @@ def test_a_point_that_kills_its_worker_is_named_and_every_other_point_is_kept(
         assert float(row["J"]) == serial.metrics["J"]
 
 
-def test_an_interrupted_sweep_keeps_the_points_it_finished_in_a_whole_table(fmus, tmp_path):
+@pytest.mark.parametrize("executor", ["processes", "dask"])
+def test_an_interrupted_sweep_keeps_the_points_it_finished_in_a_whole_table(fmus, tmp_path,
+                                                                            executor):
     table, mcaps = tmp_path / "sweep.csv", tmp_path / "points"
     proc = subprocess.Popen(
         [sys.executable, "-m", "orchestrator.cli", "sweep", "paper-proposed", "--set-grid",
          "wall.K=100:800:8", "--stop-time", "30", "-j", "2", "-o", str(table), "--mcap-dir",
-         str(mcaps)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+         str(mcaps), "--executor", executor],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not list(mcaps.glob("*.mcap")) and time.monotonic() < deadline:
         time.sleep(0.05)

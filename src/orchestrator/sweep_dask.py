@@ -4,6 +4,7 @@ LocalCluster started for the sweep."""
 from __future__ import annotations
 
 import logging
+import time
 
 from threadpoolctl import threadpool_limits
 
@@ -36,18 +37,24 @@ def run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler, 
         futures = {client.submit(task, scenario, list(base), p, stop_time, pure=False): p
                    for p in points}
         results = {}
-        for future in dask_completed(list(futures)):
-            point = futures[future]
-            try:
-                results[point] = future.result()
-            except KilledWorker:  # the point killed every worker the scheduler gave it to
-                results[point] = PointResult(point, error="the Dask workers running it died",
-                                             error_code=FmuError.exit_code)
-            if on_done:
-                on_done(results[point])
-            if stop.is_set():  # seen when a point finishes: the others are cancelled
+        remaining = dask_completed(list(futures))
+        while not remaining.is_empty():
+            if stop.is_set():
                 client.cancel(list(futures))
                 raise stopped()
+            if not remaining.has_ready():
+                time.sleep(0.05)
+                continue
+            for future in remaining.next_batch(block=False):
+                point = futures[future]
+                try:
+                    results[point] = future.result()
+                except KilledWorker:  # it killed every worker the scheduler gave it to
+                    results[point] = PointResult(
+                        point, error="the Dask workers running it died",
+                        error_code=FmuError.exit_code)
+                if on_done:
+                    on_done(results[point])
         return [results[p] for p in points]
     finally:
         client.close()
