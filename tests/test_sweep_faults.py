@@ -125,6 +125,28 @@ def test_a_sweep_that_fails_before_any_point_leaves_an_existing_table_alone(run_
     assert _error_lines(proc.stderr) == [
         "hapticfmu: error: --executor bogus: expected 'processes' or 'dask'"]
     assert table.read_text() == "an earlier sweep's table\n" and proc.stdout == ""
+    assert not list(tmp_path.glob("*.partial"))
+
+
+def test_a_killed_sweep_leaves_the_points_it_finished_in_the_partial_table(fmus, tmp_path):
+    """SIGKILL gives no chance to write anything: each point is appended to NAME.partial as
+    it finishes. The workers see their parent gone and exit."""
+    table, mcaps = tmp_path / "sweep.csv", tmp_path / "points"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "orchestrator.cli", "sweep", "paper-proposed", "--set-grid",
+         "wall.K=100:800:8", "--stop-time", "30", "-j", "2", "-o", str(table), "--mcap-dir",
+         str(mcaps)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    partial = tmp_path / "sweep.csv.partial"
+    deadline = time.monotonic() + 120
+    while len(_table(partial) if partial.exists() else []) < 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.kill()
+    proc.communicate(timeout=60)  # returns once the workers holding its pipes are gone too
+    rows = _table(partial)
+    assert 1 <= len(rows) < 8 and not table.exists()
+    for row in rows:
+        assert row["error"] == "" and float(row["stable"]) == 1.0
+        assert abs(float(row["force_error_N"])) < 1e-9
 
 
 @pytest.mark.parametrize("address, message", [

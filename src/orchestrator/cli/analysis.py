@@ -48,6 +48,7 @@ def sweep(
 
     from ..runner import prepare
     from ..sweep import PointResult, first_error, grid_points, metric_signals, run_sweep
+    from .sweep_table import SweepTable
 
     with reported():
         points = grid_points(grid)
@@ -55,6 +56,7 @@ def sweep(
                                stop_time=stop_time))
         workers = jobs or os.cpu_count() or 1
         done: dict = {}
+        csv_table = SweepTable(points, output)
         try:
             with stop_on_signals() as (stop, reason), \
                     Progress(console=err, transient=True,
@@ -63,6 +65,7 @@ def sweep(
 
                 def finished(result: PointResult) -> None:
                     done[result.point] = result
+                    csv_table.add(result)
                     progress.advance(task)
 
                 run_sweep(scenario or "paper-proposed", points, assignments or [], stop_time,
@@ -73,45 +76,34 @@ def sweep(
             # none finished, an existing table is left as it was)
             if done:
                 why = f"not run: {exc or type(exc).__name__}"
-                _report_sweep(points, [done.get(p) or PointResult(p, error=why)
-                                       for p in points], output)
+                _report_sweep([done.get(p) or PointResult(p, error=why) for p in points],
+                              csv_table)
+            else:
+                csv_table.abandon()
             raise
         results = [done[p] for p in points]
-        _report_sweep(points, results, output)
+        _report_sweep(results, csv_table)
         failed = first_error(results)
         if failed:
             raise failed
 
 
-def _report_sweep(points, results, output: Optional[Path]) -> None:
-    """The table on stdout and, with ``output``, as CSV (replaced whole, never half-written)."""
-    import csv
-    import os
+def _report_sweep(results, csv_table) -> None:
+    """The table on stdout, the failed points under it, and the CSV in place."""
+    from ..sweep import rows
 
-    from ..sweep import METRICS, rows
-
-    table_rows = list(rows(results))
-    columns = [*points[0].values(), *METRICS]
-    table = Table(*columns, title=f"{len(points)} points")
-    for row in table_rows:
+    columns = csv_table.fields[:-1]  # (the errors are printed under the table)
+    table = Table(*columns, title=f"{len(results)} points")
+    for row in rows(results):
         table.add_row(*(f"{row[c]:.6g}" if isinstance(row[c], float) else str(row[c])
                         for c in columns))
     out.print(table)
     for result in results:
         if result.error:
             out.print(f"{', '.join(result.point.assignments)}: {result.error}", markup=False)
-    if output:
-        partial = output.with_name(output.name + ".partial")
-        try:
-            with open(partial, "w", newline="") as f:
-                writer = csv.DictWriter(f, fieldnames=[*columns, "error"], restval="")
-                writer.writeheader()
-                writer.writerows(table_rows)
-            os.replace(partial, output)
-        except OSError as exc:
-            raise ScenarioError(f"-o {output}: cannot write the table: {exc.strerror}") \
-                from None
-        out.print(f"table: {output}")
+    csv_table.finish(results)
+    if csv_table.output:
+        out.print(f"table: {csv_table.output}")
 
 
 def _grid(spec: str, name: str) -> list[float]:
