@@ -201,6 +201,8 @@ def test_unwritable_output(run_cli, tmp_path):
      "--weight-hz -5: expected a positive frequency [Hz]"),
     (("stability", "--K", "1:2"), "--K 1:2: expected START:STOP:COUNT, two numbers and an integer"),
     (("run", "--stop-time", "inf"), "--stop-time: Input should be a finite number"),
+    (("sweep", "--set-grid", "wall.K=200,400", "-o", "{file}/t.csv"),
+     "-o {file}/t.csv: cannot write the table: Not a directory"),
 ])
 def test_bad_command_line_values_are_one_line_errors(run_cli, tmp_path, args, message):
     a_file, run = tmp_path / "a-file", tmp_path / "run.mcap"
