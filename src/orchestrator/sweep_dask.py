@@ -25,10 +25,12 @@ def run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler, 
             _reachable(scheduler)
             client = Client(scheduler, timeout="30s")
         else:
-            # (silence_logs: its workers' restarts are Dask's business; its errors still show)
+            # silence_logs: what goes wrong reaches the user as a point's error or ours; Dask's
+            # own lines (workers restarted, heartbeats lost while the cluster closes after an
+            # interrupt) would only bury it
             cluster = LocalCluster(n_workers=max(jobs, 1), threads_per_worker=1,
                                    processes=True, dashboard_address=None,
-                                   silence_logs=logging.ERROR)
+                                   silence_logs=logging.CRITICAL)
             client = Client(cluster)
     except OSError as exc:
         raise ScenarioError(f"--scheduler {scheduler}: cannot connect: {exc}") from None

@@ -147,6 +147,9 @@ def export(
             out.print(str(path))
 
 
+_PLOTTED = ("plant.x", "operator.F", "wall.F", "zoh.F", "dob.d_hat")  # or their x axis (6-DOF)
+
+
 @app.command()
 def plot(
     file: Annotated[Path, typer.Argument(help="An MCAP file written by `hapticfmu run`.")],
@@ -174,9 +177,6 @@ def plot(
         out.print(str(plot_signals(rec, keys, output, title)))
 
 
-
-
-_PLOTTED = ("plant.x", "operator.F", "wall.F", "zoh.F", "dob.d_hat")
 
 
 @app.command("export-ssp")
