@@ -75,8 +75,6 @@ class McapRecorder:
         if every < 1:
             raise ScenarioError(f"--record-every must be at least 1, got {every}")
         self.path = Path(path)
-        if not self.path.parent.is_dir():  # said before the run, not by the recording process
-            raise ResultsFileError(f"{self.path}: cannot write: no directory {self.path.parent}")
         self.command_line = list(command_line if command_line is not None else sys.argv)
         self.keep_partial = keep_partial
         self.patterns = [p.strip() for item in (record or ["*"]) for p in item.split(",")
@@ -146,13 +144,18 @@ class McapRecorder:
         try:
             self._proc.stdin.write(data)
         except (BrokenPipeError, OSError):
-            raise ResultsFileError(f"{self.path}: the recording process died: "
-                                   f"{self._proc_error()}") from None
+            raise self._failure("died") from None
 
-    def _proc_error(self) -> str:
+    def _failure(self, what: str) -> ResultsFileError:
+        """The recording process's own error when it raised one (it names the file and the
+        cause: cannot write, disk full), else what became of it."""
         self._proc.wait(timeout=30)
         text = self._proc.stderr.read().decode(errors="replace").strip().splitlines()
-        return text[-1] if text else f"exit status {self._proc.returncode}"
+        last = text[-1] if text else f"exit status {self._proc.returncode}"
+        kind, sep, message = last.partition(": ")
+        if sep and kind.endswith(ResultsFileError.__name__):
+            return ResultsFileError(message)
+        return ResultsFileError(f"{self.path}: the recording process {what}: {last}")
 
     def _flush(self) -> None:
         if self._rows:
@@ -227,5 +230,4 @@ class McapRecorder:
         proc.stdin.close()
         if proc.wait(timeout=600) != 0:
             self._proc = proc
-            raise ResultsFileError(f"{self.path}: the recording process failed: "
-                                   f"{self._proc_error()}")
+            raise self._failure("failed")

@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from hapticfmu.models.axis_names import one_dof_names
+
 from .errors import DivergenceError, FmuError, HapticFmuError, ScenarioError
 from .scenario import parse_value
 
@@ -112,17 +114,14 @@ def _growing(v: np.ndarray) -> bool:
                 and (np.diff(rise) > 0).all())
 
 
-# The signals the metrics read: a 1-DOF loop's, or the x axis of a 6-DOF one (the paper's step)
-_AXES = ("", "_x")
-_SIGNALS = ("plant.x", "plant.v", "wall.F", "operator.F")
+_SIGNALS = ("plant.x", "plant.v", "wall.F", "operator.F")  # what the metrics read
 
 
 def metric_signals(system) -> tuple[str, ...]:
     """plant.x, plant.v, wall.F, operator.F, or their ``_x`` names in a 6-DOF system."""
     outputs = {f"{name}.{var.name}" for name, comp in system.components.items()
                for var in comp.model_description.modelVariables if var.causality == "output"}
-    for suffix in _AXES:
-        names = tuple(signal + suffix for signal in _SIGNALS)
+    for names in zip(*map(one_dof_names, _SIGNALS)):
         if outputs.issuperset(names):
             return names
     raise ScenarioError(f"scenario '{system.scenario.name}': a sweep's metrics read the outputs "
@@ -270,7 +269,7 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
         from .sweep_dask import run_dask
 
         return run_dask(task, scenario, points, base, stop_time, jobs, on_done, scheduler,
-                         stop, stopped)
+                        stop, stopped)
     if executor != "processes":
         raise ScenarioError(f"--executor {executor}: expected 'processes' or 'dask'")
     # One BLAS thread: the analysis's matrices are tiny (two threads made its frequency
@@ -292,7 +291,7 @@ def run_sweep(scenario: str, points: Sequence[Point], base: Sequence[str] = (),
             from .sweep_local import run_local
 
             run_local(task, scenario, points, base, stop_time, jobs, on_done, results,
-                       stop, stopped)
+                      stop, stopped)
     return [results[p] for p in points]
 
 

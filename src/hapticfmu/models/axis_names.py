@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
+STEP_AXIS = "x"  # the axis of the paper's experiment, its 2 N step
+
+
+def one_dof_names(name: str) -> tuple[str, str]:
+    """A 1-DOF loop's signal NAME, then the 6-DOF loop's name for it on the step axis."""
+    return name, f"{name}_{STEP_AXIS}"
 
 # Units of a quantity on a rotational axis, from its translational unit.
 ROTATIONAL_UNITS = {"m": "rad", "m/s": "rad/s", "N": "N.m", "kg": "kg.m2",

@@ -147,7 +147,7 @@ def export(
             out.print(str(path))
 
 
-_PLOTTED = ("plant.x", "operator.F", "wall.F", "zoh.F", "dob.d_hat")  # or their x axis (6-DOF)
+_PLOTTED = ("plant.x", "operator.F", "wall.F", "zoh.F", "dob.d_hat")  # or their 6-DOF names
 
 
 @app.command()
@@ -160,13 +160,14 @@ def plot(
         "plot.png"),
 ) -> None:
     """Plot recorded signals against time, one axis per unit."""
+    from hapticfmu.models.axis_names import one_dof_names
     from hapticfmu.results import read
     from hapticfmu.results.export import plot as plot_signals
     from hapticfmu.results.export import select
 
     with reported():
         rec = read(file)
-        patterns = signals or [name for default in _PLOTTED for name in (default, default + "_x")
+        patterns = signals or [name for default in _PLOTTED for name in one_dof_names(default)
                                if name in rec]
         if not patterns:
             raise ResultsFileError(f"{file}: records none of the default signals "
