@@ -32,7 +32,7 @@ def test_every_real_variable_has_a_unit_and_description(fmus, key):
 
 def test_plant_outputs_depend_on_no_input_so_the_loop_has_no_algebraic_loop(fmus):
     md = read_model_description(str(fmus["plant"]))
-    assert [u.dependencies for u in md.outputs] == [[], []]
+    assert [u.dependencies for u in md.outputs] == [[], [], []]
     wall = read_model_description(str(fmus["wall"]))
     assert [d.name for d in wall.outputs[0].dependencies] == ["x", "v"]
 

@@ -77,7 +77,7 @@ def test_record_filter_and_decimation(run_cli, tmp_path, mcap_js):
                    "--record-every", "10", "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     rec = read(out)
-    assert sorted(rec) == ["plant.v", "plant.x", "wall.F"]
+    assert sorted(rec) == ["plant.v", "plant.x", "plant.x_true", "wall.F"]
     # every 10th point, and the last point of the run always
     assert list(rec.time_ns[:3]) == [0, 10_000_000, 20_000_000]
     assert rec.time_ns[-2:].tolist() == [1_000_000_000, 1_005_000_000]
@@ -146,7 +146,7 @@ def test_export_csv_round_trips_exactly(run_cli, default_run, tmp_path):
     rec = read(default_run)
     with open(tmp_path / "plant.csv") as f:
         rows = list(csv.reader(f))
-    assert rows[0] == ["time [s]", "x [m]", "v [m/s]"]
+    assert rows[0] == ["time [s]", "x [m]", "v [m/s]", "x_true [m]"]
     assert [float(r[1]) for r in rows[1:]] == rec["plant.x"].tolist()
     assert len(list(tmp_path.glob("*.csv"))) == 6
 

@@ -25,6 +25,7 @@ class Role(Enum):
     DOB = ("disturbance observer", ("dob", "dob6"))
     WALL = ("virtual wall", ("wall", "wall6"))
     CONTROLLER = ("transparency controller", ("controller", "controller6"))
+    HAND = ("human hand", ("hand",))
 
     @property
     def label(self) -> str:
@@ -41,7 +42,8 @@ class Role(Enum):
 
 
 _ROLE_OF = {model_identifier(key): role for role in Role for key in role.fmu_keys}
-SIX_DOF = frozenset(model_identifier(key) for role in Role for key in role.fmu_keys[1:])
+SIX_DOF = frozenset(model_identifier(key) for role in Role for key in role.fmu_keys[1:]
+                    if key.endswith("6"))
 
 
 def roles(system: System) -> dict[Role, list[str]]:

@@ -15,6 +15,19 @@ def _number(value: object) -> float:
 
 
 @dataclass(frozen=True)
+class Hand:
+    """The hand of hapticfmu.models.hand (its parameters there); ``drive`` 0: the input is
+    the intended force F*, 1: the intended position x_d."""
+
+    m_h: float = 0.3
+    k_g: float = 2000.0
+    b_g: float = 5.0
+    k_a: float = 100.0
+    b_a: float = 2.0
+    drive: int = 0
+
+
+@dataclass(frozen=True)
 class LoopParams:
     """SI units throughout; T is the sample period [s]."""
 
@@ -38,6 +51,7 @@ class LoopParams:
     dob_fc: float = 0.0
     delay: int = 0  # computation delay: samples by which the DAC's output lags its command
     master: str = "gauss-seidel"
+    hand: Hand | None = None  # a human hand holds the handle (None: an ideal force source)
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, object], T: float,
@@ -51,7 +65,7 @@ class LoopParams:
             name each component by its role (``orchestrator.roles``), not by its name in the
             scenario. The plant's ``m``, ``b`` and the wall's ``K``, ``B`` are required; a loop
             with no ``controller.*`` has no controller (Bc = Kc = 0), one with no ``dob.*``
-            no DOB.
+            no DOB, one with ``hand.*`` a human hand on the handle.
         T : float
             Sample period [s].
         master : {"gauss-seidel", "jacobi"}
@@ -63,7 +77,7 @@ class LoopParams:
             A required parameter is missing (its key is the message).
         NotImplementedError
             What the linear analysis does not model: a unilateral wall, a DAC that quantizes
-            or saturates or samples slower than T.
+            or saturates or samples slower than T, Coulomb friction, a quantizing encoder.
         """
         g = {k: _number(v) for k, v in values.items() if not isinstance(v, bool)}
         g.update({k: float(v) for k, v in values.items() if isinstance(v, bool)})
@@ -74,6 +88,11 @@ class LoopParams:
             raise NotImplementedError("the linear loop analysis does not model wall.unilateral")
         if g.get("zoh.bits", 0.0) or g.get("zoh.limit", 0.0) or g.get("zoh.Ts", 0.0) > T:
             raise NotImplementedError("the linear loop analysis models an ideal DAC at T")
+        for key, what in (("plant.f_coulomb", "Coulomb friction"),
+                          ("plant.resolution", "an encoder's quantization")):
+            if g.get(key, 0.0):
+                raise NotImplementedError(f"the linear loop analysis does not model {what} "
+                                          f"({key} = {g[key]:g})")
         base = cls()
         dob = "dob.enabled" in g
 
@@ -92,5 +111,13 @@ class LoopParams:
             wall_fc=pick("wall.velocity_cutoff", 0.0),
             controller_fc=pick("controller.velocity_cutoff", 0.0),
             dob_fc=pick("dob.velocity_cutoff", 0.0), delay=int(pick("zoh.delay", 0.0)),
-            master=master,
+            master=master, hand=_hand(g),
         )
+
+
+def _hand(g: Mapping[str, float]) -> Hand | None:
+    if not any(k.startswith("hand.") for k in g):
+        return None
+    base = Hand()
+    return Hand(**{name: type(getattr(base, name))(g.get(f"hand.{name}", getattr(base, name)))
+                   for name in ("m_h", "k_g", "b_g", "k_a", "b_a", "drive")})

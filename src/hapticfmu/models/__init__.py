@@ -3,6 +3,7 @@
 from .base import Component, VelocityEstimate
 from .controller import Controller
 from .dob import DisturbanceObserver
+from .hand import Hand
 from .motion import PrescribedMotion
 from .operator import Operator, Waveform
 from .plant import Plant1DOF
@@ -15,6 +16,7 @@ __all__ = [
     "Controller6",
     "DisturbanceObserver",
     "DisturbanceObserver6",
+    "Hand",
     "Operator",
     "Operator6",
     "Plant1DOF",

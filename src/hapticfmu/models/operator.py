@@ -20,6 +20,7 @@ class Waveform(IntEnum):
     SINE = 1
     EXPONENTIAL = 2
     CHIRP = 3
+    BAND = 4
 
 
 @dataclass(frozen=True)
@@ -27,17 +28,23 @@ class OperatorParams:
     amplitude: float = param(2.0, "N", "Force amplitude, along +x")
     t0: float = param(0.0, "s", "Time at which the force starts")
     waveform: int = param(0, "1", "0 step, 1 sine A sin(omega (t - t0)), 2 A exp(-(t - t0)/tau), "
-                          "3 linear chirp omega..omega_end over duration, then 0", min=0, max=3)
+                          "3 linear chirp omega..omega_end over duration, then 0, 4 band: "
+                          "a multisine of RMS A over band_low..band_high", min=0, max=4)
     omega: float = param(10.0, "rad/s", "Angular frequency of the sine; chirp start", min=0.0)
     tau: float = param(0.01, "s", "Time constant of the exponential", min=1e-9)
     omega_end: float = param(100.0, "rad/s", "Chirp end frequency", min=0.0)
     duration: float = param(10.0, "s", "Chirp duration", min=1e-9)
+    band_low: float = param(12.0, "Hz", "Band waveform: lowest line (the paper: 12 Hz)", min=0.0)
+    band_high: float = param(25.0, "Hz", "Band waveform: highest line (the paper: 25 Hz)",
+                             min=0.0)
+    band_lines: int = param(14, "1", "Band waveform: equally spaced lines", min=1)
 
 
 class Operator:
     """The force the human applies: a step, a sine, a decaying exponential or a chirp from t0 on.
 
-    A source with no inputs; F_h(t) is 0 before t0. The sine excites the admittance at one
+    A source with no inputs; F_h(t) is 0 before t0. The band is the paper's operator input
+    (12-25 Hz after Eq. 12) as a multisine. The sine excites the admittance at one
     frequency (stepped sines), the exponential is the impulse response of a first-order
     low-pass weight w1 (the input of the paper's index J), the chirp sweeps a band at once
     (identification, :mod:`orchestrator.studies.identify`).
@@ -66,9 +73,21 @@ class Operator:
                 return 0.0
             rate = (p.omega_end - p.omega) / p.duration
             return p.amplitude * math.sin(p.omega * tau + 0.5 * rate * tau * tau)
+        if p.waveform == Waveform.BAND:
+            return self._band(t - p.t0)
         if p.waveform == Waveform.EXPONENTIAL:
             return p.amplitude * math.exp(-max(t - p.t0, 0.0) / p.tau)
         return p.amplitude
+
+    def _band(self, tau: float) -> float:
+        """The paper's operator force, "frequency limited ... from 12Hz to 25Hz": equal lines
+        with Schroeder's phases (a low crest factor), scaled to an RMS of ``amplitude``."""
+        p = self.p
+        n = p.band_lines
+        step = (p.band_high - p.band_low) / (n - 1) if n > 1 else 0.0
+        total = sum(math.sin(2.0 * math.pi * (p.band_low + i * step) * tau
+                             - math.pi * i * (i + 1) / n) for i in range(n))
+        return p.amplitude * math.sqrt(2.0 / n) * total
 
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
         return (self.force(t),)

@@ -84,7 +84,7 @@ def loop_params(scenario: str, base: Base = (), master: str | None = None) -> Lo
     return loop_of(prepare(scenario, changes=as_changes(base), master=master))
 
 
-def _phasor(t: np.ndarray, y: np.ndarray, omega: float) -> complex:
+def phasor(t: np.ndarray, y: np.ndarray, omega: float) -> complex:
     basis = np.column_stack([np.sin(omega * t), np.cos(omega * t), np.ones_like(t)])
     (a_sin, a_cos, _), *_ = np.linalg.lstsq(basis, y, rcond=None)
     return complex(a_cos, -a_sin)  # y = Re{Y e^{j omega t}}
@@ -92,10 +92,13 @@ def _phasor(t: np.ndarray, y: np.ndarray, omega: float) -> complex:
 
 def force_input(system: System, waveform: Waveform, amplitude: float, needed_by: str,
                 **shape: float) -> tuple[Changes, str, str]:
-    """The changes that make the system's operator apply ``waveform`` from t = 0, and the
-    names of the operator's force and the plant's velocity."""
-    roles = by_role(system, needed_by, (Role.OPERATOR, Role.PLANT))
-    operator, plant = roles[Role.OPERATOR], roles[Role.PLANT]
+    """The changes that make the system's operator (or the hand's intent) follow ``waveform``
+    from t = 0, and the names of the force on the handle and the plant's velocity."""
+    roles = by_role(system, needed_by, (Role.PLANT,), (Role.OPERATOR, Role.HAND))
+    plant = roles[Role.PLANT]
+    operator = roles.get(Role.OPERATOR) or roles.get(Role.HAND)
+    if operator is None:  # neither: let the operator's own message say so
+        operator = by_role(system, needed_by, (Role.OPERATOR,))[Role.OPERATOR]
     if is_six_dof(system, plant):
         raise ScenarioError(f"{needed_by}: scenario '{system.scenario.name}' is a 6-DOF loop; "
                             "this measurement drives the 1-DOF operator")
@@ -141,8 +144,8 @@ def measure_admittance(scenario: str, omegas: Sequence[float], base: Base = (), 
         run = prepare(scenario, changes=[*base, sine], stop_time=stop, master=master)
         y, t = simulate_to_arrays(run)
         window = t >= stop - periods * period - 1e-12
-        force = _phasor(t[window], y[force_name][window], omega)
-        velocity = _phasor(t[window], y[velocity_name][window], omega)
+        force = phasor(t[window], y[force_name][window], omega)
+        velocity = phasor(t[window], y[velocity_name][window], omega)
         result.append(velocity / force)
     return np.array(result)
 

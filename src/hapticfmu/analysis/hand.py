@@ -1,0 +1,91 @@
+"""The loop with a human hand on the handle (hapticfmu.models.hand), exactly as co-simulated,
+and the continuous-time picture beside it.
+
+The hand closes the loop around the device: its force F_h_k = k_g (x_h - x_k) + b_g (v_h - v_k)
+drives the exact sampled-data loop (``sampled_data_loop``), and its own state moves over each
+step with the handle at x_k + v_k t and the intent held. The input is then the intent (F* or
+x_d), and what the hand feels is v / F*: the device's Yt seen through the hand.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import expm
+
+from .admittance import discrete_response, sampled_data_loop
+from .loop import Hand, LoopParams
+
+
+def _hand_of(p: LoopParams) -> Hand:
+    if p.hand is None:
+        raise ValueError("the loop has no hand (LoopParams.hand is None)")
+    return p.hand
+
+
+def hand_step(hand: Hand, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Phi, Gamma): state (x_h, v_h, x) over one step, held inputs (v, F*, x_d)."""
+    h = hand
+    a = np.array([[0.0, 1.0, 0.0],
+                  [-(h.k_a + h.k_g) / h.m_h, -(h.b_a + h.b_g) / h.m_h, h.k_g / h.m_h],
+                  [0.0, 0.0, 0.0]])
+    b = np.array([[0.0, 0.0, 0.0], [h.b_g / h.m_h, 1.0 / h.m_h, h.k_a / h.m_h],
+                  [1.0, 0.0, 0.0]])
+    block = np.zeros((6, 6))
+    block[:3, :3], block[:3, 3:] = a, b
+    e = expm(block * T)
+    return e[:3, :3], e[:3, 3:]
+
+
+def hand_loop(p: LoopParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C) of the loop with the hand: input the intent, outputs x, v and F_h."""
+    hand = _hand_of(p)
+    device = sampled_data_loop(p)
+    Ad, Bd, Cd = (np.asarray(device.A), np.asarray(device.B)[:, 0], np.asarray(device.C))
+    n = Ad.shape[0]
+    phi, gamma = hand_step(hand, p.T)
+    x_row, v_row = Cd[0], Cd[1]
+    force = np.zeros(n + 2)  # F_h_k over the state (device, x_h, v_h)
+    force[:n] = -hand.k_g * x_row - hand.b_g * v_row
+    force[n], force[n + 1] = hand.k_g, hand.b_g
+    A = np.zeros((n + 2, n + 2))
+    A[:n, :n] = Ad
+    A[:n] += np.outer(Bd, force)
+    for i in (0, 1):
+        A[n + i, :n] = phi[i, 2] * x_row + gamma[i, 0] * v_row
+        A[n + i, n:] = phi[i, :2]
+    B = np.zeros(n + 2)
+    B[n:] = gamma[:2, 1 + hand.drive]  # F* (drive 0) or x_d (drive 1)
+    C = np.zeros((3, n + 2))
+    C[0, :n], C[1, :n], C[2] = x_row, v_row, force
+    return A, B, C
+
+
+def hand_admittance(p: LoopParams, omega: np.ndarray, output: int = 1) -> np.ndarray:
+    """The sampled loop's response to the hand's intent at e^{j omega T}: v / F* (``output``
+    1; 0: x, 2: F_h), or per x_d for a motion-driven hand."""
+    A, B, C = hand_loop(p)
+    z = np.exp(1j * np.atleast_1d(np.asarray(omega, dtype=float)) * p.T)
+    return discrete_response(A, B, C[output], z)
+
+
+def hand_spectral_radius(p: LoopParams) -> float:
+    """The largest pole magnitude of the loop with the hand; < 1: stable."""
+    return float(max(abs(np.linalg.eigvals(hand_loop(p)[0]))))
+
+
+def continuous_hand_admittance(p: LoopParams, omega: np.ndarray,
+                               device: np.ndarray) -> np.ndarray:
+    """v / F* for a hand holding a device of admittance ``device`` (v / F_h) at omega.
+
+    With Z_g = b_g + k_g/s, Z_a = b_a + k_a/s and D = m_h s + Z_a + Z_g, the hand pushes
+    F_h = (Z_g / D) F* - Z_h v with Z_h = Z_g (m_h s + Z_a) / D, so v / F* =
+    Y (Z_g / D) / (1 + Y Z_h). Pass the continuous Yt for the paper's picture, or Yv for the
+    wall the hand should feel.
+    """
+    hand = _hand_of(p)
+    s = 1j * np.asarray(omega, dtype=float)
+    z_g = hand.b_g + hand.k_g / s
+    z_a = hand.b_a + hand.k_a / s
+    d = hand.m_h * s + z_a + z_g
+    z_h = z_g * (hand.m_h * s + z_a) / d
+    return device * (z_g / d) / (1.0 + device * z_h)

@@ -1,0 +1,45 @@
+"""Measurements through the FMUs of a loop held by the human hand (hapticfmu.models.hand):
+what the hand feels, v per intended force, by stepped sines on the intent."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from hapticfmu.analysis.hand import hand_spectral_radius
+from hapticfmu.models import Waveform
+
+from ..changes import Base, Changes, as_changes
+from ..master import simulate_to_arrays
+from ..roles import Role, by_role
+from ..runner import prepare
+from .measure import loop_of, phasor
+
+
+def measure_hand_admittance(scenario: str, omegas: Sequence[float], base: Base = (), *,
+                            periods: int = 3, amplitude: float = 1.0) -> np.ndarray:
+    """v / intent of the co-simulated loop at each frequency [rad/s]: the hand's intent is a
+    sine (F* [N] or x_d [m], by the hand's ``drive``), fitted with v after the loop settles."""
+    base = as_changes(base)
+    system = prepare(scenario, changes=base)
+    roles = by_role(system, "measure_hand_admittance", (Role.HAND, Role.PLANT))
+    hand, plant = roles[Role.HAND], roles[Role.PLANT]
+    radius = hand_spectral_radius(loop_of(system, "measure_hand_admittance"))
+    if radius >= 1.0:
+        raise ValueError(f"scenario '{scenario}': the loop with the hand is not stable "
+                         f"(spectral radius {radius:.6f})")
+    settle = math.log(1e-8) / math.log(radius) * system.experiment.step
+    result = []
+    for omega in omegas:
+        period = 2.0 * math.pi / omega
+        stop = settle + periods * period
+        sine = Changes({f"{hand}.waveform": Waveform.SINE, f"{hand}.amplitude": amplitude,
+                        f"{hand}.omega": omega, f"{hand}.t0": 0.0},
+                       origin="measure_hand_admittance")
+        y, t = simulate_to_arrays(prepare(scenario, changes=[*base, sine], stop_time=stop))
+        window = t >= stop - periods * period - 1e-12
+        result.append(phasor(t[window], y[f"{plant}.v"][window], omega)
+                      / phasor(t[window], y[f"{hand}.intent"][window], omega))
+    return np.array(result)

@@ -1,0 +1,82 @@
+"""The human hand on the handle (hapticfmu.models.hand): its model, the loop it closes in
+theory (hapticfmu.analysis.hand) and through the FMUs."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hapticfmu.analysis import continuous_admittance
+from hapticfmu.analysis.hand import (
+    continuous_hand_admittance,
+    hand_admittance,
+    hand_spectral_radius,
+    hand_step,
+)
+from hapticfmu.analysis.stability import spectral_radius
+from hapticfmu.models import Hand
+from hapticfmu.models.hand import HandParams
+from orchestrator.master import simulate_to_arrays
+from orchestrator.runner import prepare
+from orchestrator.studies.hand import measure_hand_admittance
+from orchestrator.studies.measure import loop_params
+
+OMEGAS = [3.0, 30.0, 98.0, 300.0]
+
+
+def test_the_models_pure_python_step_equals_scipys_matrix_exponential():
+    params = HandParams(m_h=0.3, k_g=2000.0, b_g=5.0, k_a=100.0, b_a=2.0)
+    hand = Hand(params)
+    hand._discretize(1e-3)
+    phi, gamma = hand_step(loop_params("paper-hand").hand, 1e-3)
+    assert np.allclose(hand._phi, phi, rtol=0, atol=1e-13)
+    assert np.allclose(hand._gamma, gamma, rtol=0, atol=1e-15)
+
+
+def test_the_step_settles_where_wall_grasp_and_arm_springs_balance_through_the_fmus():
+    # DOB on (the load cancelled): F* = K x + k_a x_h with x_h = x + K x / k_g.
+    y, _ = simulate_to_arrays(prepare("paper-hand"))
+    p = loop_params("paper-hand")
+    K, hand = p.K, p.hand
+    expected = 2.0 / (K + hand.k_a * (1.0 + K / hand.k_g))
+    assert y["plant.x"][-1] == pytest.approx(expected, rel=1e-6)
+    assert y["hand.F"][-1] == pytest.approx(K * expected, rel=1e-6)
+
+
+def test_what_the_hand_feels_through_the_fmus_equals_the_sampled_data_loop():
+    p = loop_params("paper-hand")
+    measured = measure_hand_admittance("paper-hand", OMEGAS)
+    predicted = hand_admittance(p, np.array(OMEGAS))
+    assert np.max(np.abs(measured / predicted - 1.0)) < 1e-6
+
+
+def test_a_motion_driven_hand_through_the_fmus_equals_the_sampled_data_loop():
+    base = ["hand.drive=1"]
+    p = loop_params("paper-hand", base)
+    measured = measure_hand_admittance("paper-hand", OMEGAS, base, amplitude=1e-3)
+    assert np.max(np.abs(measured / hand_admittance(p, np.array(OMEGAS)) - 1.0)) < 1e-6
+
+
+def test_the_continuous_picture_matches_the_sampled_loop_well_below_nyquist():
+    # Eq. 10's Yt (ZOH as a continuous delay, no DOB recursion) seen through the hand: within
+    # 1 % of the exact loop up to 10 rad/s; the gap grows to about 9 % at 100 rad/s, where
+    # the grasp's mode (about 15 Hz) is coupled once a sample.
+    p = loop_params("paper-hand")
+    w = np.geomspace(1.0, 10.0, 10)
+    continuous = continuous_hand_admittance(p, w, continuous_admittance(p, w))
+    assert np.max(np.abs(continuous / hand_admittance(p, w) - 1.0)) < 0.01
+
+
+def test_the_hand_damps_a_wall_the_bare_device_cannot_hold_in_theory_and_through_the_fmus():
+    # K = 8000 N/m is past the bare loop's Z-width (about 5134 N/m with B = 1), but the
+    # hand's grasp and arm damping hold it: the operator "does not affect the stability" only
+    # in the sense that a passive hand cannot destabilize a passive display.
+    changes = ["wall.K=8000", "controller.Bc=0"]
+    p = loop_params("paper-hand", changes)
+    assert spectral_radius(replace(p, hand=None)) > 1.0
+    assert hand_spectral_radius(p) < 1.0
+    y, _ = simulate_to_arrays(prepare("paper-hand", changes, stop_time=3.0))
+    assert y["plant.x"][-1] == pytest.approx(2.0 / (8000 + 100 * (1 + 8000 / 2000)), rel=1e-6)
+    assert np.max(np.abs(y["plant.v"][-500:])) < 1e-6  # at rest, not ringing
