@@ -93,7 +93,7 @@ class Plant1DOF:
         self.v = self._e * v + self._c_vu * force
 
     def _advance_with_friction(self, h: float, force: float) -> None:
-        m, b, f_c = self.p.m, self.p.b, self.p.f_coulomb
+        f_c = self.p.f_coulomb
         if self.v == 0.0:
             if abs(force) <= f_c:
                 return  # stuck

@@ -8,7 +8,8 @@ from ..roles import Role, by_role, is_six_dof
 from ..system import System
 
 LOOP = (Role.PLANT, Role.WALL)  # what the linear loop analysis needs
-LOOP_OPTIONAL = (Role.CONTROLLER, Role.DOB, Role.ZOH, Role.HAND)  # and reads where the loop has them
+# and reads where the loop has them
+LOOP_OPTIONAL = (Role.CONTROLLER, Role.DOB, Role.ZOH, Role.HAND)
 
 
 def analysis_refusal(system: System, needed_by: str = "the loop analysis") -> str | None:
