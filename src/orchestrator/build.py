@@ -41,6 +41,7 @@ BUILTIN_FMUS: dict[str, tuple[str, Any]] = {  # (its model: a class of hapticfmu
     "controller": ("hapticfmu_controller", models.Controller),
     "motion": ("hapticfmu_motion", models.PrescribedMotion),
     "hand": ("hapticfmu_hand", models.Hand),
+    "coupling": ("hapticfmu_coupling", models.VirtualCoupling),
     "plant6": ("hapticfmu_plant6", models.Plant6DOF),
     "operator6": ("hapticfmu_operator6", models.Operator6),
     "zoh6": ("hapticfmu_zoh6", models.ZohDac6),

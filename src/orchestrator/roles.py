@@ -26,6 +26,7 @@ class Role(Enum):
     WALL = ("virtual wall", ("wall", "wall6"))
     CONTROLLER = ("transparency controller", ("controller", "controller6"))
     HAND = ("human hand", ("hand",))
+    COUPLING = ("virtual coupling", ("coupling",))
 
     @property
     def label(self) -> str:

@@ -10,10 +10,12 @@ wall and controller acting on x_k, v_k, and the DOB's own discrete recursion
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import control
 import numpy as np
 
+from .coupling import coupled_loop
 from .loop import LoopParams
 
 
@@ -24,7 +26,7 @@ def _plant_discrete(p: LoopParams) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(d.A), np.asarray(d.B)[:, 0]
 
 
-def sampled_data_loop(p: LoopParams) -> control.StateSpace:
+def sampled_data_loop(p: LoopParams, command_input: bool = False) -> control.StateSpace:
     """The closed loop as a discrete state space, input F_h [N], outputs (x [m], v [m/s]).
 
     Gauss-Seidel: state x, v, the Q sections q_1..q_n, the DOB's previous velocity and applied
@@ -39,18 +41,31 @@ def sampled_data_loop(p: LoopParams) -> control.StateSpace:
     ----------
     p : LoopParams
         The loop.
+    command_input : bool
+        Add a second input: a force added to the wall's, into the controller (what a virtual
+        coupling puts there, ``hapticfmu.analysis.coupling``).
 
     Returns
     -------
     control.StateSpace
-        Discrete (sample time ``p.T``), one input, two outputs.
+        Discrete (sample time ``p.T``), one input (two with ``command_input``), two outputs.
 
     Raises
     ------
     NotImplementedError
         A Jacobi loop with the DOB on or a backward-difference velocity.
     """
+    if p.coupling is not None:
+        if command_input:
+            raise NotImplementedError("the coupled loop is modelled without a command input")
+        device = sampled_data_loop(replace(p, K=0.0, B=0.0, wall_fc=0.0, coupling=None),
+                                   command_input=True)
+        A, B, C = coupled_loop(np.asarray(device.A), np.asarray(device.B),
+                               np.asarray(device.C), p)
+        return control.ss(A, B[:, None], C, np.zeros((2, 1)), p.T)
     if p.master == "jacobi":
+        if command_input:
+            raise NotImplementedError("the Jacobi loop is modelled without a command input")
         return _jacobi_loop(p)
     Ad, Bd = _plant_discrete(p)
     n = p.order
@@ -115,12 +130,18 @@ def sampled_data_loop(p: LoopParams) -> control.StateSpace:
     A[ix_prev, 0] = 1.0
     for role, row in (("wall", v_wall), ("controller", v_ctrl), ("dob", v_dob)):
         A[filtered_prev[role]] = row
-    B = np.zeros((size, 1))
+    B = np.zeros((size, 2 if command_input else 1))
     B[0:2, 0] = Bd
     B[iu_prev, 0] = 1.0
+    if command_input:  # enters as the command does: into the DAC (or its queue) and the DOB
+        B[iu_prev, 1] = 1.0
+        if p.delay:
+            B[commands[0], 1] = 1.0
+        else:
+            B[0:2, 1] = Bd
     C = np.zeros((2, size))
     C[0, 0], C[1, 1] = 1.0, 1.0
-    return control.ss(A, B, C, np.zeros((2, 1)), p.T)
+    return control.ss(A, B, C, np.zeros((2, B.shape[1])), p.T)
 
 
 def _jacobi_loop(p: LoopParams) -> control.StateSpace:

@@ -28,6 +28,16 @@ class Hand:
 
 
 @dataclass(frozen=True)
+class Coupling:
+    """The virtual coupling of hapticfmu.models.coupling: the wall then acts on its tool."""
+
+    K_vc: float = 1000.0
+    B_vc: float = 1.0
+    m_e: float = 0.05
+    velocity_from_position: bool = False
+
+
+@dataclass(frozen=True)
 class LoopParams:
     """SI units throughout; T is the sample period [s]."""
 
@@ -52,6 +62,7 @@ class LoopParams:
     delay: int = 0  # computation delay: samples by which the DAC's output lags its command
     master: str = "gauss-seidel"
     hand: Hand | None = None  # a human hand holds the handle (None: an ideal force source)
+    coupling: Coupling | None = None  # a virtual coupling between device and wall
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, object], T: float,
@@ -111,8 +122,17 @@ class LoopParams:
             wall_fc=pick("wall.velocity_cutoff", 0.0),
             controller_fc=pick("controller.velocity_cutoff", 0.0),
             dob_fc=pick("dob.velocity_cutoff", 0.0), delay=int(pick("zoh.delay", 0.0)),
-            master=master, hand=_hand(g),
+            master=master, hand=_hand(g), coupling=_coupling(g),
         )
+
+
+def _coupling(g: Mapping[str, float]) -> Coupling | None:
+    if not any(k.startswith("coupling.") for k in g):
+        return None
+    base = Coupling()
+    return Coupling(K_vc=g.get("coupling.K_vc", base.K_vc), B_vc=g.get("coupling.B_vc", base.B_vc),
+                    m_e=g.get("coupling.m_e", base.m_e), velocity_from_position=bool(
+                        g.get("coupling.velocity_from_position", 0.0)))
 
 
 def _hand(g: Mapping[str, float]) -> Hand | None:

@@ -2,6 +2,7 @@
 
 from .base import Component, VelocityEstimate
 from .controller import Controller
+from .coupling import VirtualCoupling
 from .dob import DisturbanceObserver
 from .hand import Hand
 from .motion import PrescribedMotion
@@ -23,6 +24,7 @@ __all__ = [
     "Plant6DOF",
     "PrescribedMotion",
     "VelocityEstimate",
+    "VirtualCoupling",
     "VirtualWall",
     "VirtualWall6",
     "ZohDac",

@@ -9,7 +9,7 @@ from ..system import System
 
 LOOP = (Role.PLANT, Role.WALL)  # what the linear loop analysis needs
 # and reads where the loop has them
-LOOP_OPTIONAL = (Role.CONTROLLER, Role.DOB, Role.ZOH, Role.HAND)
+LOOP_OPTIONAL = (Role.CONTROLLER, Role.DOB, Role.ZOH, Role.HAND, Role.COUPLING)
 
 
 def analysis_refusal(system: System, needed_by: str = "the loop analysis") -> str | None:

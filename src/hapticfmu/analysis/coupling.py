@@ -1,0 +1,92 @@
+"""The loop with a virtual coupling (hapticfmu.models.coupling), exactly as co-simulated, and
+the coupling's passivity.
+
+The device loop is built without the wall (``sampled_data_loop(..., command_input=True)``);
+the coupling's force F_k = -K_vc (x_k - x_e) - B_vc (v^_k - v_e) enters where the wall's did,
+and the wall acts on the virtual tool (x_e, v_e), whose state moves over each step with x_k,
+v^_k and the wall's force held.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from .loop import Coupling, LoopParams
+
+
+def tool_step(c: Coupling, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Phi, Gamma) of the tool (x_e, v_e) over one step, held inputs (x, v^, F_env)."""
+    a = np.array([[0.0, 1.0], [-c.K_vc / c.m_e, -c.B_vc / c.m_e]])
+    b = np.array([[0.0, 0.0, 0.0], [c.K_vc / c.m_e, c.B_vc / c.m_e, 1.0 / c.m_e]])
+    block = np.zeros((5, 5))
+    block[:2, :2], block[:2, 2:] = a, b
+    e = expm(block * T)
+    return e[:2, :2], e[:2, 2:]
+
+
+def _tool_rows(p: LoopParams, n: int) -> dict[str, np.ndarray]:
+    """Rows over the state (device n, x_e, v_e, x_{k-1}, x_e,{k-1}) of the sampled signals."""
+    assert p.coupling is not None
+    size = n + 4
+    ie, ix_prev, ie_prev = n, n + 2, n + 3
+
+    def unit(i: int, scale: float = 1.0) -> np.ndarray:
+        row = np.zeros(size)
+        row[i] = scale
+        return row
+
+    rows = {"x_e": unit(ie), "v_e": unit(ie + 1)}
+    rows["v_e_wall"] = ((unit(ie) - unit(ie_prev)) / p.T if p.wall_bd else rows["v_e"])
+    rows["x_prev"], rows["x_e_prev"] = unit(ix_prev), unit(ie_prev)
+    return rows
+
+
+def coupled_loop(device_A: np.ndarray, device_B: np.ndarray, device_C: np.ndarray,
+                 p: LoopParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C) of the loop with the coupling, from the device loop without the wall
+    (inputs F_h and the command; outputs x, v): input F_h, outputs x and v."""
+    c = p.coupling
+    if c is None:
+        raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
+    if p.wall_fc > 0.0:
+        raise NotImplementedError("the coupled loop is modelled with an unfiltered wall "
+                                  "velocity")
+    n = device_A.shape[0]
+    rows = _tool_rows(p, n)
+    x = np.concatenate([device_C[0], np.zeros(4)])
+    v = np.concatenate([device_C[1], np.zeros(4)])
+    v_hat = (x - rows["x_prev"]) / p.T if c.velocity_from_position else v
+    force = -c.K_vc * (x - rows["x_e"]) - c.B_vc * (v_hat - rows["v_e"])
+    wall = -p.K * rows["x_e"] - p.B * rows["v_e_wall"]
+    phi, gamma = tool_step(c, p.T)
+    A = np.zeros((n + 4, n + 4))
+    A[:n, :n] = device_A
+    A[:n] += np.outer(device_B[:, 1], force)
+    for i in (0, 1):
+        A[n + i] = (phi[i, 0] * rows["x_e"] + phi[i, 1] * rows["v_e"] + gamma[i, 0] * x
+                    + gamma[i, 1] * v_hat + gamma[i, 2] * wall)
+    A[n + 2], A[n + 3] = x, rows["x_e"]
+    B = np.zeros(n + 4)
+    B[:n] = device_B[:, 0]
+    return A, B, np.vstack([x, v])
+
+
+def coupling_margin(p: LoopParams, backward_difference: bool, points: int = 20000) -> float:
+    """Colgate & Schenkel's margin for the coupling alone, the device side of Adams &
+    Hannaford's two-port: min over w of b - T/(2(1 - cos wT)) Re{(1 - e^{-jwT}) G}, with
+    G = K_vc + B_vc D the coupling's force per position held to a fixed tool. For the
+    backward difference it is b - K_vc T/2 - |B_vc|; >= 0: the display is passive with any
+    passive environment behind the coupling.
+    """
+    c = p.coupling
+    if c is None:
+        raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
+    w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)
+    theta = w * p.T
+    d = (1.0 - np.exp(-1j * theta)) / p.T if backward_difference else 1j * w
+    g = c.K_vc + c.B_vc * d
+    required = p.T / (2.0 * (1.0 - np.cos(theta))) * np.real((1.0 - np.exp(-1j * theta)) * g)
+    return float(np.min(p.b - required))

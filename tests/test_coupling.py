@@ -1,0 +1,72 @@
+"""Virtual coupling (Adams & Hannaford 1999, hapticfmu.models.coupling): the loop in theory
+(hapticfmu.analysis.coupling) and through the FMUs, and the coupling's passivity condition."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hapticfmu.analysis import sampled_data_admittance
+from hapticfmu.analysis.coupling import coupling_margin
+from hapticfmu.analysis.stability import pole_boundary
+from orchestrator.master import simulate_to_arrays
+from orchestrator.runner import prepare
+from orchestrator.studies.measure import loop_params, measure_admittance
+from orchestrator.studies.passivity import energy_test
+
+
+def test_the_handle_rests_where_the_wall_and_coupling_springs_in_series_hold_the_push():
+    y, _ = simulate_to_arrays(prepare("paper-coupling", stop_time=10.0))
+    expected = 2.0 / 200.0 + 2.0 / 1000.0  # x = F (1/K + 1/K_vc), the load cancelled
+    assert y["plant.x"][-1] == pytest.approx(expected, rel=1e-6)
+    assert y["coupling.x_e"][-1] == pytest.approx(2.0 / 200.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("extra", [[], ["coupling.velocity_from_position=true",
+                                        "wall.velocity_from_position=true"]],
+                         ids=["sampled", "backward-difference"])
+def test_admittance_through_the_fmus_is_the_exact_coupled_loop(extra):
+    omegas = [3.0, 17.0, 100.0, 500.0]
+    measured = measure_admittance("paper-coupling", omegas, extra)
+    exact = sampled_data_admittance(loop_params("paper-coupling", extra), np.array(omegas))
+    np.testing.assert_array_less(np.abs(measured / exact - 1), 1e-6)
+
+
+def test_the_stability_boundary_through_the_fmus_is_the_coupled_loops():
+    """Behind the coupling the wall acts on the virtual tool once a sample: the loop's limit
+    moves to the virtual side, about 2 (B_vc + B) / T, and the co-simulation turns unstable
+    at a K past the exact boundary (its slow growth there, 0.5 s an e-fold at 1.1 times, is
+    seen within a 4 s run from 1.3 times)."""
+    from orchestrator.studies.stability import stability_map
+
+    base = loop_params("paper-coupling")
+    bound = pole_boundary(base, K_high=1e6)
+    assert bound == pytest.approx(2 * (1.0 + 1.0) / base.T, rel=0.05)
+    Ks = [round(bound * f) for f in (0.9, 0.97, 1.3, 1.5)]
+    (result,) = stability_map("paper-coupling", base, Ks, [1.0], stop_time=4.0, jobs=2)
+    assert result.cosim_stable_K < result.pole_K <= result.cosim_unstable_K, result
+
+
+def test_the_coupling_alone_meets_colgate_and_schenkel_as_adams_and_hannaford_ask():
+    p = loop_params("paper-coupling")
+    c = p.coupling
+    assert coupling_margin(p, True) == pytest.approx(p.b - c.K_vc * p.T / 2 - abs(c.B_vc),
+                                                     abs=1e-9)
+    # the sampled velocity: its damping helps nowhere near Nyquist (2b/T whatever B_vc)
+    assert coupling_margin(p, False) == pytest.approx(p.b - c.K_vc * p.T / 2,
+                                                      abs=1e-3)
+
+
+@pytest.mark.parametrize("K_vc, passive", [(1000.0, True), (1400.0, False)])
+def test_through_the_fmus_the_display_is_passive_exactly_when_the_coupling_is(K_vc, passive):
+    """The handle moved by a sine, the coupling on the backward difference: with the coupling
+    passive (K_vc < 2 (b - B_vc)/T = 1132 N/m) no motion gains energy, whatever the wall
+    behind it; past it, the motion straight between the samples near Nyquist does."""
+    base = [f"coupling.K_vc={K_vc}", "coupling.velocity_from_position=true"]
+    p = loop_params("paper-coupling", base)
+    assert (coupling_margin(p, True) >= 0) == passive
+    omegas = [2 * math.pi / (n * p.T) for n in (2.05, 2.5, 6.0, 600.0)]
+    measured = energy_test("paper-coupling", omegas, base, cycles=40)
+    assert (min(r.least_dissipating for r in measured) >= 0.0) == passive
