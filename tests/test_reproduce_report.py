@@ -118,7 +118,14 @@ def test_every_table_of_the_report_renders_with_its_header_columns(reproduced):
     text = (reproduced / "report.md").read_text()
     assert table_problems(text) == []
     tables = _tables(text)
-    assert len(tables) == 6  # responses, admittance, J, passivity, velocity filter, delay
+    # responses, admittance, J, passivity, velocity filter, delay; schemes, hand, quantization
+    assert len(tables) == 9
+    schemes = {cells[0]: cells for _, cells in tables[6][1:]}
+    assert float(schemes["paper-coupling"][2]) == pytest.approx(12.0, abs=1e-3)  # in series
+    hand = [cells for _, cells in tables[7][1:]]
+    assert all(float(row[2]) > float(row[1]) for row in hand)  # the hand widens the Z-width
+    hunting = [cells[2] for _, cells in tables[8][1:]]
+    assert hunting == ["rests", "hunts", "hunts"]
     filtered = {cells[0]: cells for _, cells in tables[4][1:]}
     assert float(filtered["1 ms"][1]) == pytest.approx(0.466, abs=1e-3)  # b - KT/2 - |B|
     assert float(filtered["1 ms"][3]) > 3.0  # f_c = 100 Hz: the paper's Bc = 3 is passive

@@ -31,6 +31,7 @@ from .measure import loop_params, measure_admittance
 from .optimize import cosim_index
 from .report_text import markdown_table
 from .reproduce_figures import JCurve, admittance_figure, j_figure, response_figure
+from .reproduce_open import open_questions_section
 from .reproduce_passivity import bc_passive, passivity_of_bc, passivity_section
 
 SCHEMES = ("paper-typical", "paper-dob", "paper-proposed")  # built-in: their components are
@@ -92,7 +93,8 @@ def reproduce(out: Path) -> Path:
     minima = _j_minima(curves, p)
     j_figure(_j_panels(curves, minima), BC_GRID, bc_passive(p), out / "fig12_index.png")
     report = out / "report.md"
-    report.write_text(_report(recs, params, measured, curves, minima, passivity_section()))
+    report.write_text(_report(recs, params, measured, curves, minima, passivity_section())
+                      + "\n" + open_questions_section() + "\n")
     return report
 
 
