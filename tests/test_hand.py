@@ -80,3 +80,13 @@ def test_the_hand_damps_a_wall_the_bare_device_cannot_hold_in_theory_and_through
     y, _ = simulate_to_arrays(prepare("paper-hand", changes, stop_time=3.0))
     assert y["plant.x"][-1] == pytest.approx(2.0 / (8000 + 100 * (1 + 8000 / 2000)), rel=1e-6)
     assert np.max(np.abs(y["plant.v"][-500:])) < 1e-6  # at rest, not ringing
+
+
+def test_the_index_as_the_hand_feels_it_falls_over_the_whole_bc_range_as_the_report_says():
+    from hapticfmu.analysis.hand import hand_index
+
+    p = loop_params("paper-hand")
+    values = [hand_index(replace(p, Bc=bc), points=4001) for bc in np.linspace(0.0, 10.0, 6)]
+    assert all(np.isfinite(values)) and np.all(np.diff(values) < 0.0)
+    # and the hand bounds it where Eq. 12 has none: B = 0 makes Yv grow without bound
+    assert np.isfinite(hand_index(replace(p, B=0.0), points=4001))

@@ -41,7 +41,7 @@ def fmpy_only(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def stranger_fmus(fmus, tmp_path_factory) -> dict[str, str]:
-    """The thirteen FMUs copied out of the build cache, as a user would receive them."""
+    """Every built-in FMU copied out of the build cache, as a user would receive them."""
     out = tmp_path_factory.mktemp("received")
     return {key: str(shutil.copy2(path, out / path.name)) for key, path in fmus.items()}
 
@@ -111,16 +111,16 @@ def every_ordered_pair(names: list[str]) -> list[str]:
 
 
 def test_the_pair_sequence_has_every_ordered_pair_once():
-    names = [f"n{i}" for i in range(13)]
+    names = [f"n{i}" for i in range(15)]
     sequence = every_ordered_pair(names)
     pairs = list(zip(sequence, sequence[1:]))
-    assert len(pairs) == 13 * 12 == len(set(pairs))
+    assert len(pairs) == 15 * 14 == len(set(pairs))
     assert all(a != b for a, b in pairs)
 
 
 def test_every_fmu_after_every_other_in_one_python_process(fmpy_only, stranger_fmus, tmp_path):
     reference = alone(fmpy_only, stranger_fmus, "simulate_fmu", tmp_path)
-    assert len(set(reference.values())) == 13
+    assert len(set(reference.values())) == len(stranger_fmus)
     sequence = every_ordered_pair(sorted(stranger_fmus))
     for runs in (sequence, sequence[::-1]):  # two orders, each with every pair
         results = run_host(fmpy_only, {"fmus": stranger_fmus, "mode": "simulate_fmu",
@@ -130,7 +130,7 @@ def test_every_fmu_after_every_other_in_one_python_process(fmpy_only, stranger_f
             assert r["sha256"] == reference[r["name"]], r["name"]
 
 
-def test_all_thirteen_alive_at_once_with_their_folders_deleted(fmpy_only, stranger_fmus,
+def test_all_alive_at_once_with_their_folders_deleted(fmpy_only, stranger_fmus,
                                                                 tmp_path):
     reference = alone(fmpy_only, stranger_fmus, "alive", tmp_path)
     runs = [*sorted(stranger_fmus), "plant6", "wall"]  # two instances of two of them

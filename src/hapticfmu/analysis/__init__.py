@@ -8,10 +8,10 @@ from .admittance import (
     continuous_admittance,
     sampled_data_admittance,
     sampled_data_loop,
-    settling_time,
     virtual_admittance,
 )
 from .loop import LoopParams
+from .stability import settling_time
 from .transparency import index_frequency_domain, index_parseval
 
 __all__ = [

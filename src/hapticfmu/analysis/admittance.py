@@ -212,27 +212,6 @@ def discrete_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, z: np.ndarray
     return (left * right) @ (1.0 / (z[None, :] - eigenvalues[:, None]))
 
 
-def settling_time(p: LoopParams, tolerance: float = 1e-7) -> float:
-    """Time for the slowest closed-loop mode of the sampled loop to decay by ``tolerance``.
-
-    Parameters
-    ----------
-    p : LoopParams
-        The loop.
-    tolerance : float
-        The factor the mode decays by.
-
-    Returns
-    -------
-    float
-        Time [s]; ``inf`` for a loop that is not stable.
-    """
-    radius = max(abs(np.linalg.eigvals(sampled_data_loop(p).A)))
-    if radius >= 1.0:
-        return math.inf
-    return math.log(tolerance) / math.log(radius) * p.T
-
-
 def continuous_admittance(p: LoopParams, omega: np.ndarray) -> np.ndarray:
     """Eq. 10: Yt = P / (1 + ZOH P (V + C)), the paper's continuous-time model.
 

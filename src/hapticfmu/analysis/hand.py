@@ -10,6 +10,7 @@ x_d), and what the hand feels is v / F*: the device's Yt seen through the hand.
 from __future__ import annotations
 
 import numpy as np
+from scipy import integrate
 from scipy.linalg import expm
 
 from .admittance import discrete_response, sampled_data_loop
@@ -89,3 +90,21 @@ def continuous_hand_admittance(p: LoopParams, omega: np.ndarray,
     d = hand.m_h * s + z_a + z_g
     z_h = z_g * (hand.m_h * s + z_a) / d
     return device * (z_g / d) / (1.0 + device * z_h)
+
+
+def hand_index(p: LoopParams, weight_hz: float = 60.0, reading: str = "wall",
+               points: int = 20001) -> float:
+    """Eq. 12 as the hand feels it: (1/pi) int_0^{pi/T} |w1 (Y_v,hand - Y_t,hand)|^2 d omega.
+
+    Y_t,hand is v / F* of the exact loop with the hand (``hand_admittance``), Y_v,hand the same
+    hand holding the ideal wall Yv (``continuous_hand_admittance`` with Yv). The hand's own
+    dynamics weigh the error: what it cannot feel counts less.
+    """
+    from .admittance import virtual_admittance
+    from .transparency import low_pass_weight
+
+    w = np.linspace(1e-3, np.pi / p.T, points)
+    ideal = continuous_hand_admittance(p, w, virtual_admittance(p, w, reading))
+    err = ideal - hand_admittance(p, w)
+    return float(integrate.trapezoid(np.abs(low_pass_weight(w, weight_hz) * err) ** 2, w)
+                 / np.pi)

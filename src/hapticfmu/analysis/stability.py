@@ -1,5 +1,5 @@
-"""Where the sampled-data loop turns unstable: its spectral radius, and the stiffness at
-which it reaches 1 (the pole boundary of the Z-width map)."""
+"""Where the sampled-data loop turns unstable: its spectral radius, the stiffness at which it
+reaches 1 (the pole boundary of the Z-width map), and how long its slowest mode rings."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from .admittance import sampled_data_loop
+from .hand import hand_loop
 from .loop import LoopParams
 
 
@@ -23,9 +24,10 @@ def spectral_radius(p: LoopParams) -> float:
     Returns
     -------
     float
-        < 1: stable.
+        < 1: stable. With a hand on the handle (``p.hand``), of the loop the hand closes.
     """
-    return float(max(abs(np.linalg.eigvals(np.asarray(sampled_data_loop(p).A)))))
+    A = hand_loop(p)[0] if p.hand is not None else np.asarray(sampled_data_loop(p).A)
+    return float(max(abs(np.linalg.eigvals(A))))
 
 
 def pole_boundary(p: LoopParams, K_high: float = 1e7) -> float:
@@ -55,3 +57,24 @@ def pole_boundary(p: LoopParams, K_high: float = 1e7) -> float:
         else:
             high = mid
     return 0.5 * (low + high)
+
+
+def settling_time(p: LoopParams, tolerance: float = 1e-7) -> float:
+    """Time for the slowest closed-loop mode of the sampled loop to decay by ``tolerance``.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    tolerance : float
+        The factor the mode decays by.
+
+    Returns
+    -------
+    float
+        Time [s]; ``inf`` for a loop that is not stable.
+    """
+    radius = spectral_radius(p)
+    if radius >= 1.0:
+        return math.inf
+    return math.log(tolerance) / math.log(radius) * p.T

@@ -8,10 +8,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from hapticfmu.analysis.hand import hand_spectral_radius
+from hapticfmu.analysis import settling_time
 from hapticfmu.models import Waveform
 
 from ..changes import Base, Changes, as_changes
+from ..errors import ScenarioError
 from ..master import simulate_to_arrays
 from ..roles import Role, by_role
 from ..runner import prepare
@@ -26,11 +27,10 @@ def measure_hand_admittance(scenario: str, omegas: Sequence[float], base: Base =
     system = prepare(scenario, changes=base)
     roles = by_role(system, "measure_hand_admittance", (Role.HAND, Role.PLANT))
     hand, plant = roles[Role.HAND], roles[Role.PLANT]
-    radius = hand_spectral_radius(loop_of(system, "measure_hand_admittance"))
-    if radius >= 1.0:
-        raise ValueError(f"scenario '{scenario}': the loop with the hand is not stable "
-                         f"(spectral radius {radius:.6f})")
-    settle = math.log(1e-8) / math.log(radius) * system.experiment.step
+    settle = settling_time(loop_of(system, "measure_hand_admittance"), 1e-8)
+    if math.isinf(settle):
+        raise ScenarioError(f"measure_hand_admittance: scenario '{scenario}': the loop with "
+                            "the hand is not stable")
     result = []
     for omega in omegas:
         period = 2.0 * math.pi / omega

@@ -10,7 +10,7 @@ import numpy as np
 
 from hapticfmu.analysis import LoopParams, index_frequency_domain, sampled_data_admittance
 from hapticfmu.analysis.coupling import coupling_margin
-from hapticfmu.analysis.hand import hand_spectral_radius
+from hapticfmu.analysis.hand import hand_index
 from hapticfmu.analysis.passivity import colgate_schenkel_margin
 from hapticfmu.analysis.quantization import abbott_okamura_bound
 from hapticfmu.analysis.stability import pole_boundary
@@ -66,16 +66,6 @@ def schemes_section() -> list[str]:
     return lines
 
 
-def _hand_pole_boundary(p: LoopParams) -> float:
-    low, high = 0.0, 1e6
-    if hand_spectral_radius(replace(p, K=high)) < 1.0:
-        return math.inf
-    for _ in range(60):
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if hand_spectral_radius(replace(p, K=mid)) < 1.0 else (low, mid)
-    return low
-
-
 def hand_section() -> list[str]:
     p = loop_params("paper-hand")
     hand = p.hand
@@ -83,10 +73,12 @@ def hand_section() -> list[str]:
     y, _ = simulate_to_arrays(prepare("paper-hand"))
     expected = 2.0 / (p.K + hand.k_a * (1.0 + p.K / hand.k_g))
     rows = []
-    for Bc in (0.0, 3.0):
+    for Bc in (0.0, 3.0, 10.0):
         bare = replace(p, Bc=Bc, hand=None)
         rows.append([f"{Bc:g}", f"{pole_boundary(bare):.0f}",
-                     f"{_hand_pole_boundary(replace(p, Bc=Bc)):.0f}"])
+                     f"{pole_boundary(replace(p, Bc=Bc), K_high=1e6):.0f}",
+                     f"{index_frequency_domain(bare, model='sampled'):.4g}",
+                     f"{hand_index(replace(p, Bc=Bc)):.4g}"])
     lines = ["## The human hand", "",
              f"A hand of {hand.m_h:g} kg holds the handle through a grasp of {hand.k_g:g} N/m and "
              f"{hand.b_g:g} N s/m, its arm {hand.k_a:g} N/m and {hand.b_a:g} N s/m "
@@ -96,8 +88,12 @@ def hand_section() -> list[str]:
              "springs balance. The paper assumes the passive operator does not affect the "
              "stability; the exact loop with the hand says it widens it:", ""]
     lines += markdown_table(["Bc [N s/m]", "Z-width K, ideal force source [N/m]",
-                             "Z-width K, with the hand [N/m]"], rows)
-    lines += [""]
+                             "Z-width K, with the hand [N/m]", "J (Eq. 12), ideal force source",
+                             "J as the hand feels it"], rows)
+    lines += ["", "J as the hand feels it compares v/F* of the exact loop with the hand with "
+              "that of the same hand holding the ideal wall Yv (60 Hz weight, up to Nyquist). "
+              "Like Eq. 12 on the wall reading it falls all the way to Bc = 10: with the hand "
+              "too, no interior optimum near Bc = 3 comes out.", ""]
     return lines
 
 
