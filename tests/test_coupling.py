@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hapticfmu.analysis import sampled_data_admittance
-from hapticfmu.analysis.coupling import coupling_margin
+from hapticfmu.analysis.coupling import coupled_energy_per_cycle, coupling_margin
 from hapticfmu.analysis.stability import pole_boundary
 from orchestrator.master import simulate_to_arrays
 from orchestrator.runner import prepare
@@ -68,5 +68,8 @@ def test_through_the_fmus_the_display_is_passive_exactly_when_the_coupling_is(K_
     p = loop_params("paper-coupling", base)
     assert (coupling_margin(p, True) >= 0) == passive
     omegas = [2 * math.pi / (n * p.T) for n in (2.05, 2.5, 6.0, 600.0)]
-    measured = energy_test("paper-coupling", omegas, base, cycles=40)
+    measured = energy_test("paper-coupling", omegas, base)
+    for r in measured:  # each motion's energy is the coupled loop's, tool and wall included
+        assert r.least_dissipating == pytest.approx(
+            coupled_energy_per_cycle(p, True, r.omega, 1e-3), rel=1e-6, abs=1e-15)
     assert (min(r.least_dissipating for r in measured) >= 0.0) == passive

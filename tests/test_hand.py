@@ -90,3 +90,17 @@ def test_the_index_as_the_hand_feels_it_falls_over_the_whole_bc_range_as_the_rep
     assert all(np.isfinite(values)) and np.all(np.diff(values) < 0.0)
     # and the hand bounds it where Eq. 12 has none: B = 0 makes Yv grow without bound
     assert np.isfinite(hand_index(replace(p, B=0.0), points=4001))
+
+
+def test_the_stability_boundary_with_the_hand_through_the_fmus_is_the_exact_loops():
+    from hapticfmu.analysis.stability import pole_boundary
+    from orchestrator.studies.stability import stability_map
+
+    changes = ["controller.Bc=0"]
+    base = loop_params("paper-hand", changes)
+    bound = pole_boundary(base, K_high=1e6)
+    assert bound > 3 * pole_boundary(replace(base, hand=None))
+    Ks = [round(bound * f) for f in (0.9, 0.97, 1.3, 1.5)]
+    (result,) = stability_map("paper-hand", base, Ks, [1.0], assignments=changes,
+                              stop_time=4.0, jobs=2)
+    assert result.cosim_stable_K < result.pole_K <= result.cosim_unstable_K, result

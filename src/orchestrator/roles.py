@@ -92,6 +92,15 @@ def by_role(system: System, needed_by: str, required: tuple[Role, ...],
     return found
 
 
+def force_source(system: System, needed_by: str) -> str:
+    """The component whose force ``F`` drives the handle: the operator, or the human hand
+    where the loop has one instead; a ScenarioError naming the operator if it has neither."""
+    hand = optional_component(system, Role.HAND, needed_by)
+    if hand is not None and not roles(system).get(Role.OPERATOR):
+        return hand
+    return component(system, Role.OPERATOR, needed_by)
+
+
 def role_parameters(system: System, components: dict[Role, str]) -> dict[str, str]:
     """The parameter values of ``components`` keyed by role: ``"wall.K"`` for the component
     that is the wall, whatever its name."""

@@ -90,3 +90,58 @@ def coupling_margin(p: LoopParams, backward_difference: bool, points: int = 2000
     g = c.K_vc + c.B_vc * d
     required = p.T / (2.0 * (1.0 - np.cos(theta))) * np.real((1.0 - np.exp(-1j * theta)) * g)
     return float(np.min(p.b - required))
+
+
+def _tool_and_wall(p: LoopParams) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of the virtual tool with the wall on it, state (x_e, v_e, x_e,{k-1}), driven by
+    the device's sampled (x_k, v^_k): what the device's motion sees behind the coupling."""
+    c = p.coupling
+    assert c is not None
+    phi, gamma = tool_step(c, p.T)
+    wall = np.array([-p.K, -p.B, 0.0])  # over (x_e, v_e, x_e_prev)
+    if p.wall_bd:
+        wall = np.array([-p.K - p.B / p.T, 0.0, p.B / p.T])
+    A = np.zeros((3, 3))
+    A[:2, :2] = phi
+    A[:2] += np.outer(gamma[:, 2], wall)
+    A[2, 0] = 1.0
+    B = np.zeros((3, 2))
+    B[:2] = gamma[:, :2]
+    return A, B
+
+
+def coupled_force_gain(p: LoopParams, backward_difference: bool,
+                       omega: np.ndarray) -> np.ndarray:
+    """G(e^{jwT}) with F_k = -G x_k: the coupling's force per device position sample, the wall
+    and tool behind it included (the coupling's velocity: ``backward_difference`` of x, else
+    the sampled velocity, jw x for a sine)."""
+    c = p.coupling
+    if c is None:
+        raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
+    A, B = _tool_and_wall(p)
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    z = np.exp(1j * w * p.T)
+    d = (1.0 - 1.0 / z) / p.T if backward_difference else 1j * w
+    gains = []
+    for zk, dk in zip(z, d):
+        tool = np.linalg.solve(zk * np.eye(3) - A, B @ np.array([1.0, dk]))
+        gains.append(c.K_vc * (1.0 - tool[0]) + c.B_vc * (dk - tool[1]))
+    return np.array(gains)
+
+
+def coupled_energy_per_cycle(p: LoopParams, backward_difference: bool, omega: float,
+                             amplitude: float) -> float:
+    """The energy [J] the hand puts in per cycle of the motion straight between the samples
+    of x = A sin(omega t) (the least-dissipating one, see ``passivity.energy_per_cycle``),
+    with the coupling, tool and wall behind it in steady state."""
+    theta = omega * p.T
+    g = complex(coupled_force_gain(p, backward_difference, np.array([omega]))[0])
+    generated = float(np.real(g * (1.0 - np.exp(-1j * theta)))) / (2.0 * p.T)
+    dissipated = p.b * (1.0 - math.cos(theta)) / p.T**2
+    return (dissipated - generated) * amplitude**2 * 2.0 * math.pi / omega
+
+
+def tool_settling(p: LoopParams, tolerance: float = 1e-9) -> float:
+    """How long the tool and wall take to forget their start [s] (inf if they never do)."""
+    radius = float(max(abs(np.linalg.eigvals(_tool_and_wall(p)[0]))))
+    return math.inf if radius >= 1.0 else math.log(tolerance) / math.log(radius) * p.T

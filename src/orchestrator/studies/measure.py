@@ -24,7 +24,7 @@ from hapticfmu.models import Waveform
 from ..changes import Base, Changes, as_changes
 from ..errors import ScenarioError
 from ..master import simulate_to_arrays
-from ..roles import Role, by_role, is_six_dof, role_parameters
+from ..roles import Role, by_role, force_source, is_six_dof, role_parameters
 from ..runner import prepare
 from ..system import System
 from .analysable import LOOP, LOOP_OPTIONAL, analysis_refusal
@@ -94,11 +94,8 @@ def force_input(system: System, waveform: Waveform, amplitude: float, needed_by:
                 **shape: float) -> tuple[Changes, str, str]:
     """The changes that make the system's operator (or the hand's intent) follow ``waveform``
     from t = 0, and the names of the force on the handle and the plant's velocity."""
-    roles = by_role(system, needed_by, (Role.PLANT,), (Role.OPERATOR, Role.HAND))
-    plant = roles[Role.PLANT]
-    operator = roles.get(Role.OPERATOR) or roles.get(Role.HAND)
-    if operator is None:  # neither: let the operator's own message say so
-        operator = by_role(system, needed_by, (Role.OPERATOR,))[Role.OPERATOR]
+    plant = by_role(system, needed_by, (Role.PLANT,))[Role.PLANT]
+    operator = force_source(system, needed_by)
     if is_six_dof(system, plant):
         raise ScenarioError(f"{needed_by}: scenario '{system.scenario.name}' is a 6-DOF loop; "
                             "this measurement drives the 1-DOF operator")

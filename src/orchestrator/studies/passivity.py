@@ -72,6 +72,12 @@ def energy_test(scenario: str, omegas: Sequence[float], base: Base = (),
                             "the energy test moves the handle of a 1-DOF loop")
     b = float(role_parameters(system, {Role.PLANT: plant})["plant.b"])
     settle = _filter_settling(system)
+    if by_role(system, "energy_test", (), (Role.COUPLING,)):  # the virtual tool starts up too
+        from hapticfmu.analysis.coupling import tool_settling
+
+        from .measure import loop_of
+
+        settle = max(settle, tool_settling(loop_of(system, "energy_test")))
     quiet: dict[str, bool | float] = {}
     if Role.DOB in roles:
         quiet[f"{roles[Role.DOB]}.enabled"] = False

@@ -21,13 +21,13 @@ import numpy as np
 from ..changes import Changes, parse_value
 from ..errors import DivergenceError, FmuError, ScenarioError
 from ..master import StopRequest
-from ..roles import Role, by_role, is_six_dof, role_parameters
+from ..roles import Role, by_role, force_source, is_six_dof, role_parameters
 from ..verdict import StabilityWatch
 from .analysable import LOOP, LOOP_OPTIONAL, analysis_refusal
 
 METRICS = ("stable", "force_error_N", "overshoot", "peak_admittance", "J")
 ANALYSIS_MODULE = "hapticfmu.analysis"  # python-control: ~1 s to import
-_NEEDED = (Role.PLANT, Role.WALL, Role.OPERATOR)  # what the metrics read
+_NEEDED = (Role.PLANT, Role.WALL)  # and the force source (operator or hand): what metrics read
 
 
 @dataclass(frozen=True)
@@ -151,7 +151,8 @@ def metric_signals(system) -> tuple[str, str, str, str]:
     whatever the components are called; a ScenarioError naming a role the system lacks."""
     components = by_role(system, "sweep", _NEEDED)
     axis = "_x" if is_six_dof(system, components[Role.PLANT]) else ""
-    plant, wall, operator = (components[r] for r in _NEEDED)
+    plant, wall = (components[r] for r in _NEEDED)
+    operator = force_source(system, "sweep")
     return f"{plant}.x{axis}", f"{plant}.v{axis}", f"{wall}.F{axis}", f"{operator}.F{axis}"
 
 
