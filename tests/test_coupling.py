@@ -73,3 +73,12 @@ def test_through_the_fmus_the_display_is_passive_exactly_when_the_coupling_is(K_
         assert r.least_dissipating == pytest.approx(
             coupled_energy_per_cycle(p, True, r.omega, 1e-3), rel=1e-6, abs=1e-15)
     assert (min(r.least_dissipating for r in measured) >= 0.0) == passive
+
+
+def test_the_verdict_sees_the_coupled_loops_instability_within_two_seconds():
+    from orchestrator.master import simulate
+    from orchestrator.verdict import StabilityWatch
+
+    watch = StabilityWatch()
+    result = simulate(prepare("paper-coupling", ["wall.K=5600"], stop_time=2.0), [watch])
+    assert result.verdict.startswith("unstable: plant.v oscillates with a growing amplitude")

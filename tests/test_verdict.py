@@ -115,3 +115,14 @@ def test_a_sweep_records_the_runs_verdict(run_cli, tmp_path):
     verdicts = sorted(summarize(p)["metadata"]["hapticfmu.run"]["verdict"]
                       for p in tmp_path.glob("wall.K*.mcap"))
     assert verdicts[0] == "stable" and verdicts[1].startswith("unstable: plant.v")
+
+
+def test_a_mode_growing_from_under_a_decaying_transient_of_another_period_is_unstable():
+    """The virtual coupling at 1.4 times its Z-width: the 2 N step's slow ring decays while a
+    fast mode grows from far below it (found with `hapticfmu stability paper-coupling`, whose
+    map called K = 5600 stable). Over the last three quarters the period changes; over the
+    last half the growing mode alone is seen."""
+    t = np.arange(2000) * 1e-3
+    ring = 0.08 * np.exp(-t / 1.0) * np.sin(36.0 * t)
+    assert growth(ring + 1e-5 * np.exp(t / 0.131) * np.sin(362.0 * t)).growing
+    assert not growth(ring).growing

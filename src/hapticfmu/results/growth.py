@@ -44,9 +44,9 @@ def _slope(e: np.ndarray, s: np.ndarray) -> float:
     return float(np.polyfit(e, s, 1)[0]) if len(e) >= 2 and np.ptp(e) > 0 else 0.0
 
 
-def _blocks(u: np.ndarray, at: np.ndarray, turns: np.ndarray, n: int):
-    """(centre time, amplitude, mean half-period, largest |u|) of each block of the last three
-    quarters.
+def _blocks(u: np.ndarray, at: np.ndarray, turns: np.ndarray, n: int, start: int):
+    """(centre time, amplitude, mean half-period, largest |u|) of each block of the record
+    from sample ``start`` on.
 
     The amplitude is read with the discrete Teager-Kaiser energy of the first differences
     d_k: for d_k = A r^k sin(w k + phi), d_k^2 - d_{k-1} d_{k+1} = A^2 r^{2k} sin^2 w exactly,
@@ -55,7 +55,7 @@ def _blocks(u: np.ndarray, at: np.ndarray, turns: np.ndarray, n: int):
     d = np.diff(u)
     energy = d[1:-1] ** 2 - d[:-2] * d[2:]
     sample = at[2:-1]  # the record index of each energy term
-    edges = np.linspace(n // 4, n, BLOCKS + 1)
+    edges = np.linspace(start, n, BLOCKS + 1)
     rows = []
     for lo, hi in zip(edges[:-1], edges[1:]):
         inside = turns[(at[turns] >= lo) & (at[turns] < hi)]
@@ -68,11 +68,29 @@ def _blocks(u: np.ndarray, at: np.ndarray, turns: np.ndarray, n: int):
     return np.array(rows)
 
 
+def _oscillation(blocks: np.ndarray | None, scale: float) -> Growth | None:
+    """Growing oscillation over the blocks (see ``growth``), or None."""
+    if blocks is None:
+        return None
+    e, s = blocks[:, 0], np.log(blocks[:, 1] + 1e-12 * scale)
+    trend = np.polyfit(e, s, 1)
+    scatter = float(np.std(s - np.polyval(trend, e)))
+    rise = float(trend[0]) * float(e[-1] - e[0])
+    half = BLOCKS // 2
+    early, late = _slope(e[:half + 1], s[:half + 1]), _slope(e[half - 1:], s[half - 1:])
+    periods = blocks[:half, 2].mean(), blocks[half:, 2].mean()
+    if (rise > max(MIN_RISE, NOISE * scatter) and late >= 0.5 * early
+            and abs(periods[1] / periods[0] - 1.0) < STEADY_PERIOD):
+        return Growth(True, "oscillation", float(blocks[0, 3]), float(blocks[-1, 3]))
+    return None
+
+
 def growth(v: np.ndarray) -> Growth:
     """Unstable if the signal's oscillation grows without levelling off, or it runs away
     without oscillating.
 
-    Oscillation: the last three quarters of the run cut into six blocks, the amplitude of
+    Oscillation: the last three quarters of the run (and, failing that, its last half) cut
+    into six blocks, the amplitude of
     each (its Teager-Kaiser energy, see ``_blocks``) and the logarithm of those fitted by a
     line in time. Growing if the line rises by more than 1 % and by more than four times the blocks'
     scatter about it, its second half rises at least half as fast as its first (exponential
@@ -103,18 +121,12 @@ def growth(v: np.ndarray) -> Growth:
     u = v[at]
     d = np.diff(u)
     turns = np.flatnonzero(d[1:] * d[:-1] < 0) + 1  # the samples where v turns
-    blocks = _blocks(u, at, turns, n)
-    if blocks is not None:
-        e, s = blocks[:, 0], np.log(blocks[:, 1] + 1e-12 * scale)
-        trend = np.polyfit(e, s, 1)
-        scatter = float(np.std(s - np.polyval(trend, e)))
-        rise = float(trend[0]) * float(e[-1] - e[0])
-        half = BLOCKS // 2
-        early, late = _slope(e[:half + 1], s[:half + 1]), _slope(e[half - 1:], s[half - 1:])
-        periods = blocks[:half, 2].mean(), blocks[half:, 2].mean()
-        if (rise > max(MIN_RISE, NOISE * scatter) and late >= 0.5 * early
-                and abs(periods[1] / periods[0] - 1.0) < STEADY_PERIOD):
-            return Growth(True, "oscillation", float(blocks[0, 3]), float(blocks[-1, 3]))
+    # The last three quarters; then the last half, where a growing mode may have only just
+    # risen above a decaying transient of another period.
+    for start in (n // 4, n // 2):
+        seen = _oscillation(_blocks(u, at, turns, n, start), scale)
+        if seen is not None:
+            return seen
     tail = np.abs(u[at >= 3 * n // 4])
     rise_ = np.diff(tail)
     if (len(rise_) >= 2 and tail[-1] > np.abs(v[:3 * n // 4]).max() and (rise_ > 0).all()
