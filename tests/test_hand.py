@@ -104,3 +104,15 @@ def test_the_stability_boundary_with_the_hand_through_the_fmus_is_the_exact_loop
     (result,) = stability_map("paper-hand", base, Ks, [1.0], assignments=changes,
                               stop_time=4.0, jobs=2)
     assert result.cosim_stable_K < result.pole_K <= result.cosim_unstable_K, result
+
+
+@pytest.mark.parametrize("steps", [600, 60, 20, 6])
+def test_the_energy_the_hand_delivers_per_cycle_through_the_fmus_is_the_exact_loops(steps):
+    from hapticfmu.analysis.hand import hand_port_energy
+    from orchestrator.studies.hand import hand_port_energy_test
+
+    p = loop_params("paper-hand")
+    measured = hand_port_energy_test("paper-hand", steps)
+    predicted = hand_port_energy(p, 2 * np.pi / (steps * p.T), 1.0)
+    assert measured == pytest.approx(predicted, rel=1e-6)
+    assert predicted > 0.0  # the hand works on a passive display

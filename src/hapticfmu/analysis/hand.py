@@ -108,3 +108,15 @@ def hand_index(p: LoopParams, weight_hz: float = 60.0, reading: str = "wall",
     err = ideal - hand_admittance(p, w)
     return float(integrate.trapezoid(np.abs(low_pass_weight(w, weight_hz) * err) ** 2, w)
                  / np.pi)
+
+
+def hand_port_energy(p: LoopParams, omega: float, amplitude: float) -> float:
+    """The energy [J] the hand delivers to the handle per cycle of a sine intent (F* or x_d of
+    ``amplitude`` at ``omega``), in steady state: its force is held over each step, so each
+    step delivers F_h_k (x_{k+1} - x_k) exactly."""
+    A, B, C = hand_loop(p)
+    z = np.exp(1j * np.array([omega * p.T]))
+    x = discrete_response(A, B, C[0], z)[0] * amplitude
+    force = discrete_response(A, B, C[2], z)[0] * amplitude
+    per_step = 0.5 * float(np.real(force * np.conj(x * (z[0] - 1.0))))
+    return per_step * 2.0 * np.pi / (omega * p.T)

@@ -43,3 +43,28 @@ def measure_hand_admittance(scenario: str, omegas: Sequence[float], base: Base =
         result.append(phasor(t[window], y[f"{plant}.v"][window], omega)
                       / phasor(t[window], y[f"{hand}.intent"][window], omega))
     return np.array(result)
+
+
+def hand_port_energy_test(scenario: str, steps_per_period: int, base: Base = (), *,
+                          cycles: int = 10, amplitude: float = 1.0) -> float:
+    """The energy [J] the hand delivers to the handle per cycle through the FMUs: a sine
+    intent of ``steps_per_period`` steps a period, sum F_h_k (x_{k+1} - x_k) over the last
+    ``cycles`` whole periods after the loop settles."""
+    base = as_changes(base)
+    system = prepare(scenario, changes=base)
+    roles = by_role(system, "hand_port_energy_test", (Role.HAND, Role.PLANT))
+    hand, plant = roles[Role.HAND], roles[Role.PLANT]
+    h = system.experiment.step
+    omega = 2.0 * math.pi / (steps_per_period * h)
+    settle = settling_time(loop_of(system, "hand_port_energy_test"), 1e-9)
+    if math.isinf(settle):
+        raise ScenarioError(f"hand_port_energy_test: scenario '{scenario}': the loop with "
+                            "the hand is not stable")
+    n_steps = (math.ceil(settle / (steps_per_period * h)) + cycles) * steps_per_period
+    sine = Changes({f"{hand}.waveform": Waveform.SINE, f"{hand}.amplitude": amplitude,
+                    f"{hand}.omega": omega, f"{hand}.t0": 0.0}, origin="hand_port_energy_test")
+    y, _ = simulate_to_arrays(prepare(scenario, changes=[*base, sine], stop_time=n_steps * h))
+    span = cycles * steps_per_period
+    x = y[f"{plant}.x_true"][-span - 1:]
+    force = y[f"{hand}.F"][-span - 1:-1]
+    return float(np.sum(force * np.diff(x))) / cycles
