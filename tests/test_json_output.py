@@ -22,9 +22,15 @@ def test_optimize_json_says_what_qualifies_each_minimum(run_cli):
     proc = run_cli("optimize", "--points", "3", "--no-cosim", "--json")
     report = json.loads(proc.stdout)
     assert [r["value"] for r in report["rows"]] == [0.0, 5.0, 10.0]
-    (continuous, sampled) = report["minima"]
+    minima = {m["curve"]: m for m in report["minima"]}
+    assert set(minima) == {"Eq. 12 (continuous Yt)", "Eq. 12 (sampled-data Yt)", "dB mismatch"}
+    continuous = minima["Eq. 12 (continuous Yt)"]
     assert continuous["value"] == 10.0 and "no interior minimum" in continuous["note"]
     assert continuous["J"] == report["rows"][-1]["J Eq.12 continuous"]
+    assert continuous["J_over_J_at_low"] == pytest.approx(
+        continuous["J"] / report["rows"][0]["J Eq.12 continuous"], rel=1e-12)
+    assert continuous["basin_within_10pc"] == [0.0, 10.0]  # J varies by 0.3 %: no depth
+    assert report["weight"] == "lowpass:60" and report["db_band_rad_per_s"] == [1.0, 100.0]
 
 
 def test_optimize_json_writes_an_infinite_index_as_text(run_cli):

@@ -202,10 +202,17 @@ def optimize(
     reading: Annotated[str, typer.Option(
         "--reading", help="Yv: 'wall' = s/(Bs+K), or 'paper' = s/(Bc s+Kc) as printed.")] =
         "wall",
-    weight_hz: Annotated[float, typer.Option(
-        "--weight-hz", help="w1: first-order low-pass corner [Hz] (paper: 40-80 Hz).")] = 60.0,
+    weight: Annotated[Optional[str], typer.Option(
+        "--weight", help="w1: 'lowpass:HZ' (first order) or 'band:LOW-HIGH' [Hz], 1 inside "
+        "the band and 0 outside (the paper's operator: band:12-25). Default lowpass:60.")] =
+        None,
+    weight_hz: Annotated[Optional[float], typer.Option(
+        "--weight-hz", help="Same as --weight lowpass:HZ (paper: 40-80 Hz).")] = None,
+    db_band: Annotated[tuple[float, float], typer.Option(
+        "--db-band", help="LOW HIGH [rad/s]: the band of the dB mismatch reading.")] =
+        (1.0, 100.0),
     cosim: Annotated[bool, typer.Option(
-        "--cosim/--no-cosim", help="Also measure J (Eq. 11) through the FMUs.")] = True,
+        "--cosim/--no-cosim", help="Also measure J through the FMUs.")] = True,
     assignments: Annotated[Optional[list[str]], typer.Option(
         "--set", help="Fixed override: COMPONENT.PARAMETER=VALUE.")] = None,
     as_json: Annotated[bool, typer.Option(
@@ -213,8 +220,11 @@ def optimize(
 ) -> None:
     """The transparency index J as a function of one parameter, and its minimizers.
 
-    From theory (Eq. 12, continuous and exact sampled-data Yt) and from co-simulation (Eq. 11,
-    F_h = the weight's impulse response), each minimized with scipy."""
+    From theory (Eq. 12, continuous and exact sampled-data Yt; the mean squared dB mismatch of
+    |Yt| and |Yv| over --db-band) and from co-simulation (Eq. 11, F_h = the weight's impulse
+    response; with a band weight, the band's Eq. 12 of a pulse response), each minimized with
+    scipy, with how deep each minimum is: J_min/J(LOW), and the interval where J stays within
+    10 % of J_min."""
     from ..roles import Role, component
     from ..runner import prepare
     from ..studies.measure import loop_of
@@ -223,36 +233,76 @@ def optimize(
     with reported():
         name = scenario or "paper-proposed"
         system = prepare(name, assignments or [])
-        loop_of(system, "optimize")  # a 1-DOF loop the analysis models, or a one-line refusal
+        p = loop_of(system, "optimize")  # a 1-DOF loop the analysis models, or a refusal
         if param is None:
             param = f"{component(system, Role.CONTROLLER, 'optimize')}.Bc"
         if not span[0] < span[1]:
             raise ScenarioError(f"--range {span[0]:g} {span[1]:g}: LOW must be below HIGH")
         if reading not in ("wall", "paper"):
             raise ScenarioError(f"--reading {reading}: expected 'wall' or 'paper'")
-        if not 0.0 < weight_hz < math.inf:
-            raise ScenarioError(f"--weight-hz {weight_hz:g}: expected a positive frequency [Hz]")
-        curves = index_curves(name, param, span, points=points, reading=reading,
-                              weight_hz=weight_hz, cosim=cosim, base=assignments or [])
-        columns = ["value", "J Eq.12 continuous", "J Eq.12 sampled",
-                   *(["J Eq.11 co-sim", "J Eq.12 on that input"] if cosim else [])]
-        if as_json:
-            print_json({"scenario": name, "parameter": param, "reading": reading,
-                        "weight_hz": weight_hz, "rows": [
-                            {c: row.get(c, float("nan")) for c in columns}
-                            for row in curves.rows],
-                        "minima": [{"curve": label, "value": x, "J": j,
-                                    "note": curves.notes.get(label, "")}
-                                   for label, (x, j) in curves.minima.items()]})
-            return
-        table = Table(param, *columns[1:], title=f"J({param}), Yv reading '{reading}', "
-                      f"w1 {weight_hz:g} Hz")
-        for row in curves.rows:
-            table.add_row(*(f"{row.get(c, float('nan')):.6g}" for c in columns))
-        out.print(table)
-        for label, (x, j) in curves.minima.items():
-            note = f" ({curves.notes[label]})" if curves.notes.get(label) else ""
-            out.print(f"minimum of {label}: {param} = {x:.6g}, J = {j:.6g}{note}")
+        w1 = _weight(weight, weight_hz, p.T)
+        if not 0.0 < db_band[0] < db_band[1] <= math.pi / p.T:
+            raise ScenarioError(f"--db-band {db_band[0]:g} {db_band[1]:g}: expected 0 < LOW < "
+                                f"HIGH <= the Nyquist frequency {math.pi / p.T:.6g} rad/s")
+        curves = index_curves(name, param, span, points=points, reading=reading, weight=w1,
+                              cosim=cosim, db_band=db_band, base=assignments or [])
+        _print_curves(curves, name, param, reading, w1, db_band, cosim, as_json)
+
+
+def _weight(spec: Optional[str], hz: Optional[float], T: float):
+    """--weight or --weight-hz as a Weight, checked against the sample period T [s]."""
+    from hapticfmu.analysis.weight import Weight
+
+    if spec is not None and hz is not None:
+        raise ScenarioError(f"--weight {spec} and --weight-hz {hz:g}: give one of them")
+    if hz is not None and not 0.0 < hz < math.inf:
+        raise ScenarioError(f"--weight-hz {hz:g}: expected a positive frequency [Hz]")
+    try:
+        w1 = Weight.parse(spec) if spec is not None else Weight("lowpass", 0.0, hz or 60.0)
+    except ValueError as exc:  # "weight SPEC: ..."
+        raise ScenarioError(f"--{exc}") from None
+    if w1.kind == "band" and w1.high_hz > 0.5 / T:
+        raise ScenarioError(f"--weight {spec}: the band ends above the Nyquist frequency "
+                            f"{0.5 / T:g} Hz")
+    return w1
+
+
+def _depth_text(d, param: str) -> str:
+    ends = ("from the range's low end" if d.open_ends[0] else "") + (
+        " to its high end" if d.open_ends[1] else "")
+    return (f"J_min/J(low) = {d.ratio:.4g}; within 10 % of J_min for {param} in "
+            f"{d.basin[0]:.4g}..{d.basin[1]:.4g}" + (f" ({ends.strip()})" if ends else ""))
+
+
+def _print_curves(curves, name, param, reading, w1, db_band, cosim, as_json) -> None:
+    from ..studies.optimize import DB_POINTS
+
+    columns = ["value", "J Eq.12 continuous", "J Eq.12 sampled", "dB mismatch",
+               *(["J Eq.11 co-sim", "J Eq.12 on that input"] if cosim else [])]
+    if as_json:
+        print_json({"scenario": name, "parameter": param, "reading": reading,
+                    "weight": w1.spec,
+                    "weight_hz": w1.high_hz if w1.kind == "lowpass" else None,
+                    "db_band_rad_per_s": list(db_band), "db_points": DB_POINTS,
+                    "rows": [{c: row.get(c, float("nan")) for c in columns}
+                             for row in curves.rows],
+                    "minima": [{"curve": label, "value": x, "J": j,
+                                "note": curves.notes.get(label, ""),
+                                "J_over_J_at_low": curves.depths[label].ratio,
+                                "basin_within_10pc": list(curves.depths[label].basin),
+                                "basin_reaches_ends": list(curves.depths[label].open_ends)}
+                               for label, (x, j) in curves.minima.items()]})
+        return
+    table = Table(param, *columns[1:], title=f"J({param}), Yv reading '{reading}', "
+                  f"w1 {w1.spec}; dB mismatch in dB^2 over {db_band[0]:g}-{db_band[1]:g} "
+                  f"rad/s, {DB_POINTS} log-spaced points")
+    for row in curves.rows:
+        table.add_row(*(f"{row.get(c, float('nan')):.6g}" for c in columns))
+    out.print(table)
+    for label, (x, j) in curves.minima.items():
+        note = f" ({curves.notes[label]})" if curves.notes.get(label) else ""
+        out.print(f"minimum of {label}: {param} = {x:.6g}, J = {j:.6g}{note}; "
+                  f"{_depth_text(curves.depths[label], param)}", markup=False)
 
 
 @app.command()

@@ -1,11 +1,18 @@
 """J as a function of one parameter, from theory and through the FMUs, and its minimizers.
 
-The co-simulated index is Eq. 11 on the input F_h = (1/tau) exp(-t/tau), the impulse response
-of the weight w1 = 1/(tau s + 1) with tau = 1/(2 pi weight_hz): on that input Eq. 11 and Eq. 12
-measure the same thing (Parseval), so those two columns ("J Eq.11 co-sim", "J Eq.12 on that
-input") are on one scale and agree. The Eq. 12 columns integrate |w1 (Yv - Yt)|^2 over
-frequency: another scale (compare a column's values, not columns). The plant's constant load
-is removed for these runs: it is a disturbance, not part of the map F_h -> v.
+With the default low-pass weight the co-simulated index is Eq. 11 on the input
+F_h = (1/tau) exp(-t/tau), the impulse response of w1 = 1/(tau s + 1), tau = 1/(2 pi f_c): on
+that input Eq. 11 and Eq. 12 measure the same thing (Parseval), so those two columns
+("J Eq.11 co-sim", "J Eq.12 on that input") are on one scale and agree. With a band weight the
+co-simulated column is Eq. 12 over the band of the error's transfer function measured from a
+one-sample pulse through the FMUs, and its twin the same integral of the exact discrete
+Yv - Yt. The Eq. 12 columns integrate |w1 (Yv - Yt)|^2 over frequency with the continuous Yv:
+another scale (compare a column's values, not columns), and the dB mismatch is in dB^2. The
+plant's constant load is removed for these runs: it is a disturbance, not part of F_h -> v.
+
+How deep a minimum is (``Depth``): J_min / J at the range's low end, and the basin, the
+interval around the minimum where J stays within 10 % of J_min, from the computed points
+linearly interpolated (to within the grid's step).
 """
 
 from __future__ import annotations
@@ -17,12 +24,30 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from hapticfmu.analysis import index_frequency_domain, index_parseval, settling_time
-from hapticfmu.analysis.transparency import index_time_domain
+from hapticfmu.analysis.transparency import (
+    band_index_discrete,
+    band_index_measured,
+    db_mismatch,
+    index_time_domain,
+)
+from hapticfmu.analysis.weight import Weight
 
 from ..changes import Base, Changes, as_changes
 from ..roles import Role, component
 from ..runner import prepare
 from .measure import exponential_response, loop_params
+
+BASIN_RISE = 0.10  # the basin: where J <= (1 + BASIN_RISE) J_min
+DB_POINTS = 2000  # log-spaced frequencies of the dB mismatch's grid
+
+
+@dataclass(frozen=True)
+class Depth:
+    """How deep a minimum is (see the module's docstring)."""
+
+    ratio: float  # J_min / J(range's low end); 0 where J is infinite there
+    basin: tuple[float, float]  # where J <= 1.1 J_min, around the minimum
+    open_ends: tuple[bool, bool]  # the basin reaches the range's low / high end
 
 
 @dataclass
@@ -30,6 +55,7 @@ class IndexCurves:
     rows: list[dict[str, float]] = field(default_factory=list)
     minima: dict[str, tuple[float, float]] = field(default_factory=dict)  # label -> (x, J)
     notes: dict[str, str] = field(default_factory=dict)  # label -> what qualifies the minimum
+    depths: dict[str, Depth] = field(default_factory=dict)  # label -> how deep
 
 
 def without_load(scenario: str, base: Base = ()) -> list[Changes]:
@@ -40,19 +66,25 @@ def without_load(scenario: str, base: Base = ()) -> list[Changes]:
 
 
 def cosim_index(scenario: str, base: Base, reading: str,
-                weight_hz: float) -> tuple[float, float]:
-    """(Eq. 11 through the FMUs, Eq. 12 on the same sampled input) for one parameter set."""
-    tau = 1.0 / (2.0 * math.pi * weight_hz)
+                weight: Weight) -> tuple[float, float]:
+    """(J through the FMUs, J of the exact loop on the same input) for one parameter set:
+    Eq. 11 and Eq. 12 for a low-pass weight, the band's Eq. 12 for a band weight."""
     runs = without_load(scenario, base)
     p = loop_params(scenario, runs)
+    if weight.kind == "band":  # a one-sample pulse of unit area (F_h[1] = e^-50 F_h[0])
+        stop = min(settling_time(p, 1e-9), 60.0)
+        force, v_h = exponential_response(scenario, p.T / 50.0, 1.0 / p.T, stop, runs)
+        return (band_index_measured(p, force, v_h, weight, reading),
+                band_index_discrete(p, weight, reading))
+    tau = 1.0 / (2.0 * math.pi * weight.high_hz)
     stop = min(settling_time(p, 1e-6) + 10 * tau, 60.0)
     force, v_h = exponential_response(scenario, tau, 1.0 / tau, stop, runs)
     return index_time_domain(p, force, v_h, reading), index_parseval(p, 1.0 / tau, tau, reading)
 
 
 def index_curves(scenario: str, param: str, span: tuple[float, float], *, points: int = 11,
-                 reading: str = "wall", weight_hz: float = 60.0, cosim: bool = True,
-                 base: Base = ()) -> IndexCurves:
+                 reading: str = "wall", weight: Weight | None = None, cosim: bool = True,
+                 db_band: tuple[float, float] = (1.0, 100.0), base: Base = ()) -> IndexCurves:
     """J as a function of one parameter, from theory and through the FMUs, and its minimizers.
 
     Parameters
@@ -67,47 +99,102 @@ def index_curves(scenario: str, param: str, span: tuple[float, float], *, points
         Values across the range, ends included.
     reading : {"wall", "paper"}
         Which Yv (``hapticfmu.analysis.virtual_admittance``).
-    weight_hz : float
-        Corner of the weight w1 [Hz].
+    weight : Weight, optional
+        w1 (``hapticfmu.analysis.weight.Weight``); default the 60 Hz low-pass.
     cosim : bool
-        Also measure Eq. 11 through the FMUs (F_h = the weight's impulse response).
+        Also measure J through the FMUs (see the module's docstring).
+    db_band : (float, float)
+        The band of the dB mismatch [rad/s] (``DB_POINTS`` log-spaced frequencies).
     base : sequence of str or Changes
         Changes to the scenario.
 
     Returns
     -------
     IndexCurves
-        A row per value (Eq. 12 continuous and sampled-data; Eq. 11 co-simulated and Eq. 12 on
-        its input) and each curve's minimizer found by scipy (value, J).
+        A row per value (Eq. 12 continuous and sampled-data, the dB mismatch; Eq. 11
+        co-simulated and Eq. 12 on its input), each curve's minimizer found by scipy (value,
+        J), what qualifies it and how deep it is.
     """
     curves = IndexCurves()
     base = as_changes(base)
+    w1 = weight or Weight()
 
     def at(value: float) -> list[Changes]:
         return [*base, Changes({param: float(value)}, origin=f"optimize {param}")]
 
     def theory(value: float, model: str) -> float:
         return index_frequency_domain(loop_params(scenario, at(value)), reading=reading,
-                                      weight_hz=weight_hz, model=model)
+                                      weight=w1, model=model)
 
-    for value in np.linspace(span[0], span[1], points):
-        row = {"value": float(value),
-               "J Eq.12 continuous": theory(value, "continuous"),
-               "J Eq.12 sampled": theory(value, "sampled")}
-        if cosim:
-            row["J Eq.11 co-sim"], row["J Eq.12 on that input"] = cosim_index(
-                scenario, at(value), reading, weight_hz)
-        curves.rows.append(row)
-    objectives = {"Eq. 12 (continuous Yt)": ("J Eq.12 continuous",
-                                             lambda v: theory(v, "continuous")),
-                  "Eq. 12 (sampled-data Yt)": ("J Eq.12 sampled", lambda v: theory(v, "sampled"))}
+    def mismatch(value: float) -> float:
+        return db_mismatch(loop_params(scenario, at(value)), db_band, points=DB_POINTS,
+                           reading=reading)
+
+    theories = {"Eq. 12 (continuous Yt)": ("J Eq.12 continuous",
+                                           lambda v: theory(v, "continuous")),
+                "Eq. 12 (sampled-data Yt)": ("J Eq.12 sampled", lambda v: theory(v, "sampled")),
+                "dB mismatch": ("dB mismatch", mismatch)}
+    objectives = dict(theories)
     if cosim:
         objectives["Eq. 11 (co-simulation)"] = ("J Eq.11 co-sim", lambda v: cosim_index(
-            scenario, at(v), reading, weight_hz)[0])
+            scenario, at(v), reading, w1)[0])
+    for value in np.linspace(span[0], span[1], points):
+        row = {"value": float(value)}
+        for column, objective in theories.values():
+            row[column] = objective(value)
+        if cosim:
+            row["J Eq.11 co-sim"], row["J Eq.12 on that input"] = cosim_index(
+                scenario, at(value), reading, w1)
+        curves.rows.append(row)
     for label, (column, objective) in objectives.items():
         curve = [(row["value"], row[column]) for row in curves.rows]
         curves.minima[label], curves.notes[label] = _minimum(objective, span, curve)
+        curves.depths[label] = depth(curve, curves.minima[label])
     return curves
+
+
+def depth(curve: list[tuple[float, float]], minimum: tuple[float, float],
+          rise: float = BASIN_RISE) -> Depth:
+    """How deep ``minimum`` (x, J) is on ``curve``, its computed points (x, J) in order of x.
+
+    Parameters
+    ----------
+    curve : list of (float, float)
+        The points, the range's low end first.
+    minimum : (float, float)
+        The minimizer and its J.
+    rise : float
+        The basin is where J <= (1 + rise) J_min.
+
+    Returns
+    -------
+    Depth
+        J_min over J at the curve's first point, and the basin around the minimum, its edges
+        linearly interpolated between the points either side of the crossing.
+    """
+    x_min, j_min = minimum
+    points = sorted({*curve, (x_min, j_min)})
+    xs = np.array([x for x, _ in points])
+    js = np.array([j for _, j in points])
+    level = (1.0 + rise) * j_min
+    i = int(np.flatnonzero(xs == x_min)[0])
+
+    def edge(step: int) -> tuple[float, bool]:
+        k = i
+        while 0 <= k + step < len(xs):
+            nxt = k + step
+            if not js[nxt] <= level:  # a rise past the level (or an infinite J)
+                if not math.isfinite(js[nxt]):
+                    return float(xs[k]), False
+                f = (level - js[k]) / (js[nxt] - js[k])
+                return float(xs[k] + f * (xs[nxt] - xs[k])), False
+            k = nxt
+        return float(xs[k]), True
+
+    (low, low_open), (high, high_open) = edge(-1), edge(+1)
+    first = js[0]
+    ratio = j_min / first if math.isfinite(first) and first != 0.0 else 0.0
+    return Depth(float(ratio), (low, high), (low_open, high_open))
 
 
 def _minimum(objective, span: tuple[float, float],

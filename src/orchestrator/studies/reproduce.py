@@ -21,6 +21,7 @@ from hapticfmu.analysis import (
     virtual_admittance,
 )
 from hapticfmu.analysis.transparency import index_time_domain, position_error
+from hapticfmu.analysis.weight import Weight
 from hapticfmu.results import read
 
 from ..changes import Changes
@@ -112,7 +113,7 @@ def _j_curves(p: LoopParams) -> dict[str, np.ndarray]:
             [index_frequency_domain(at(bc), reading="paper") for bc in BC_GRID]),
         "Eq. 11 co-simulated, w1 impulse input": np.array(
             [cosim_index("paper-proposed", _paper({"controller.Bc": float(bc)}), "wall",
-                         60.0)[0] for bc in BC_GRID]),
+                         Weight())[0] for bc in BC_GRID]),
         "Eq. 11 co-simulated, the 2 N step": step[:, 0],
         "position ISE of the 2 N step, co-simulated": step[:, 1],
         "dB mismatch |Yt| vs |Yv|, 1-100 rad/s": np.array([_db_mismatch(at(bc))
