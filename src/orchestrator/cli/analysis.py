@@ -161,6 +161,7 @@ def stability(
 
     from ..studies.measure import loop_params
     from ..studies.stability import plot_map, stability_map
+    from ..studies.zwidth import zwidth
 
     with reported():
         name = scenario or "paper-typical"
@@ -168,6 +169,7 @@ def stability(
         boundaries = stability_map(name, base, _grid(stiffness, "K"), _grid(damping, "B"),
                                    assignments=assignments or [], stop_time=stop_time,
                                    jobs=jobs or os.cpu_count() or 1)
+        z = zwidth(base)
         table = Table("B [N s/m]", "co-sim stable K", "co-sim unstable K", "pole boundary K",
                       "passive below K", title=f"{name}: stability boundary over K")
         for b in boundaries:
@@ -179,13 +181,22 @@ def stability(
                             {"B_Ns_per_m": b.B, "cosim_stable_K_N_per_m": b.cosim_stable_K,
                              "cosim_unstable_K_N_per_m": b.cosim_unstable_K,
                              "pole_K_N_per_m": b.pole_K, "passive_below_K_N_per_m":
-                             b.passivity_K} for b in boundaries]})
+                             b.passivity_K} for b in boundaries],
+                        "velocity": z.velocity, "damping_edge_Ns_per_m": z.edge_B,
+                        "zwidth": [{"B_Ns_per_m": r.B, "pole_K_N_per_m": r.pole_K,
+                                    "condition_K_N_per_m": r.condition_K,
+                                    "passive_below_K_N_per_m": r.passive_K}
+                                   for r in z.points]})
         else:
             out.print(table)
+            out.print(f"Z-width ({z.velocity}): stable for some K > 0 up to B = "
+                      f"{z.edge_B:.6g} N s/m (2m/T = {2 * base.m / base.T:.6g}); largest "
+                      f"stable K {max(r.pole_K for r in z.points):.6g} N/m, largest passive K "
+                      f"{max(r.passive_K for r in z.points):.6g} N/m", markup=False)
         extras = "".join([f", delay {base.delay} samples" if base.delay else "",
                           f", velocity low-passed at {base.wall_fc:g} Hz" if base.wall_fc else ""])
         plot_map(boundaries, output, f"{name}: Z-width (T = {base.T:g} s, b = {base.b:g}"
-                 f"{extras})", backward_difference=base.wall_bd)
+                 f"{extras})", backward_difference=base.wall_bd, zwidth=z)
         if not as_json:
             out.print(f"map: {output}")
 

@@ -48,16 +48,21 @@ def response_figure(rec, title: str, path: Path) -> None:
 
 def admittance_figure(p: LoopParams, omegas: Sequence[float], measured: np.ndarray, title: str,
                       path: Path) -> None:
-    """Bode plot of the loop's admittances, with the stepped-sine points measured at omegas."""
+    """Bode plot of the loop's admittances, magnitude in dB re 1 m/(N s) as haptics papers
+    draw it, with the stepped-sine points measured at omegas."""
     plt = _plt()
     w = np.geomspace(0.5, 1000.0, 1500)
     yt = sampled_data_admittance(p, w)
+
+    def db(y: np.ndarray) -> np.ndarray:
+        return 20.0 * np.log10(np.abs(y))
+
     fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    ax_m.loglog(w, np.abs(yt), label="Yt, exact sampled-data")
-    ax_m.loglog(w, np.abs(continuous_admittance(p, w)), ":", label="Yt, Eq. 10 (continuous)")
-    ax_m.loglog(w, np.abs(virtual_admittance(p, w)), "--", label="Yv = s/(Bs+K)")
-    ax_m.loglog(omegas, np.abs(measured), "ko", mfc="none", label="co-simulation")
-    ax_m.set_ylabel("|Y| [m/(N s)]")
+    ax_m.semilogx(w, db(yt), label="Yt, exact sampled-data")
+    ax_m.semilogx(w, db(continuous_admittance(p, w)), ":", label="Yt, Eq. 10 (continuous)")
+    ax_m.semilogx(w, db(virtual_admittance(p, w)), "--", label="Yv = s/(Bs+K)")
+    ax_m.semilogx(omegas, db(measured), "ko", mfc="none", label="co-simulation")
+    ax_m.set_ylabel("|Y| [dB re 1 m/(N s)]")
     ax_m.set_title(title)
     ax_m.legend(fontsize="small")
     ax_m.grid(True, which="both", alpha=0.3)

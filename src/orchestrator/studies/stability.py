@@ -17,6 +17,7 @@ from ..changes import as_changes
 from ..roles import Role, component
 from ..runner import prepare
 from .sweep import Point, SweepJob, first_error, run_sweep
+from .zwidth import ZWidth, draw_zwidth
 
 
 @dataclass(frozen=True)
@@ -82,16 +83,19 @@ def stability_map(scenario: str, base: LoopParams, Ks: Sequence[float], Bs: Sequ
 
 
 def plot_map(boundaries: Sequence[Boundary], out, title: str = "",
-             backward_difference: bool = False) -> None:
+             backward_difference: bool = False, zwidth: ZWidth | None = None) -> None:
     """Draw the map as a PNG at ``out``; the passivity line is labelled with the velocity
-    estimate it is for (``backward_difference``, the wall's)."""
+    estimate it is for (``backward_difference``, the wall's). With ``zwidth``, a second panel
+    draws the Z-width over B up to the damping edge, the map's co-simulated points on it."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     B = [b.B for b in boundaries]
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, axes = plt.subplots(1, 2 if zwidth else 1, figsize=(14 if zwidth else 7, 4.5),
+                             squeeze=False)
+    ax = axes[0, 0]
     ax.plot(B, [b.pole_K for b in boundaries], "k-", label="exact discrete poles")
     ax.plot(B, [b.cosim_unstable_K for b in boundaries], "rv", label="co-simulation: unstable")
     ax.plot(B, [b.cosim_stable_K for b in boundaries], "g^", label="co-simulation: stable")
@@ -104,6 +108,12 @@ def plot_map(boundaries: Sequence[Boundary], out, title: str = "",
     ax.set_title(title or "Z-width: stability boundary of the virtual wall")
     ax.grid(True, alpha=0.3)
     ax.legend()
+    if zwidth:
+        marks = [(b.B, K, ok) for b in boundaries for K, ok in
+                 ((b.cosim_stable_K, True), (b.cosim_unstable_K, False)) if math.isfinite(K)]
+        draw_zwidth(axes[0, 1], [zwidth], marks)
+        axes[0, 1].set_title(f"over B up to the damping edge {zwidth.edge_B:.1f} N s/m "
+                             f"(2m/T = {2 * zwidth.loop.m / zwidth.loop.T:.1f})")
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
