@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from .admittance import discrete_response, sampled_data_loop
 from .loop import LoopParams
 
 
@@ -223,3 +224,124 @@ def _largest_passive(p: LoopParams, backward_difference: bool, name: str,
         mid = 0.5 * (low + high)
         low, high = (mid, high) if passive(mid) else (low, mid)
     return low
+
+
+# ---- the hand's port of the whole loop, the DOB on or off ------------------------------------
+#
+# With the DOB on the actuator's force depends on the measured hand force as well as on the
+# motion, so the conditions above (a force law of the motion) do not cover it. What does: the
+# hand's force is sampled and held over each step (as the co-simulation's operator and force
+# sensor have it), so over step k the hand does exactly F_h[k] (x_{k+1} - x_k) of work. The
+# loop is passive to the hand when that sum, from rest, is >= 0 for every force sequence:
+# by Parseval, when the loop is stable and H(z) = (z - 1) X(z) / (T F(z)), the hand's force to
+# the handle's mean velocity over the step, is positive real: Re H(e^{jwT}) >= 0 up to Nyquist.
+# (Re Yt >= 0 of the sampled velocity v[k] is not the condition: v[k] is not the mean velocity
+# over the step the force is held, and Re Yt < 0 near Nyquist even for the bare device.)
+
+
+def hand_impedance(p: LoopParams, omega: np.ndarray) -> np.ndarray:
+    """Z_h = 1/H(e^{jwT}), the impedance the hand's held force meets, the DOB as ``p`` has it.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (DOB, velocity estimates, filters, delay: the exact sampled-data loop).
+    omega : array_like
+        Frequencies [rad/s] in (0, pi/T].
+
+    Returns
+    -------
+    ndarray of complex
+        F_h / ((x_{k+1} - x_k)/T) [N s/m] at each frequency.
+    """
+    loop = sampled_data_loop(p)
+    z = np.exp(1j * np.atleast_1d(np.asarray(omega, dtype=float)) * p.T)
+    x = discrete_response(np.asarray(loop.A), np.asarray(loop.B)[:, 0],
+                          np.asarray(loop.C)[0], z)
+    return p.T / ((z - 1.0) * x)
+
+
+def hand_port_margin(p: LoopParams, points: int = 20000) -> tuple[float, float]:
+    """The least real part of the hand's impedance up to Nyquist, and where it is.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    points : int
+        Frequencies tried up to Nyquist.
+
+    Returns
+    -------
+    (float, float)
+        min Re Z_h [N s/m] (>= 0: passive to the hand; ``-inf`` for a loop that is not stable,
+        which is passive to no hand) and the frequency [rad/s] of the minimum. At low frequency
+        Re Z_h is b + B + Bc - (K + Kc) T/2: the damping, less the held spring's lag.
+    """
+    if max(abs(np.linalg.eigvals(np.asarray(sampled_data_loop(p).A)))) >= 1.0:
+        return -math.inf, math.nan
+    w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)
+    real = np.real(hand_impedance(p, w))
+    i = int(np.argmin(real))
+    return float(real[i]), float(w[i])
+
+
+def hand_energy_per_cycle(p: LoopParams, omega: float, amplitude: float) -> float:
+    """The energy the hand puts in per cycle of the held force F_h[k] = A sin(omega k T), in
+    steady state: sum over a period of F_h[k] (x_{k+1} - x_k) = (pi A^2 / omega) Re H.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    omega : float
+        Frequency [rad/s], below Nyquist (at Nyquist the samples of a sine depend on its phase).
+    amplitude : float
+        A [N].
+
+    Returns
+    -------
+    float
+        Energy [J]; < 0: the loop gives the hand energy.
+    """
+    h = 1.0 / complex(hand_impedance(p, np.array([omega]))[0])
+    return math.pi * amplitude**2 / omega * h.real
+
+
+def largest_passive_bc_hand(p: LoopParams, Bc_high: float = 1e4) -> float:
+    """The largest controller damping Bc >= 0 for which the loop is passive to the hand.
+
+    Bc enters the closed loop, so the margin is not known to be concave in Bc: the passive
+    Bc are scanned on 0 and 40 log-spaced values up to ``Bc_high``, and the first change from
+    passive to not is bisected.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop; its ``Bc`` is ignored.
+    Bc_high : float
+        Upper end of the search [N s/m].
+
+    Returns
+    -------
+    float
+        Bc [N s/m]; ``nan`` when not passive at Bc = 0, ``inf`` when passive over the scan.
+    """
+    from dataclasses import replace
+
+    def passive(bc: float) -> bool:
+        return hand_port_margin(replace(p, Bc=bc), 4000)[0] >= 0.0
+
+    scan = [0.0, *np.geomspace(1e-2, Bc_high, 40)]
+    if not passive(0.0):
+        return math.nan
+    low = 0.0
+    for bc in scan[1:]:
+        if not passive(bc):
+            high = float(bc)
+            for _ in range(40):
+                mid = 0.5 * (low + high)
+                low, high = (mid, high) if passive(mid) else (low, mid)
+            return low
+        low = float(bc)
+    return math.inf

@@ -26,8 +26,10 @@ def passivity(
     The condition for the velocity the wall and controller use (with its filter), the largest
     passive controller damping Bc, the energy the hand puts in per cycle of a sine motion of
     the handle through the FMUs (and of the motion straight between its samples, the
-    condition's worst case), the DOB off; and the largest passive Bc for an encoder velocity
-    by sample period and velocity filter."""
+    condition's worst case), the DOB off; the largest passive Bc for an encoder velocity
+    by sample period and velocity filter; and passivity to the hand's force, held over each
+    step, with the DOB as the scenario has it (Re Z_h >= 0 up to Nyquist), checked by the
+    energy a sine force puts in through the FMUs."""
     from ..studies.passivity import passivity_report
 
     with reported():
@@ -47,6 +49,7 @@ def passivity(
                 "encoder_largest_passive_Bc": [
                     {"T_s": T, "velocity_cutoff_Hz": fc, "Bc_Ns_per_m": bc}
                     for T, row in report.encoder_bc.items() for fc, bc in row.items()],
+                "hand_port": _hand_json(report.hand),
             })
             return
         verdict = "passive" if report.margin >= 0.0 else "not passive"
@@ -73,3 +76,31 @@ def passivity(
         for T, row in report.encoder_bc.items():
             table.add_row(f"{T * 1e3:g}", *(f"{bc:.4g}" for bc in row.values()))
         out.print(table)
+        _print_hand(report.hand)
+
+
+def _hand_json(hand) -> dict:
+    return {"dob": hand.dob, "margin_Ns_per_m": hand.margin, "at_omega_rad_per_s": hand.omega,
+            "passive": hand.margin >= 0.0,
+            "largest_passive_Bc_Ns_per_m": hand.largest_passive_bc,
+            "energy_test": [{"omega_rad_per_s": r.omega, "sine_force_J": r.energy_per_cycle}
+                            for r in hand.energy]}
+
+
+def _print_hand(hand) -> None:
+    """Passivity to the hand's held force, the DOB as the scenario has it."""
+    dob = "DOB on" if hand.dob else "DOB off"
+    if not math.isfinite(hand.margin):
+        out.print(f"to the hand ({dob}): not passive, the loop is not stable")
+        return
+    verdict = "passive" if hand.margin >= 0.0 else "not passive"
+    bc = hand.largest_passive_bc
+    out.print(f"to the hand ({dob}, its force held over each step): {verdict}, min Re Z_h "
+              f"{hand.margin:.4g} N s/m at {hand.omega:.1f} rad/s; largest passive Bc: " + (
+                  "none (not passive at Bc = 0)" if math.isnan(bc) else "any over the scan"
+                  if math.isinf(bc) else f"{bc:.4g} N s/m"))
+    table = Table("omega [rad/s]", "sine force, 1 N [J/cycle]",
+                  title=f"energy the hand puts in through the FMUs (< 0: active), {dob}")
+    for r in hand.energy:
+        table.add_row(f"{r.omega:.1f}", f"{r.energy_per_cycle:.4e}")
+    out.print(table)

@@ -5,7 +5,9 @@ in steady state the hand puts in E = b int v^2 dt - sum F_a[k] (x[k+1] - x[k]): 
 damping minus the actuator's work, both exact for a force held over each step. E < 0 at some
 frequency means the display gives the hand energy: not passive. The DOB is switched off for
 this test: its loop needs the hand's force, which a prescribed motion does not define, and the
-passivity condition it is compared with has no DOB either. The components are found by role.
+passivity condition it is compared with has no DOB either. With the DOB on, ``hand_energy_test``
+drives the whole loop with a sine force instead and measures the hand's own work, against the
+hand-port condition of ``hapticfmu.analysis.passivity``. The components are found by role.
 """
 
 from __future__ import annotations
@@ -109,13 +111,71 @@ def _filter_settling(system) -> float:
     return SETTLE_TIME_CONSTANTS / (2.0 * math.pi * slowest)
 
 
+def hand_energy_test(scenario: str, omegas: Sequence[float], base: Base = (),
+                     amplitude: float = 1.0, cycles: int = 20) -> list[EnergyResult]:
+    """The energy the hand puts in per cycle of a sine force, the DOB as the scenario has it.
+
+    The operator applies F_h = A sin(omega t), which the master samples and holds over each
+    step, to the whole loop (plant and DOB included, the constant load removed); once the loop
+    has settled (``settling_time`` to 1e-9) the energy over the last ``cycles`` periods is
+    sum F_h[k] (x[k+1] - x[k]): exactly the hand's work, its force being held.
+
+    Parameters
+    ----------
+    scenario : str
+        A 1-DOF scenario file or built-in name.
+    omegas : sequence of float
+        Frequencies [rad/s]; a whole number of steps in ``cycles`` periods makes the balance
+        exact (e.g. omega = 2 pi / (N T)).
+    base : sequence of str or Changes
+        Changes to the scenario.
+    amplitude : float
+        A [N].
+    cycles : int
+        Whole periods measured.
+
+    Returns
+    -------
+    list of EnergyResult
+        The energy per cycle at each frequency (``least_dissipating`` unused: nan).
+    """
+    from hapticfmu.analysis import settling_time
+    from hapticfmu.models import Waveform
+
+    from .measure import force_input, loop_of
+
+    base = as_changes(base)
+    system = prepare(scenario, changes=base)
+    plant = by_role(system, "hand_energy_test", (Role.PLANT,))[Role.PLANT]
+    quiet = Changes({f"{plant}.load": 0.0}, origin="hand_energy_test")
+    p = loop_of(prepare(scenario, changes=[*base, quiet]), "hand_energy_test")
+    settle = settling_time(p, 1e-9)
+    if not math.isfinite(settle):
+        raise ScenarioError(f"hand_energy_test: scenario '{system.scenario.name}': the loop is "
+                            "not stable, so it has no steady state to measure")
+    h = system.experiment.step
+    results = []
+    for omega in omegas:
+        sine, force_name, _ = force_input(system, Waveform.SINE, amplitude,
+                                          "hand_energy_test", omega=omega)
+        period = 2 * math.pi / omega
+        span = round(cycles * period / h)
+        n_steps = round(settle / h) + span
+        y, _ = simulate_to_arrays(prepare(scenario, changes=[*base, quiet, sine],
+                                          stop_time=n_steps * h))
+        force, x = y[force_name][-span - 1:-1], y[f"{plant}.x"][-span - 1:]
+        work = float(np.sum(force * np.diff(x)))
+        results.append(EnergyResult(omega, work * period / (span * h)))
+    return results
+
+
 ENERGY_PERIODS = (600.0, 20.0, 6.0, 3.0, 2.5, 2.05)  # steps a period: 20 of each are whole
 
 
 @dataclass
 class PassivityReport:
-    """Colgate & Schenkel's condition for a scenario's loop, and the energy test through its
-    FMUs (the DOB off)."""
+    """Colgate & Schenkel's condition for a scenario's loop and the energy test through its
+    FMUs (the DOB off), and passivity to the hand's held force with the DOB as it is."""
 
     scenario: str
     velocity: str  # the velocity the wall and controller use, in words
@@ -126,6 +186,19 @@ class PassivityReport:
     # the largest passive Bc for an encoder velocity low-passed at f_c in wall and
     # controller, by sample period T [s] and f_c [Hz] (0: no filter)
     encoder_bc: dict[float, dict[float, float]]
+    hand: HandPort | None = None  # passivity to the hand's held force, the DOB as it is
+
+
+@dataclass(frozen=True)
+class HandPort:
+    """Passivity to the hand of the whole loop, DOB included (``hapticfmu.analysis.passivity``:
+    the hand's force held over each step, Re Z_h >= 0 up to Nyquist)."""
+
+    dob: bool  # the scenario's DOB is on
+    margin: float  # min Re Z_h [N s/m]; -inf: the loop is not stable
+    omega: float  # [rad/s] where it is least
+    largest_passive_bc: float  # [N s/m], nan: not passive at Bc = 0, inf: over the scan
+    energy: list[EnergyResult]  # through the FMUs, a sine force of 1 N (empty: not stable)
 
 
 def passivity_report(scenario: str, base: Base = (), *,
@@ -143,7 +216,9 @@ def passivity_report(scenario: str, base: Base = (), *,
 
     from hapticfmu.analysis.passivity import (
         colgate_schenkel_margin,
+        hand_port_margin,
         largest_passive_bc,
+        largest_passive_bc_hand,
         passivity_margin,
     )
 
@@ -163,6 +238,9 @@ def passivity_report(scenario: str, base: Base = (), *,
     encoder = {T: {fc: largest_passive_bc(replace(p, T=T, wall_bd=True, controller_bd=True,
                                                   wall_fc=fc, controller_fc=fc), True)
                    for fc in cutoffs} for T in periods}
+    margin, where = hand_port_margin(p)
+    hand = HandPort(p.dob, margin, where, largest_passive_bc_hand(p),
+                    hand_energy_test(scenario, omegas, base) if math.isfinite(margin) else [])
     return PassivityReport(system.scenario.name, words, colgate_schenkel_margin(p, bd),
                            passivity_margin(p, bd), largest_passive_bc(p, bd),
-                           energy_test(scenario, omegas, base), encoder)
+                           energy_test(scenario, omegas, base), encoder, hand)
