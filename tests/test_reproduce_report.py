@@ -118,13 +118,14 @@ def test_every_table_of_the_report_renders_with_its_header_columns(reproduced):
     text = (reproduced / "report.md").read_text()
     assert table_problems(text) == []
     tables = _tables(text)
-    assert len(tables) == 6  # responses, admittance, J, passivity, velocity filter, delay
+    # responses, admittance, J, passivity, velocity filter, delay; readings, Z-width, DOB on
+    assert len(tables) == 9
     filtered = {cells[0]: cells for _, cells in tables[4][1:]}
     assert float(filtered["1 ms"][1]) == pytest.approx(0.466, abs=1e-3)  # b - KT/2 - |B|
     assert float(filtered["1 ms"][3]) > 3.0  # f_c = 100 Hz: the paper's Bc = 3 is passive
     headers = [cells for rows in tables for _, cells in rows[:1]]
     assert "height |Yt| [m/(N s)]" in headers[1]
-    (mismatch,) = [cells for rows in tables for _, cells in rows if cells[0].startswith("dB")]
+    (mismatch,) = [cells for _, cells in tables[2] if cells[0].startswith("dB")]
     assert mismatch[0] == "dB mismatch |Yt| vs |Yv|, 1-100 rad/s"
     assert [float(v) for v in mismatch[1:4]]  # its numbers, in their columns
     assert mismatch[4].endswith("(interior minimum)")
@@ -196,3 +197,35 @@ def test_fig12_tells_every_reading_apart(tmp_path):
     for legend in fig.legends:  # the key to the shading, the Bc = 3 line and the stars
         for ax in axes:
             assert not legend.get_window_extent(renderer).overlaps(ax.get_window_extent(renderer))
+
+
+def test_the_question_sections_state_the_claim_and_the_models_numbers(reproduced):
+    """#16's sections: each reading's optimum and depth, the Z-width's damping edge and the
+    DOB-on passivity, each beside the paper's claim; the numbers are the analysis's."""
+    import math
+
+    from hapticfmu.analysis import LoopParams
+    from hapticfmu.analysis.passivity import hand_port_margin
+    from hapticfmu.analysis.stability import damping_edge
+
+    text = (reproduced / "report.md").read_text()
+    readings, zwidth, dob = (_tables(text)[i] for i in (6, 7, 8))
+    rows = {cells[0]: cells for _, cells in readings[1:]}
+    assert float(rows["dB mismatch |Yt| vs |Yv|, 1-100 rad/s"][1]) == pytest.approx(5.45, abs=0.01)
+    band = rows["Eq. 12, w1 the band 12-25 Hz, exact sampled-data Yt"]
+    assert band[1] == "10" and band[3].endswith("(to the range's ends)")
+    assert "the admittance error is minimized" in text  # the paper's claim, quoted
+    edges = {cells[0]: float(cells[1]) for _, cells in zwidth[1:]}
+    p = LoopParams()
+    assert edges["sampled v"] == pytest.approx(p.b / math.tanh(p.b * p.T / (2 * p.m)), abs=0.05)
+    assert edges["sampled v, delay 1"] == pytest.approx(damping_edge(LoopParams(delay=1)),
+                                                        abs=0.05)
+    assert "a wall K = 100 N/m is stable at B = 1289 and unstable at B = 1342" in text
+    verdicts = {cells[0]: cells for _, cells in dob[1:]}
+    assert verdicts["DOB on (the paper's), sampled v"][2] == "passive"
+    encoder = verdicts["DOB on, encoder v in the DOB too"]
+    assert encoder[2] == "active" and float(encoder[4].split()[0]) < 0  # through the FMUs
+    assert float(encoder[1].split()[0]) == pytest.approx(hand_port_margin(LoopParams(
+        dob=True, Bc=3.0, dob_bd=True, wall_bd=True, controller_bd=True))[0], abs=0.01)
+    assert all(float(cells[5]) < 1e-6 for cells in verdicts.values() if cells[5])
+    assert (reproduced / "zwidth.png").read_bytes()[:4] == b"\x89PNG"

@@ -88,3 +88,16 @@ def test_stability_json_holds_the_zwidth(run_cli, tmp_path):
         damping_edge(replace(P, wall_bd=True)), rel=1e-9)
     Bs = np.array([r["B_Ns_per_m"] for r in report["zwidth"]])
     assert Bs[0] == 0.0 and np.all(np.diff(Bs) > 0)
+
+
+@pytest.mark.parametrize("p", [P, replace(P, dob=True, Bc=3.0, wall_bd=True, delay=1,
+                                          wall_fc=100.0, dob_bd=True)], ids=["plain", "all"])
+def test_the_loop_is_affine_in_k_and_b(p):
+    """What lets the pole boundary and the damping edge build the loop twice, not per step."""
+    from hapticfmu.analysis import sampled_data_loop
+    from hapticfmu.analysis.stability import affine_in
+
+    for name, value in (("K", 1234.5), ("B", 67.8)):
+        a0, da = affine_in(p, name)
+        direct = np.asarray(sampled_data_loop(replace(p, **{name: value})).A)
+        np.testing.assert_allclose(a0 + value * da, direct, rtol=1e-12, atol=1e-12)

@@ -28,6 +28,34 @@ def spectral_radius(p: LoopParams) -> float:
     return float(max(abs(np.linalg.eigvals(np.asarray(sampled_data_loop(p).A)))))
 
 
+def affine_in(p: LoopParams, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(A0, dA) with the loop's state matrix A = A0 + x dA as a function of ``p.<name>``.
+
+    The wall's K and B enter the force law linearly, and the force enters A linearly, so A is
+    affine in each: two builds of the loop stand for every value (building one costs a matrix
+    exponential).
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    name : {"K", "B"}
+        The parameter.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        A at 0, and its change per unit of the parameter.
+    """
+    a0 = np.asarray(sampled_data_loop(replace(p, **{name: 0.0})).A)
+    a1 = np.asarray(sampled_data_loop(replace(p, **{name: 1.0})).A)
+    return a0, a1 - a0
+
+
+def _radius(a: np.ndarray) -> float:
+    return float(max(abs(np.linalg.eigvals(a))))
+
+
 def pole_boundary(p: LoopParams, K_high: float = 1e7) -> float:
     """The wall stiffness K [N/m] at which the loop with ``p``'s other parameters turns
     unstable.
@@ -43,24 +71,22 @@ def pole_boundary(p: LoopParams, K_high: float = 1e7) -> float:
     -------
     float
         The boundary, by bisection on the spectral radius (the loop is assumed stable as
-        K -> 0); ``inf`` if the loop is still stable at ``K_high``.
+        K -> 0) to 1e-12 relative; ``inf`` if the loop is still stable at ``K_high``.
     """
+    a0, da = affine_in(p, "K")
     low, high = 0.0, K_high
-    if spectral_radius(replace(p, K=high)) < 1.0:
+    if _radius(a0 + high * da) < 1.0:
         return math.inf
-    for _ in range(80):
+    while high - low > 1e-12 * high:  # ~50 halvings from K_high
         mid = 0.5 * (low + high)
-        if spectral_radius(replace(p, K=mid)) < 1.0:
-            low = mid
-        else:
-            high = mid
+        low, high = (mid, high) if _radius(a0 + mid * da) < 1.0 else (low, mid)
     return 0.5 * (low + high)
 
 
-def _free_radius(p: LoopParams) -> float:
-    """The spectral radius of the loop with K = Kc = 0 without its translation mode: nothing
+def _free_radius(a: np.ndarray) -> float:
+    """The spectral radius of a loop with K = Kc = 0 without its translation mode: nothing
     then depends on where the handle is, so z = 1 is an exact pole, neither stable nor not."""
-    poles = np.linalg.eigvals(np.asarray(sampled_data_loop(replace(p, K=0.0, Kc=0.0)).A))
+    poles = np.linalg.eigvals(a)
     return float(max(abs(np.delete(poles, np.argmin(abs(poles - 1.0))))))
 
 
@@ -82,15 +108,16 @@ def damping_edge(p: LoopParams, B_high: float = 1e6) -> float:
     -------
     float
         The edge, by bisection on the spectral radius of the loop with K = 0 less its
-        translation mode (stable for small B); ``inf`` if still stable at ``B_high``, 0 if
-        not stable even at B = 0.
+        translation mode (stable for small B) to 1e-12 relative; ``inf`` if still stable at
+        ``B_high``, 0 if not stable even at B = 0.
     """
-    if _free_radius(replace(p, B=B_high)) < 1.0:
+    a0, da = affine_in(replace(p, K=0.0, Kc=0.0), "B")
+    if _free_radius(a0 + B_high * da) < 1.0:
         return math.inf
-    low, high = 0.0, B_high
-    if _free_radius(replace(p, B=0.0)) >= 1.0:
+    if _free_radius(a0) >= 1.0:
         return 0.0
-    for _ in range(80):
+    low, high = 0.0, B_high
+    while high - low > 1e-12 * high:
         mid = 0.5 * (low + high)
-        low, high = (mid, high) if _free_radius(replace(p, B=mid)) < 1.0 else (low, mid)
+        low, high = (mid, high) if _free_radius(a0 + mid * da) < 1.0 else (low, mid)
     return 0.5 * (low + high)

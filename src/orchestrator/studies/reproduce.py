@@ -20,7 +20,7 @@ from hapticfmu.analysis import (
     sampled_data_admittance,
     virtual_admittance,
 )
-from hapticfmu.analysis.transparency import index_time_domain, position_error
+from hapticfmu.analysis.transparency import db_mismatch, index_time_domain, position_error
 from hapticfmu.analysis.weight import Weight
 from hapticfmu.results import read
 
@@ -33,18 +33,18 @@ from .optimize import cosim_index
 from .report_text import markdown_table
 from .reproduce_figures import JCurve, admittance_figure, j_figure, response_figure
 from .reproduce_passivity import bc_passive, passivity_of_bc, passivity_section
+from .reproduce_questions import dob_passivity_section, readings_section, zwidth_section
 
 SCHEMES = ("paper-typical", "paper-dob", "paper-proposed")  # built-in: their components are
 # named by role (operator, plant, wall, controller, dob, zoh), so the figures read them so
 BC_GRID = np.linspace(0.0, 10.0, 11)
+BAND = Weight.parse("band:12-25")  # the paper's operator band
 SINE_OMEGAS = [1.0, 3.0, 10.0, 15.0, 17.4, 20.0, 30.0, 100.0, 300.0]
 
 
-def _db_mismatch(p: LoopParams, band=(1.0, 100.0)) -> float:
-    """Mean squared difference of |Yt| and |Yv| in dB over a log band (the plotted band)."""
-    w = np.geomspace(band[0], band[1], 2000)
-    d = 20 * np.log10(np.abs(sampled_data_admittance(p, w)) / np.abs(virtual_admittance(p, w)))
-    return float(np.mean(d**2))
+def _db_mismatch(p: LoopParams) -> float:
+    """Mean squared dB mismatch of |Yt| and |Yv| over 1-100 rad/s, 2000 log-spaced points."""
+    return db_mismatch(p, (1.0, 100.0), points=2000)
 
 
 def _paper(values: dict[str, bool | float]) -> Changes:
@@ -93,7 +93,10 @@ def reproduce(out: Path) -> Path:
     minima = _j_minima(curves, p)
     j_figure(_j_panels(curves, minima), BC_GRID, bc_passive(p), out / "fig12_index.png")
     report = out / "report.md"
-    report.write_text(_report(recs, params, measured, curves, minima, passivity_section()))
+    questions = [*readings_section(curves, minima, BC_GRID), *zwidth_section(out),
+                 *dob_passivity_section()]
+    report.write_text(_report(recs, params, measured, curves, minima,
+                              passivity_section() + "\n" + "\n".join(questions)))
     return report
 
 
@@ -118,6 +121,10 @@ def _j_curves(p: LoopParams) -> dict[str, np.ndarray]:
         "position ISE of the 2 N step, co-simulated": step[:, 1],
         "dB mismatch |Yt| vs |Yv|, 1-100 rad/s": np.array([_db_mismatch(at(bc))
                                                            for bc in BC_GRID]),
+        "Eq. 12, w1 the band 12-25 Hz, continuous Yt": np.array(
+            [index_frequency_domain(at(bc), weight=BAND) for bc in BC_GRID]),
+        "Eq. 12, w1 the band 12-25 Hz, exact sampled-data Yt": np.array(
+            [index_frequency_domain(at(bc), weight=BAND, model="sampled") for bc in BC_GRID]),
     }
     variants: dict[str, dict[str, Any]] = {
         "Eq. 12 sampled, T = 0.5 ms": dict(T=5e-4),
@@ -151,7 +158,11 @@ J_PANELS: tuple[tuple[str, dict[str, str]], ...] = (
         "Eq. 12 sampled, backward-difference velocities": "backward-difference velocities"}),
     ("Eq. 12 with Yv = s/(Bc s+Kc), as printed (w1 60 Hz, continuous Yt)", {
         "Eq. 12, Yv = s/(Bc s+Kc) as printed": "Eq. 12, Yv = s/(Bc s+Kc)"}),
-    ("Readings that weigh the resonance and the low frequencies", {
+    ("Readings that weigh the operator's band, the resonance and the low frequencies", {
+        "Eq. 12, w1 the band 12-25 Hz, continuous Yt":
+            "Eq. 12, w1 = 1 over 12-25 Hz, continuous Yt",
+        "Eq. 12, w1 the band 12-25 Hz, exact sampled-data Yt":
+            "Eq. 12, w1 = 1 over 12-25 Hz, exact sampled-data Yt",
         "dB mismatch |Yt| vs |Yv|, 1-100 rad/s":
             "mean squared dB mismatch of |Yt| and |Yv|, 1-100 rad/s",
         "Eq. 11 co-simulated, the 2 N step": "Eq. 11 co-simulated, velocity error of the 2 N step",
@@ -283,5 +294,6 @@ def _report(recs, params, measured, curves, minima, passivity: str) -> str:
     lines += [f"- `{name}`" for name in (
         "fig9_admittance_typical.png", "fig10_typical_response.png", "fig11_dob_response.png",
         "fig12_index.png", "fig13_proposed_response.png", "fig14_admittance_proposed.png",
+        "zwidth.png",
         *(f"{s}.mcap" for s in SCHEMES))]
     return "\n".join(lines) + "\n"
