@@ -46,10 +46,21 @@ def affine_in(p: LoopParams, name: str) -> tuple[np.ndarray, np.ndarray]:
     -------
     (ndarray, ndarray)
         A at 0, and its change per unit of the parameter.
+
+    Raises
+    ------
+    ValueError
+        Another parameter.
     """
-    a0 = np.asarray(sampled_data_loop(replace(p, **{name: 0.0})).A)
-    a1 = np.asarray(sampled_data_loop(replace(p, **{name: 1.0})).A)
-    return a0, a1 - a0
+    if name not in ("K", "B"):
+        raise ValueError(f"the loop is affine in K and in B, not in '{name}'")
+
+    def at(x: float) -> np.ndarray:
+        q = replace(p, K=x) if name == "K" else replace(p, B=x)
+        return np.asarray(sampled_data_loop(q).A)
+
+    a0 = at(0.0)
+    return a0, at(1.0) - a0
 
 
 def _radius(a: np.ndarray) -> float:
