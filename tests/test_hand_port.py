@@ -106,3 +106,14 @@ def test_passivity_cli_reports_the_hand_port_with_the_dob_on(run_cli):
     assert energies[2 * math.pi / 6e-3] < 0  # active through the FMUs, 6 steps a period
     for omega, energy in energies.items():
         assert energy == pytest.approx(hand_energy_per_cycle(p, omega, 1.0), rel=1e-5)
+
+
+def test_a_loop_that_settles_too_slowly_is_not_energy_tested(run_cli):
+    """K = 3100 N/m, B = 0 is just inside the Z-width: its slowest mode takes ~27 min to
+    settle, so the hand's energy test says why it did not run instead of running for hours."""
+    proc = run_cli("passivity", "paper-typical", "--set", "wall.K=3100", "--set", "wall.B=0",
+                   "--json")
+    assert proc.returncode == 0, proc.stderr
+    hand = json.loads(proc.stdout)["hand_port"]
+    assert hand["energy_test"] == [] and "s to settle" in hand["energy_test_not_run"]
+    assert hand["passive"] is True

@@ -83,6 +83,7 @@ def _hand_json(hand) -> dict:
     return {"dob": hand.dob, "margin_Ns_per_m": hand.margin, "at_omega_rad_per_s": hand.omega,
             "passive": hand.margin >= 0.0,
             "largest_passive_Bc_Ns_per_m": hand.largest_passive_bc,
+            "energy_test_not_run": hand.not_run or None,
             "energy_test": [{"omega_rad_per_s": r.omega, "sine_force_J": r.energy_per_cycle}
                             for r in hand.energy]}
 
@@ -99,6 +100,9 @@ def _print_hand(hand) -> None:
               f"{hand.margin:.4g} N s/m at {hand.omega:.1f} rad/s; largest passive Bc: " + (
                   "none (not passive at Bc = 0)" if math.isnan(bc) else "any over the scan"
                   if math.isinf(bc) else f"{bc:.4g} N s/m"))
+    if hand.not_run:
+        out.print(f"energy test through the FMUs not run: {hand.not_run}")
+        return
     table = Table("omega [rad/s]", "sine force, 1 N [J/cycle]",
                   title=f"energy the hand puts in through the FMUs (< 0: active), {dob}")
     for r in hand.energy:

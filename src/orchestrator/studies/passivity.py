@@ -169,6 +169,7 @@ def hand_energy_test(scenario: str, omegas: Sequence[float], base: Base = (),
     return results
 
 
+MAX_SETTLE = 60.0  # [s] longer, and the hand's energy test is not run (a run a frequency)
 ENERGY_PERIODS = (600.0, 20.0, 6.0, 3.0, 2.5, 2.05)  # steps a period: 20 of each are whole
 
 
@@ -198,7 +199,8 @@ class HandPort:
     margin: float  # min Re Z_h [N s/m]; -inf: the loop is not stable
     omega: float  # [rad/s] where it is least
     largest_passive_bc: float  # [N s/m], nan: not passive at Bc = 0, inf: over the scan
-    energy: list[EnergyResult]  # through the FMUs, a sine force of 1 N (empty: not stable)
+    energy: list[EnergyResult]  # through the FMUs, a sine force of 1 N (empty: not run)
+    not_run: str = ""  # why the energy test did not run
 
 
 def passivity_report(scenario: str, base: Base = (), *,
@@ -238,9 +240,14 @@ def passivity_report(scenario: str, base: Base = (), *,
     encoder = {T: {fc: largest_passive_bc(replace(p, T=T, wall_bd=True, controller_bd=True,
                                                   wall_fc=fc, controller_fc=fc), True)
                    for fc in cutoffs} for T in periods}
+    from hapticfmu.analysis import settling_time
+
     margin, where = hand_port_margin(p)
+    settle = settling_time(p, 1e-9)
+    why = ("the loop is not stable" if not math.isfinite(margin) else
+           f"the loop takes {settle:.0f} s to settle" if settle > MAX_SETTLE else "")
     hand = HandPort(p.dob, margin, where, largest_passive_bc_hand(p),
-                    hand_energy_test(scenario, omegas, base) if math.isfinite(margin) else [])
+                    [] if why else hand_energy_test(scenario, omegas, base), why)
     return PassivityReport(system.scenario.name, words, colgate_schenkel_margin(p, bd),
                            passivity_margin(p, bd), largest_passive_bc(p, bd),
                            energy_test(scenario, omegas, base), encoder, hand)
