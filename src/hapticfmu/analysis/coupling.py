@@ -18,7 +18,20 @@ from .loop import Coupling, LoopParams
 
 
 def tool_step(c: Coupling, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """(Phi, Gamma) of the tool (x_e, v_e) over one step, held inputs (x, v^, F_env)."""
+    """The virtual tool's exact step (the matrix exponential, as the FMU takes it).
+
+    Parameters
+    ----------
+    c : Coupling
+        The coupling.
+    T : float
+        The step [s].
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Phi (2 x 2) over (x_e, v_e) and Gamma (2 x 3) over the held (x, v^, F_env).
+    """
     a = np.array([[0.0, 1.0], [-c.K_vc / c.m_e, -c.B_vc / c.m_e]])
     b = np.array([[0.0, 0.0, 0.0], [c.K_vc / c.m_e, c.B_vc / c.m_e, 1.0 / c.m_e]])
     block = np.zeros((5, 5))
@@ -46,8 +59,23 @@ def _tool_rows(p: LoopParams, n: int) -> dict[str, np.ndarray]:
 
 def coupled_loop(device_A: np.ndarray, device_B: np.ndarray, device_C: np.ndarray,
                  p: LoopParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, C) of the loop with the coupling, from the device loop without the wall
-    (inputs F_h and the command; outputs x, v): input F_h, outputs x and v."""
+    """The loop with the coupling, from the device loop without the wall.
+
+    Parameters
+    ----------
+    device_A, device_B, device_C : ndarray
+        The device loop of ``sampled_data_loop(..., command_input=True)`` with K = B = 0:
+        inputs F_h and the command, outputs x and v.
+    p : LoopParams
+        The loop; ``p.coupling`` the coupling, ``p.K``, ``p.B``, ``p.wall_bd`` the wall on
+        the tool.
+
+    Returns
+    -------
+    (ndarray, ndarray, ndarray)
+        A, B (input F_h) and C (rows x, v) over the state (device, x_e, v_e, x_{k-1},
+        x_e,{k-1}).
+    """
     c = p.coupling
     if c is None:
         raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
@@ -77,9 +105,22 @@ def coupled_loop(device_A: np.ndarray, device_B: np.ndarray, device_C: np.ndarra
 def coupling_margin(p: LoopParams, backward_difference: bool, points: int = 20000) -> float:
     """Colgate & Schenkel's margin for the coupling alone, the device side of Adams &
     Hannaford's two-port: min over w of b - T/(2(1 - cos wT)) Re{(1 - e^{-jwT}) G}, with
-    G = K_vc + B_vc D the coupling's force per position held to a fixed tool. For the
-    backward difference it is b - K_vc T/2 - |B_vc|; >= 0: the display is passive with any
-    passive environment behind the coupling.
+    G = K_vc + B_vc D the coupling's force per position held to a fixed tool.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop with its coupling.
+    backward_difference : bool
+        The coupling's velocity: the backward difference of x, else the sampled velocity.
+    points : int
+        Frequencies tried up to Nyquist.
+
+    Returns
+    -------
+    float
+        [N s/m]; for the backward difference b - K_vc T/2 - |B_vc|. >= 0: the display is
+        passive with any passive environment behind the coupling.
     """
     c = p.coupling
     if c is None:
@@ -113,8 +154,23 @@ def _tool_and_wall(p: LoopParams) -> tuple[np.ndarray, np.ndarray]:
 def coupled_force_gain(p: LoopParams, backward_difference: bool,
                        omega: np.ndarray) -> np.ndarray:
     """G(e^{jwT}) with F_k = -G x_k: the coupling's force per device position sample, the wall
-    and tool behind it included (the coupling's velocity: ``backward_difference`` of x, else
-    the sampled velocity, jw x for a sine)."""
+    and tool behind it included.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop with its coupling.
+    backward_difference : bool
+        The coupling's velocity: the backward difference of x, else the sampled velocity
+        (j omega x for a sine).
+    omega : array_like
+        Frequencies [rad/s].
+
+    Returns
+    -------
+    ndarray of complex
+        G [N/m] at each frequency.
+    """
     c = p.coupling
     if c is None:
         raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
@@ -133,7 +189,24 @@ def coupled_energy_per_cycle(p: LoopParams, backward_difference: bool, omega: fl
                              amplitude: float) -> float:
     """The energy [J] the hand puts in per cycle of the motion straight between the samples
     of x = A sin(omega t) (the least-dissipating one, see ``passivity.energy_per_cycle``),
-    with the coupling, tool and wall behind it in steady state."""
+    with the coupling, tool and wall behind it in steady state.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop with its coupling.
+    backward_difference : bool
+        The coupling's velocity: the backward difference of x, else the sampled velocity.
+    omega : float
+        Frequency [rad/s].
+    amplitude : float
+        A [m].
+
+    Returns
+    -------
+    float
+        Energy [J]; < 0: the display is active.
+    """
     theta = omega * p.T
     g = complex(coupled_force_gain(p, backward_difference, np.array([omega]))[0])
     generated = float(np.real(g * (1.0 - np.exp(-1j * theta)))) / (2.0 * p.T)
@@ -142,6 +215,19 @@ def coupled_energy_per_cycle(p: LoopParams, backward_difference: bool, omega: fl
 
 
 def tool_settling(p: LoopParams, tolerance: float = 1e-9) -> float:
-    """How long the tool and wall take to forget their start [s] (inf if they never do)."""
+    """How long the tool and wall behind the coupling take to forget their start.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop with its coupling.
+    tolerance : float
+        The factor their slowest mode decays by.
+
+    Returns
+    -------
+    float
+        Time [s]; ``inf`` if they do not settle.
+    """
     radius = float(max(abs(np.linalg.eigvals(_tool_and_wall(p)[0]))))
     return math.inf if radius >= 1.0 else math.log(tolerance) / math.log(radius) * p.T

@@ -24,7 +24,21 @@ def _hand_of(p: LoopParams) -> Hand:
 
 
 def hand_step(hand: Hand, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """(Phi, Gamma): state (x_h, v_h, x) over one step, held inputs (v, F*, x_d)."""
+    """The hand's exact step (the matrix exponential, as the FMU takes it).
+
+    Parameters
+    ----------
+    hand : Hand
+        The hand.
+    T : float
+        The step [s].
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Phi (3 x 3) over the state (x_h, v_h, x) and Gamma (3 x 3) over the held inputs
+        (v, F*, x_d): the handle moves at its sampled velocity over the step.
+    """
     h = hand
     a = np.array([[0.0, 1.0, 0.0],
                   [-(h.k_a + h.k_g) / h.m_h, -(h.b_a + h.b_g) / h.m_h, h.k_g / h.m_h],
@@ -38,7 +52,19 @@ def hand_step(hand: Hand, T: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def hand_loop(p: LoopParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, C) of the loop with the hand: input the intent, outputs x, v and F_h."""
+    """The exact sampled-data loop closed by the hand.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop; ``p.hand`` the hand (ValueError if None).
+
+    Returns
+    -------
+    (ndarray, ndarray, ndarray)
+        A, B (the intent: F* or x_d by ``hand.drive``) and C (rows x, v, F_h) over the state
+        (the device loop's, x_h, v_h).
+    """
     hand = _hand_of(p)
     device = sampled_data_loop(p)
     Ad, Bd, Cd = (np.asarray(device.A), np.asarray(device.B)[:, 0], np.asarray(device.C))
@@ -62,15 +88,40 @@ def hand_loop(p: LoopParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def hand_admittance(p: LoopParams, omega: np.ndarray, output: int = 1) -> np.ndarray:
-    """The sampled loop's response to the hand's intent at e^{j omega T}: v / F* (``output``
-    1; 0: x, 2: F_h), or per x_d for a motion-driven hand."""
+    """The loop's response to the hand's intent at e^{j omega T}, as co-simulated.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop with its hand.
+    omega : array_like
+        Frequencies [rad/s], up to pi/T.
+    output : {0, 1, 2}
+        x, v (what the hand feels: v / F*) or F_h.
+
+    Returns
+    -------
+    ndarray of complex
+        The output per unit of intent (per N of F*, or per m of x_d for a motion drive).
+    """
     A, B, C = hand_loop(p)
     z = np.exp(1j * np.atleast_1d(np.asarray(omega, dtype=float)) * p.T)
     return discrete_response(A, B, C[output], z)
 
 
 def hand_spectral_radius(p: LoopParams) -> float:
-    """The largest pole magnitude of the loop with the hand; < 1: stable."""
+    """The largest pole magnitude of the loop with the hand.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop with its hand.
+
+    Returns
+    -------
+    float
+        < 1: stable.
+    """
     return float(max(abs(np.linalg.eigvals(hand_loop(p)[0]))))
 
 
@@ -80,8 +131,22 @@ def continuous_hand_admittance(p: LoopParams, omega: np.ndarray,
 
     With Z_g = b_g + k_g/s, Z_a = b_a + k_a/s and D = m_h s + Z_a + Z_g, the hand pushes
     F_h = (Z_g / D) F* - Z_h v with Z_h = Z_g (m_h s + Z_a) / D, so v / F* =
-    Y (Z_g / D) / (1 + Y Z_h). Pass the continuous Yt for the paper's picture, or Yv for the
-    wall the hand should feel.
+    Y (Z_g / D) / (1 + Y Z_h).
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop with its hand.
+    omega : array_like
+        Frequencies [rad/s].
+    device : ndarray of complex
+        The device's admittance v / F_h at ``omega``: the continuous Yt for the paper's
+        picture, or Yv for the wall the hand should feel.
+
+    Returns
+    -------
+    ndarray of complex
+        v / F* [m/(N s)].
     """
     hand = _hand_of(p)
     s = 1j * np.asarray(omega, dtype=float)
@@ -99,6 +164,22 @@ def hand_index(p: LoopParams, weight_hz: float = 60.0, reading: str = "wall",
     Y_t,hand is v / F* of the exact loop with the hand (``hand_admittance``), Y_v,hand the same
     hand holding the ideal wall Yv (``continuous_hand_admittance`` with Yv). The hand's own
     dynamics weigh the error: what it cannot feel counts less.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop with its hand.
+    weight_hz : float
+        Corner of the first-order weight w1 [Hz].
+    reading : {"wall", "paper"}
+        Which Yv (see ``virtual_admittance``).
+    points : int
+        Frequencies of the trapezoid rule over (0, pi/T].
+
+    Returns
+    -------
+    float
+        J [m^2/(N^2 s^3)].
     """
     from .admittance import virtual_admittance
     from .transparency import low_pass_weight
@@ -113,7 +194,22 @@ def hand_index(p: LoopParams, weight_hz: float = 60.0, reading: str = "wall",
 def hand_port_energy(p: LoopParams, omega: float, amplitude: float) -> float:
     """The energy [J] the hand delivers to the handle per cycle of a sine intent (F* or x_d of
     ``amplitude`` at ``omega``), in steady state: its force is held over each step, so each
-    step delivers F_h_k (x_{k+1} - x_k) exactly."""
+    step delivers F_h_k (x_{k+1} - x_k) exactly.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop with its hand.
+    omega : float
+        Frequency of the intent [rad/s].
+    amplitude : float
+        Its amplitude [N, or m for a motion drive].
+
+    Returns
+    -------
+    float
+        Energy [J] per cycle; > 0: the hand works on the display.
+    """
     A, B, C = hand_loop(p)
     z = np.exp(1j * np.array([omega * p.T]))
     x = discrete_response(A, B, C[0], z)[0] * amplitude

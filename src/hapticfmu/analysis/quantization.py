@@ -37,8 +37,22 @@ def abbott_okamura_bound(b: float, T: float, f_coulomb: float, resolution: float
 
 
 def hunting_push(K: float, resolution: float, counts: int = 10) -> float:
-    """The push [N] that sits halfway between ``counts`` and ``counts + 1`` counts of the
-    wall's spring, K (counts + 1/2) Delta: the worst case for sticking."""
+    """The push halfway between two counts of the wall's spring: the worst case for sticking.
+
+    Parameters
+    ----------
+    K : float
+        Wall stiffness [N/m].
+    resolution : float
+        Encoder resolution Delta [m] (ValueError if not > 0).
+    counts : int
+        The push sits between ``counts`` and ``counts + 1`` counts.
+
+    Returns
+    -------
+    float
+        K (counts + 1/2) Delta [N].
+    """
     if resolution <= 0.0:
         raise ValueError(f"an encoder resolution > 0 is needed, got {resolution!r}")
     return K * (counts + 0.5) * resolution

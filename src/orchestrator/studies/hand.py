@@ -21,8 +21,26 @@ from .measure import loop_of, phasor
 
 def measure_hand_admittance(scenario: str, omegas: Sequence[float], base: Base = (), *,
                             periods: int = 3, amplitude: float = 1.0) -> np.ndarray:
-    """v / intent of the co-simulated loop at each frequency [rad/s]: the hand's intent is a
-    sine (F* [N] or x_d [m], by the hand's ``drive``), fitted with v after the loop settles."""
+    """What the hand feels through the FMUs, by stepped sines of its intent.
+
+    Parameters
+    ----------
+    scenario : str
+        A 1-DOF scenario with a hand.
+    omegas : sequence of float
+        Frequencies [rad/s].
+    base : sequence of str or Changes
+        Changes to the scenario.
+    periods : int
+        Whole periods fitted, after the loop has settled.
+    amplitude : float
+        The intent's amplitude (F* [N] or x_d [m], by the hand's ``drive``).
+
+    Returns
+    -------
+    ndarray of complex
+        v / intent at each frequency.
+    """
     base = as_changes(base)
     system = prepare(scenario, changes=base)
     roles = by_role(system, "measure_hand_admittance", (Role.HAND, Role.PLANT))
@@ -47,9 +65,26 @@ def measure_hand_admittance(scenario: str, omegas: Sequence[float], base: Base =
 
 def hand_port_energy_test(scenario: str, steps_per_period: int, base: Base = (), *,
                           cycles: int = 10, amplitude: float = 1.0) -> float:
-    """The energy [J] the hand delivers to the handle per cycle through the FMUs: a sine
-    intent of ``steps_per_period`` steps a period, sum F_h_k (x_{k+1} - x_k) over the last
-    ``cycles`` whole periods after the loop settles."""
+    """The energy the hand delivers to the handle per cycle, through the FMUs.
+
+    Parameters
+    ----------
+    scenario : str
+        A 1-DOF scenario with a hand.
+    steps_per_period : int
+        The sine intent's period in steps (a whole number, so cycles are exact).
+    base : sequence of str or Changes
+        Changes to the scenario.
+    cycles : int
+        Whole periods summed, after the loop has settled.
+    amplitude : float
+        The intent's amplitude.
+
+    Returns
+    -------
+    float
+        Energy [J] per cycle: sum F_h_k (x_{k+1} - x_k) over the cycles, divided by them.
+    """
     base = as_changes(base)
     system = prepare(scenario, changes=base)
     roles = by_role(system, "hand_port_energy_test", (Role.HAND, Role.PLANT))
