@@ -82,3 +82,20 @@ def test_the_verdict_sees_the_coupled_loops_instability_within_two_seconds():
     watch = StabilityWatch()
     result = simulate(prepare("paper-coupling", ["wall.K=5600"], stop_time=2.0), [watch])
     assert result.verdict.startswith("unstable: plant.v oscillates with a growing amplitude")
+
+
+def test_hapticfmu_passivity_behind_a_coupling_states_the_couplings_condition(run_cli):
+    """Before, the command judged the wall's law on the handle, which the device does not
+    feel behind the coupling."""
+    import json
+
+    proc = run_cli("passivity", "paper-coupling", "--set", "coupling.velocity_from_position=true",
+                   "--set", "controller.velocity_from_position=true", "--json")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert "virtual coupling" in report["condition"]
+    assert report["margin_Ns_per_m"] == pytest.approx(1.566 - 1000 * 1e-3 / 2 - 1.0, abs=1e-9)
+    # b > K_vc T/2 + |B_vc + Bc|: the controller's damping on the same encoder velocity adds
+    # to the coupling's
+    assert report["largest_passive_Bc_Ns_per_m"] == pytest.approx(0.066, abs=1e-6)
+    assert min(r["least_dissipating_J"] for r in report["energy_test"]) >= 0.0

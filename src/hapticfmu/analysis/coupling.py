@@ -105,7 +105,8 @@ def coupled_loop(device_A: np.ndarray, device_B: np.ndarray, device_C: np.ndarra
 def coupling_margin(p: LoopParams, backward_difference: bool, points: int = 20000) -> float:
     """Colgate & Schenkel's margin for the coupling alone, the device side of Adams &
     Hannaford's two-port: min over w of b - T/(2(1 - cos wT)) Re{(1 - e^{-jwT}) G}, with
-    G = K_vc + B_vc D the coupling's force per position held to a fixed tool.
+    G = K_vc + B_vc D the coupling's force per position held to a fixed tool, plus the
+    controller's Kc + Bc D (its own velocity) where the loop has one.
 
     Parameters
     ----------
@@ -125,10 +126,14 @@ def coupling_margin(p: LoopParams, backward_difference: bool, points: int = 2000
     c = p.coupling
     if c is None:
         raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
+    if p.controller_fc > 0.0 and p.Bc:
+        raise NotImplementedError("the coupling's margin is modelled with an unfiltered "
+                                  "controller velocity")
     w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)
     theta = w * p.T
-    d = (1.0 - np.exp(-1j * theta)) / p.T if backward_difference else 1j * w
-    g = c.K_vc + c.B_vc * d
+    bd = (1.0 - np.exp(-1j * theta)) / p.T
+    d = bd if backward_difference else 1j * w
+    g = c.K_vc + c.B_vc * d + p.Kc + p.Bc * (bd if p.controller_bd else 1j * w)
     required = p.T / (2.0 * (1.0 - np.cos(theta))) * np.real((1.0 - np.exp(-1j * theta)) * g)
     return float(np.min(p.b - required))
 
@@ -231,3 +236,38 @@ def tool_settling(p: LoopParams, tolerance: float = 1e-9) -> float:
     """
     radius = float(max(abs(np.linalg.eigvals(_tool_and_wall(p)[0]))))
     return math.inf if radius >= 1.0 else math.log(tolerance) / math.log(radius) * p.T
+
+
+def largest_passive_bc_coupled(p: LoopParams, backward_difference: bool,
+                               Bc_high: float = 1e4) -> float:
+    """The largest controller damping Bc >= 0 for which the coupled display is passive.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop with its coupling; its ``Bc`` is ignored.
+    backward_difference : bool
+        The coupling's velocity: the backward difference of x, else the sampled velocity.
+    Bc_high : float
+        Upper end of the search [N s/m].
+
+    Returns
+    -------
+    float
+        Bc [N s/m] by bisection on ``coupling_margin`` (concave in Bc); nan when not passive
+        at Bc = 0, inf when still passive at ``Bc_high``.
+    """
+    from dataclasses import replace
+
+    def passive(bc: float) -> bool:
+        return coupling_margin(replace(p, Bc=bc), backward_difference) >= 0.0
+
+    if not passive(0.0):
+        return math.nan
+    if passive(Bc_high):
+        return math.inf
+    low, high = 0.0, Bc_high
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if passive(mid) else (low, mid)
+    return low

@@ -38,6 +38,7 @@ def passivity(
         if as_json:
             print_json({
                 "scenario": report.scenario, "velocity": report.velocity,
+                "condition": report.condition,
                 "margin_Ns_per_m": report.margin,
                 "sinusoidal_margin_Ns_per_m": report.sinusoidal_margin,
                 "passive": report.margin >= 0.0,
@@ -53,9 +54,10 @@ def passivity(
             })
             return
         verdict = "passive" if report.margin >= 0.0 else "not passive"
-        out.print(f"{report.scenario}: {verdict} (Colgate & Schenkel, {report.velocity}): "
-                  f"margin {report.margin:.4g} N s/m; the sinusoidal balance's "
-                  f"{report.sinusoidal_margin:.4g} N s/m")
+        sinusoidal = ("" if math.isnan(report.sinusoidal_margin) else
+                      f"; the sinusoidal balance's {report.sinusoidal_margin:.4g} N s/m")
+        out.print(f"{report.scenario}: {verdict} ({report.condition}, {report.velocity}): "
+                  f"margin {report.margin:.4g} N s/m{sinusoidal}")
         bc = report.largest_passive_bc
         out.print("largest passive controller damping: " + (
             "none (not passive at Bc = 0)" if math.isnan(bc) else "any Bc >= 0" if
@@ -69,13 +71,14 @@ def passivity(
             table.add_row(f"{r.omega:.1f}", f"{r.energy_per_cycle:.4e}",
                           *([f"{r.least_dissipating:.4e}"] if samples_only else []))
         out.print(table)
-        cutoffs = next(iter(report.encoder_bc.values()))
+        cutoffs = next(iter(report.encoder_bc.values()), {})
         table = Table("T [ms]", *(f"f_c {fc:g} Hz" if fc else "no filter" for fc in cutoffs),
                       title="largest passive Bc [N s/m], encoder velocity low-passed at f_c "
                             "in wall and controller")
         for T, row in report.encoder_bc.items():
             table.add_row(f"{T * 1e3:g}", *(f"{bc:.4g}" for bc in row.values()))
-        out.print(table)
+        if report.encoder_bc:
+            out.print(table)
         _print_hand(report.hand)
 
 

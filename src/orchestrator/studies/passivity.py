@@ -194,6 +194,8 @@ class PassivityReport:
     # controller, by sample period T [s] and f_c [Hz] (0: no filter)
     encoder_bc: dict[float, dict[float, float]]
     hand: HandPort | None = None  # passivity to the hand's held force, the DOB as it is
+    # whose condition the margin is: the wall's, or (behind a virtual coupling) the coupling's
+    condition: str = "Colgate & Schenkel"
 
 
 @dataclass(frozen=True)
@@ -224,9 +226,7 @@ def passivity_report(scenario: str, base: Base = (), *,
 
     from hapticfmu.analysis.passivity import (
         colgate_schenkel_margin,
-        hand_port_margin,
         largest_passive_bc,
-        largest_passive_bc_hand,
         passivity_margin,
     )
 
@@ -234,6 +234,8 @@ def passivity_report(scenario: str, base: Base = (), *,
 
     system = prepare(scenario, changes=as_changes(base))
     p = loop_of(system, "passivity")
+    if p.coupling is not None:
+        return _coupled_report(scenario, base, p, system.scenario.name)
     if p.wall_bd != p.controller_bd:
         raise ScenarioError(f"passivity: scenario '{system.scenario.name}': the wall and the "
                             "controller use different velocities; the condition is for one")
@@ -246,14 +248,36 @@ def passivity_report(scenario: str, base: Base = (), *,
     encoder = {T: {fc: largest_passive_bc(replace(p, T=T, wall_bd=True, controller_bd=True,
                                                   wall_fc=fc, controller_fc=fc), True)
                    for fc in cutoffs} for T in periods}
+    hand = _hand_port(scenario, base, p, omegas)
+    return PassivityReport(system.scenario.name, words, colgate_schenkel_margin(p, bd),
+                           passivity_margin(p, bd), largest_passive_bc(p, bd),
+                           energy_test(scenario, omegas, base), encoder, hand)
+
+
+def _hand_port(scenario: str, base: Base, p, omegas: Sequence[float]) -> HandPort:
+    """Passivity to the hand's held force and its energy test, where the loop settles."""
     from hapticfmu.analysis import settling_time
+    from hapticfmu.analysis.passivity import hand_port_margin, largest_passive_bc_hand
 
     margin, where = hand_port_margin(p)
     settle = settling_time(p, 1e-9)
     why = ("the loop is not stable" if not math.isfinite(margin) else
            f"the loop takes {settle:.0f} s to settle" if settle > MAX_SETTLE else "")
-    hand = HandPort(p.dob, margin, where, largest_passive_bc_hand(p),
+    return HandPort(p.dob, margin, where, largest_passive_bc_hand(p),
                     [] if why else hand_energy_test(scenario, omegas, base), why)
-    return PassivityReport(system.scenario.name, words, colgate_schenkel_margin(p, bd),
-                           passivity_margin(p, bd), largest_passive_bc(p, bd),
-                           energy_test(scenario, omegas, base), encoder, hand)
+
+
+def _coupled_report(scenario: str, base: Base, p, name: str) -> PassivityReport:
+    """Behind a virtual coupling the display is passive when the coupling is (Adams &
+    Hannaford): its margin, with the controller's damping, and the energy test, whose
+    motion meets the coupling, tool and wall as the FMUs run them."""
+    from hapticfmu.analysis.coupling import coupling_margin, largest_passive_bc_coupled
+
+    bd = p.coupling.velocity_from_position
+    words = "backward difference of position" if bd else "sampled velocity"
+    omegas = [2 * math.pi / (n * p.T) for n in ENERGY_PERIODS]
+    hand = _hand_port(scenario, base, p, omegas)
+    return PassivityReport(name, words, coupling_margin(p, bd), math.nan,
+                           largest_passive_bc_coupled(p, bd), energy_test(scenario, omegas, base),
+                           {}, hand, condition="Colgate & Schenkel on the virtual coupling "
+                           "(Adams & Hannaford)")
