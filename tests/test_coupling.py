@@ -99,3 +99,28 @@ def test_hapticfmu_passivity_behind_a_coupling_states_the_couplings_condition(ru
     # to the coupling's
     assert report["largest_passive_Bc_Ns_per_m"] == pytest.approx(0.066, abs=1e-6)
     assert min(r["least_dissipating_J"] for r in report["energy_test"]) >= 0.0
+
+
+def test_behind_a_coupling_an_unstable_virtual_side_is_not_passive_and_does_not_crash(run_cli):
+    proc = run_cli("passivity", "paper-coupling", "--set", "wall.K=5000", "--set", "wall.B=0")
+    assert proc.returncode == 0, proc.stderr
+    assert "not passive" in proc.stdout and "tool and wall behind it are unstable" in proc.stdout
+
+
+def test_what_the_coupled_analysis_does_not_model_is_refused_in_one_line(run_cli):
+    proc = run_cli("stability", "paper-coupling", "--set", "wall.velocity_cutoff=100")
+    assert proc.returncode == 2
+    assert proc.stderr.strip().endswith("modelled with an unfiltered wall velocity")
+    assert "Traceback" not in proc.stderr
+
+
+def test_a_sweeps_j_behind_a_coupling_is_the_exact_loops(tmp_path):
+    from hapticfmu.analysis import index_frequency_domain
+    from orchestrator.studies.sweep import Point, SweepJob, run_sweep
+
+    points = [Point((f"coupling.K_vc={k}",)) for k in (200.0, 5000.0)]
+    swept = run_sweep(SweepJob("paper-coupling", (), 0.2), points, jobs=1)
+    for point, result in zip(points, swept):
+        p = loop_params("paper-coupling", list(point.assignments))
+        assert result.metrics["J"] == pytest.approx(
+            index_frequency_domain(p, model="sampled"), rel=1e-12)

@@ -116,3 +116,52 @@ def test_the_energy_the_hand_delivers_per_cycle_through_the_fmus_is_the_exact_lo
     predicted = hand_port_energy(p, 2 * np.pi / (steps * p.T), 1.0)
     assert measured == pytest.approx(predicted, rel=1e-6)
     assert predicted > 0.0  # the hand works on a passive display
+
+
+def test_the_hand_on_a_handle_held_still_is_the_mass_spring_damper_it_says():
+    # x = v = 0: m_h x'' + (b_a + b_g) x' + (k_a + k_g) x = F*, a 1 N step; an independent
+    # solution by scipy's LTI step response.
+    from scipy import signal
+
+    params = HandParams(amplitude=1.0)
+    hand = Hand(params)
+    t = np.arange(300) * 1e-3
+    x_h = []
+    for tk in t:
+        x_h.append(hand.outputs(tk, (0.0, 0.0))[1])
+        hand.advance(tk, 1e-3, (0.0, 0.0))
+    k, b = params.k_a + params.k_g, params.b_a + params.b_g
+    _, expected = signal.step(([1.0], [params.m_h, b, k]), T=t)
+    assert np.max(np.abs(np.array(x_h) - expected)) < 1e-12
+
+
+def test_the_hand_holds_the_handle_itself_not_the_encoders_reading():
+    y, _ = simulate_to_arrays(prepare("paper-hand", ["plant.resolution=1e-3"], stop_time=1.0))
+    p = loop_params("paper-hand")
+    grasp = (p.hand.k_g * (y["hand.x_h"] - y["plant.x_true"])
+             + p.hand.b_g * (y["hand.v_h"] - y["plant.v"]))
+    assert np.max(np.abs(y["hand.F"] - grasp)) < 1e-9
+
+
+def test_the_hand_takes_hold_where_the_handle_is():
+    # the handle at 1 cm, the wall's surface there too, no load, no intent: nothing moves
+    y, _ = simulate_to_arrays(prepare("paper-hand", ["plant.x0=0.01", "wall.x_w=0.01",
+                                                     "hand.amplitude=0", "plant.load=0"],
+                                      stop_time=0.5))
+    assert np.max(np.abs(y["hand.F"])) < 1e-9 and np.max(np.abs(y["plant.v"])) < 1e-9
+
+
+def test_a_motion_intents_index_is_k_a_times_the_forces_as_the_arm_pushes_with_k_a_x_d():
+    from hapticfmu.analysis.hand import hand_index
+
+    p = loop_params("paper-hand")
+    moved = replace(p, hand=replace(p.hand, drive=1))
+    assert hand_index(moved, points=4001) == pytest.approx(
+        p.hand.k_a**2 * hand_index(p, points=4001), rel=1e-9)
+
+
+def test_the_analysis_refuses_a_hand_under_the_jacobi_master_in_one_line():
+    from orchestrator.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="Jacobi loop is modelled without a hand"):
+        loop_params("paper-hand", ["dob.enabled=false"], master="jacobi")

@@ -126,3 +126,13 @@ def test_a_mode_growing_from_under_a_decaying_transient_of_another_period_is_uns
     ring = 0.08 * np.exp(-t / 1.0) * np.sin(36.0 * t)
     assert growth(ring + 1e-5 * np.exp(t / 0.131) * np.sin(362.0 * t)).growing
     assert not growth(ring).growing
+
+
+@pytest.mark.parametrize("t0, sigma", [(0.0, 0.5), (1.0, 0.1), (1.0, 0.3), (1.0, 0.5),
+                                       (2.0, 0.1), (2.0, 0.3)])
+def test_a_resonance_building_up_late_in_the_run_is_not_growth(t0, sigma):
+    """A stable loop driven at its resonance from t0: 1 - e^{-sigma (t - t0)} levels off. The
+    second look over the last half (for a mode taking over) once called these unstable."""
+    t = np.arange(5000) * 1e-3
+    envelope = np.where(t >= t0, 1.0 - np.exp(-sigma * (t - t0)), 0.0)
+    assert not growth(envelope * np.sin(67.5 * t)).growing

@@ -186,6 +186,8 @@ def hand_index(p: LoopParams, weight_hz: float = 60.0, reading: str = "wall",
 
     w = np.linspace(1e-3, np.pi / p.T, points)
     ideal = continuous_hand_admittance(p, w, virtual_admittance(p, w, reading))
+    if _hand_of(p).drive == 1:  # per x_d: the arm pushes with k_a x_d where F* would
+        ideal = ideal * _hand_of(p).k_a
     err = ideal - hand_admittance(p, w)
     return float(integrate.trapezoid(np.abs(low_pass_weight(w, weight_hz) * err) ** 2, w)
                  / np.pi)

@@ -110,7 +110,7 @@ class LoopParams:
         def pick(key: str, default: float) -> float:
             return g.get(key, default)
 
-        return replace(
+        loop = replace(
             base, m=g["plant.m"], b=g["plant.b"], K=g["wall.K"], B=g["wall.B"],
             Bc=pick("controller.Bc", 0.0), Kc=pick("controller.Kc", 0.0), T=T,
             dob=dob and bool(g["dob.enabled"]), M_n=pick("dob.M_n", base.M_n),
@@ -124,6 +124,26 @@ class LoopParams:
             dob_fc=pick("dob.velocity_cutoff", 0.0), delay=int(pick("zoh.delay", 0.0)),
             master=master, hand=_hand(g), coupling=_coupling(g),
         )
+        refusal = _not_modelled(loop)
+        if refusal:
+            raise NotImplementedError(refusal)
+        return loop
+
+
+def _not_modelled(p: LoopParams) -> str:
+    """What the exact loop does not model in ``p`` (checked once, so every study refuses it
+    in the same words), or ''."""
+    if p.master == "jacobi":
+        if p.dob or p.wall_bd or p.controller_bd or p.wall_fc or p.controller_fc or p.delay:
+            return ("the Jacobi loop is modelled with the DOB off, the sampled, unfiltered "
+                    "velocity and no DAC delay only")
+        if p.hand is not None or p.coupling is not None:
+            return "the Jacobi loop is modelled without a hand or a virtual coupling"
+    if p.coupling is not None and p.wall_fc:
+        return "the loop behind a virtual coupling is modelled with an unfiltered wall velocity"
+    if p.hand is not None and p.hand.drive not in (0, 1):
+        return f"hand.drive is 0 (force) or 1 (motion), not {p.hand.drive}"
+    return ""
 
 
 def _coupling(g: Mapping[str, float]) -> Coupling | None:

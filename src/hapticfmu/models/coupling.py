@@ -2,9 +2,11 @@
 IEEE Trans. Robotics and Automation 15(3), 1999): a spring-damper between the device and a
 virtual tool (the proxy) on which the virtual environment acts.
 
-The device feels only the coupling, F = -K_vc (x - x_e) - B_vc (v - v_e): however stiff the
-wall, the display is passive when the coupling alone is (b > K_vc T/2 + |B_vc| for the
-backward-difference velocity), and the wall's stiffness is felt in series with the coupling's.
+The device feels only the coupling, F = -K_vc (x - x_e) - B_vc (v - v_e): with any passive
+environment behind it, the display is passive when the coupling alone is (b > K_vc T/2 +
+|B_vc| for the backward-difference velocity), and the wall's stiffness is felt in series with
+the coupling's. A wall sampled once a step on the tool is itself passive only below about
+2 (B_vc + B) / T.
 The proxy (mass m_e) is integrated exactly over each step with the device's sample and the
 environment's force held.
 """

@@ -41,7 +41,9 @@ class HandParams(OperatorParams):
 
 class Hand:
     """The hand's state is integrated exactly over each step for the handle moving at its
-    sampled velocity from its sampled position (x_k + v_k t), with F* and x_d held."""
+    sampled velocity from its sampled position (x_k + v_k t), with F* and x_d held. It takes
+    hold at rest where the handle first is (x_h = x, grasp and arm relaxed); x_d is measured
+    from there."""
 
     Params = HandParams
     DESCRIPTION = "Human hand holding the handle: mass, grasp spring-damper, arm impedance"
@@ -64,13 +66,19 @@ class Hand:
         self.reset(0.0)
 
     def reset(self, t0: float) -> None:
+        self._placed = False  # the hand takes hold where the handle is, its grasp relaxed
+        self._x_rest = 0.0
         self.x_h = 0.0
         self.v_h = 0.0
 
+    def _hand_position(self, x: float) -> float:
+        return self.x_h if self._placed else x
+
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
         p = self.p
-        force = p.k_g * (self.x_h - u[0]) + p.b_g * (self.v_h - u[1])
-        return (force, self.x_h, self.v_h, self._intent.force(t))
+        x_h = self._hand_position(u[0])
+        force = p.k_g * (x_h - u[0]) + p.b_g * (self.v_h - u[1])
+        return (force, x_h, self.v_h, self._intent.force(t))
 
     def _discretize(self, h: float) -> None:
         p = self.p
@@ -85,9 +93,13 @@ class Hand:
     def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
         if dt != self._h:
             self._discretize(dt)
+        if not self._placed:
+            self._x_rest = u[0]  # where the arm holds the hand with no intent
         intent = self._intent.force(t)
-        held = (u[1], intent, 0.0) if self.p.drive == 0 else (u[1], 0.0, intent)
-        state = (self.x_h, self.v_h, u[0])
+        held = ((u[1], intent, self._x_rest) if self.p.drive == 0
+                else (u[1], 0.0, self._x_rest + intent))
+        state = (self._hand_position(u[0]), self.v_h, u[0])
+        self._placed = True
         new = [sum(f * s for f, s in zip(self._phi[i], state))
                + sum(g * w for g, w in zip(self._gamma[i], held)) for i in (0, 1)]
         self.x_h, self.v_h = new

@@ -57,6 +57,10 @@ class Operator:
 
     def __init__(self, params: OperatorParams) -> None:
         self.p = params
+        if (params.waveform == Waveform.BAND and params.band_lines > 1
+                and not params.band_high > params.band_low):
+            raise ValueError(f"band_high ({params.band_high:g} Hz) must be above band_low "
+                             f"({params.band_low:g} Hz) for {params.band_lines} lines")
 
     def reset(self, t0: float) -> None:
         pass

@@ -75,7 +75,9 @@ class Plant1DOF:
     def encoder(self) -> float:
         if self.p.resolution <= 0.0:
             return self.x
-        return math.floor(self.x / self.p.resolution) * self.p.resolution
+        # a billionth of a count: a position at a whole count reads that count despite the
+        # round-off of the division (3e-4 / 1e-4 = 2.9999999999999996)
+        return math.floor(self.x / self.p.resolution + 1e-9) * self.p.resolution
 
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
         return (self.encoder(), self.v, self.x)

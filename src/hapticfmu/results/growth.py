@@ -68,8 +68,16 @@ def _blocks(u: np.ndarray, at: np.ndarray, turns: np.ndarray, n: int, start: int
     return np.array(rows)
 
 
-def _oscillation(blocks: np.ndarray | None, scale: float) -> Growth | None:
-    """Growing oscillation over the blocks (see ``growth``), or None."""
+def _period_changed(blocks: np.ndarray) -> bool:
+    half = BLOCKS // 2
+    periods = blocks[:half, 2].mean(), blocks[half:, 2].mean()
+    return abs(periods[1] / periods[0] - 1.0) >= STEADY_PERIOD
+
+
+def _oscillation(blocks: np.ndarray | None, scale: float,
+                 keeps_rate: float = 0.5) -> Growth | None:
+    """Growing oscillation over the blocks (see ``growth``), or None; ``keeps_rate``: how
+    fast the second half must rise against the first."""
     if blocks is None:
         return None
     e, s = blocks[:, 0], np.log(blocks[:, 1] + 1e-12 * scale)
@@ -78,9 +86,8 @@ def _oscillation(blocks: np.ndarray | None, scale: float) -> Growth | None:
     rise = float(trend[0]) * float(e[-1] - e[0])
     half = BLOCKS // 2
     early, late = _slope(e[:half + 1], s[:half + 1]), _slope(e[half - 1:], s[half - 1:])
-    periods = blocks[:half, 2].mean(), blocks[half:, 2].mean()
-    if (rise > max(MIN_RISE, NOISE * scatter) and late >= 0.5 * early
-            and abs(periods[1] / periods[0] - 1.0) < STEADY_PERIOD):
+    if (rise > max(MIN_RISE, NOISE * scatter) and late >= keeps_rate * early
+            and not _period_changed(blocks)):
         return Growth(True, "oscillation", float(blocks[0, 3]), float(blocks[-1, 3]))
     return None
 
@@ -89,8 +96,7 @@ def growth(v: np.ndarray) -> Growth:
     """Unstable if the signal's oscillation grows without levelling off, or it runs away
     without oscillating.
 
-    Oscillation: the last three quarters of the run (and, failing that, its last half) cut
-    into six blocks, the amplitude of
+    Oscillation: the last three quarters of the run cut into six blocks, the amplitude of
     each (its Teager-Kaiser energy, see ``_blocks``) and the logarithm of those fitted by a
     line in time. Growing if the line rises by more than 1 % and by more than four times the blocks'
     scatter about it, its second half rises at least half as fast as its first (exponential
@@ -98,8 +104,10 @@ def growth(v: np.ndarray) -> Growth:
     the oscillation keeps its period within 20 % (an unstable mode does; the response of a
     stable loop to a chirp nearing its resonance grows while its period shrinks). Running
     away: over the last quarter |v| rises ever faster, above anything before it (a
-    first-order approach to a constant decelerates). A held signal (a component stepping
-    slower than the record) is read at its changes.
+    first-order approach to a constant decelerates). Where the period changed over those
+    blocks (a mode of another period took over from a decaying transient), the last half is
+    judged alone, its second half rising at least 0.8 times as fast as its first. A held
+    signal (a component stepping slower than the record) is read at its changes.
 
     Parameters
     ----------
@@ -121,12 +129,14 @@ def growth(v: np.ndarray) -> Growth:
     u = v[at]
     d = np.diff(u)
     turns = np.flatnonzero(d[1:] * d[:-1] < 0) + 1  # the samples where v turns
-    # The last three quarters; then the last half, where a growing mode may have only just
-    # risen above a decaying transient of another period.
-    for start in (n // 4, n // 2):
-        seen = _oscillation(_blocks(u, at, turns, n, start), scale)
-        if seen is not None:
-            return seen
+    blocks = _blocks(u, at, turns, n, n // 4)
+    seen = _oscillation(blocks, scale)
+    if seen is None and blocks is not None and _period_changed(blocks):
+        # A mode of another period took over: it may have only just risen above a decaying
+        # transient. Its growth alone, over the last half, must keep its rate closely.
+        seen = _oscillation(_blocks(u, at, turns, n, n // 2), scale, keeps_rate=0.8)
+    if seen is not None:
+        return seen
     tail = np.abs(u[at >= 3 * n // 4])
     rise_ = np.diff(tail)
     if (len(rise_) >= 2 and tail[-1] > np.abs(v[:3 * n // 4]).max() and (rise_ > 0).all()

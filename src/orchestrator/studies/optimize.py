@@ -33,6 +33,7 @@ from hapticfmu.analysis.transparency import (
 from hapticfmu.analysis.weight import Weight
 
 from ..changes import Base, Changes, as_changes
+from ..errors import ScenarioError
 from ..roles import Role, component
 from ..runner import prepare
 from .measure import exponential_response, loop_params
@@ -118,6 +119,15 @@ def index_curves(scenario: str, param: str, span: tuple[float, float], *, points
     curves = IndexCurves()
     base = as_changes(base)
     w1 = weight or Weight()
+    loop = loop_params(scenario, base)
+    if loop.hand is not None:
+        raise ScenarioError(f"optimize: scenario '{scenario}' has a human hand: these readings "
+                            "of J are for a force source on the handle; J as the hand feels it "
+                            "is hapticfmu.analysis.hand.hand_index (and a sweep's J column)")
+    if loop.coupling is not None:
+        raise ScenarioError(f"optimize: scenario '{scenario}' has a virtual coupling, which "
+                            "Eq. 10 does not model; a sweep's J column is Eq. 12 on the exact "
+                            "loop behind it (hapticfmu sweep --set-grid controller.Bc=0:10:11)")
 
     def at(value: float) -> list[Changes]:
         return [*base, Changes({param: float(value)}, origin=f"optimize {param}")]

@@ -80,6 +80,12 @@ def energy_test(scenario: str, omegas: Sequence[float], base: Base = (),
         from .measure import loop_of
 
         settle = max(settle, tool_settling(loop_of(system, "energy_test")))
+        if settle > MAX_SETTLE:
+            raise ScenarioError(f"energy_test: scenario '{system.scenario.name}': the virtual "
+                                "tool and wall behind the coupling " + (
+                                    "are unstable" if math.isinf(settle) else
+                                    f"take {settle:.0f} s to settle") + ": no steady state "
+                                "to measure in reasonable time")
     quiet: dict[str, bool | float] = {}
     if Role.DOB in roles:
         quiet[f"{roles[Role.DOB]}.enabled"] = False
@@ -271,13 +277,26 @@ def _coupled_report(scenario: str, base: Base, p, name: str) -> PassivityReport:
     """Behind a virtual coupling the display is passive when the coupling is (Adams &
     Hannaford): its margin, with the controller's damping, and the energy test, whose
     motion meets the coupling, tool and wall as the FMUs run them."""
-    from hapticfmu.analysis.coupling import coupling_margin, largest_passive_bc_coupled
+    from hapticfmu.analysis.coupling import (
+        coupling_margin,
+        largest_passive_bc_coupled,
+        tool_settling,
+    )
 
     bd = p.coupling.velocity_from_position
     words = "backward difference of position" if bd else "sampled velocity"
     omegas = [2 * math.pi / (n * p.T) for n in ENERGY_PERIODS]
     hand = _hand_port(scenario, base, p, omegas)
-    return PassivityReport(name, words, coupling_margin(p, bd), math.nan,
-                           largest_passive_bc_coupled(p, bd), energy_test(scenario, omegas, base),
-                           {}, hand, condition="Colgate & Schenkel on the virtual coupling "
-                           "(Adams & Hannaford)")
+    condition = "Colgate & Schenkel on the virtual coupling (Adams & Hannaford)"
+    try:
+        margin, bc = coupling_margin(p, bd), largest_passive_bc_coupled(p, bd)
+    except NotImplementedError as exc:
+        raise ScenarioError(f"passivity: scenario '{name}': {exc}") from None
+    settle = tool_settling(p)
+    if settle > MAX_SETTLE:  # the guarantee needs a passive environment; this one is not
+        why = "unstable" if math.isinf(settle) else f"settle in {settle:.0f} s"
+        return PassivityReport(name, words, -math.inf, math.nan, math.nan, [], {}, hand,
+                               condition=f"{condition}; the virtual tool and wall behind it "
+                               f"{'are' if math.isinf(settle) else 'only'} {why}")
+    return PassivityReport(name, words, margin, math.nan, bc, energy_test(scenario, omegas, base),
+                           {}, hand, condition=condition)

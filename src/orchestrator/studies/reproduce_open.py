@@ -57,12 +57,14 @@ def schemes_section() -> list[str]:
     lines += markdown_table(["scheme", "wall force at 5 s [N]", "final x [mm]", "J (Eq. 12)",
                              "peak at [rad/s]", "peak |Yt|/|Yv|", "Z-width K [N/m]",
                              "passivity margin"], rows)
-    lines += ["", "The coupling makes the display passive whatever the wall (its own margin "
-              "b - K_vc T/2 > 0), and the operator feels the wall and the coupling in series "
+    lines += ["", "The coupling keeps the device side passive with any passive environment "
+              "behind it (its own margin b - K_vc T/2 > 0), and the operator feels the wall "
+              "and the coupling in series "
               "(x = 2 N (1/K + 1/K_vc) = 12 mm, not 10 mm). The Z-width does not grow: the wall "
               "acts on the virtual tool once a sample, as a separate FMU, so the limit moves to "
-              "the virtual side, near 2 (B_vc + B)/T. Adams & Hannaford's guarantee assumes a "
-              "discrete-time passive environment, which an explicitly sampled spring is not.", ""]
+              "the virtual side, near 2 (B_vc + B)/T, where the tool and wall go unstable on "
+              "their own. Adams & Hannaford's guarantee assumes a discrete-time passive "
+              "environment, which an explicitly sampled spring is not past that bound.", ""]
     return lines
 
 

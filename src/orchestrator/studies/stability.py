@@ -77,7 +77,9 @@ def stability_map(scenario: str, base: LoopParams, Ks: Sequence[float], Bs: Sequ
             (float(Ks[-1]) if first is None else math.nan),
             cosim_unstable_K=float(Ks[first]) if first is not None else math.nan,
             pole_K=pole_boundary(replace(base, B=B)),
-            passivity_K=passivity_boundary(replace(base, B=B), base.wall_bd),
+            # the wall's law on the device: not what a device behind a coupling feels
+            passivity_K=(passivity_boundary(replace(base, B=B), base.wall_bd)
+                         if base.coupling is None else math.nan),
         ))
     return boundaries
 

@@ -169,7 +169,13 @@ def analyse_point(result: PointResult) -> None:
         loop = LoopParams.from_parameters(parameters, step, master)
         w = np.geomspace(0.1, math.pi / loop.T, 4000)
         metrics["peak_admittance"] = float(np.abs(sampled_data_admittance(loop, w)).max())
-        metrics["J"] = index_frequency_domain(loop)
+        if loop.hand is not None:  # what the hand feels: Eq. 12 through its own dynamics
+            from hapticfmu.analysis.hand import hand_index
+
+            metrics["J"] = hand_index(loop)
+        else:  # Eq. 10 has no coupling: behind one, the exact loop's
+            metrics["J"] = index_frequency_domain(
+                loop, model="sampled" if loop.coupling is not None else "continuous")
     except (NotImplementedError, ValueError):
         metrics["peak_admittance"] = metrics["J"] = math.nan
 
