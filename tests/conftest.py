@@ -141,7 +141,8 @@ parameters = {{ {parameters} }}
 
 @pytest.fixture(scope="session")
 def mcap_js(tmp_path_factory):
-    """Read an MCAP file with the TypeScript implementation (@mcap/core, from the npm registry)."""
+    """Read an MCAP file with the TypeScript implementation (@mcap/core, from the npm registry)
+    and decode its messages with Foxglove's own decoders."""
     import json
     import shutil
 
@@ -149,7 +150,8 @@ def mcap_js(tmp_path_factory):
         pytest.skip("node and npm are needed for the independent MCAP reader")
     where = tmp_path_factory.mktemp("mcap-js")
     subprocess.run(["npm", "install", "--no-audit", "--no-fund", "--silent", "@mcap/core@2",
-                    "@mcap/support@1", "@mcap/nodejs@1"], cwd=where, check=True,
+                    "@mcap/support@1", "@mcap/nodejs@1", "@foxglove/rosmsg@5",
+                    "@foxglove/rosmsg-serialization@2"], cwd=where, check=True,
                    capture_output=True, timeout=600)
     script = where / "read_mcap.mjs"
     shutil.copy(HERE / "interop" / "read_mcap.mjs", script)

@@ -20,6 +20,7 @@ import pytest
 from mcap.reader import make_reader
 
 from hapticfmu.results import Recording, read
+from hapticfmu.results.schema import schema_fields
 
 FOXGLOVE = Path(__file__).resolve().parents[1] / "foxglove"
 
@@ -61,8 +62,14 @@ def channels_of(path: Path) -> dict[str, tuple[str, set[str]]]:
     out = {}
     for channel in summary.channels.values():
         schema = summary.schemas[channel.schema_id]
-        properties = json.loads(schema.data).get("properties", {})
-        out[channel.topic] = (schema.name, set(properties))
+        if schema.encoding == "ros1msg":
+            fields = {name for name, _ in schema_fields(schema.data)}
+        else:
+            fields = set(json.loads(schema.data).get("properties", {}))
+        out[channel.topic] = (schema.name, fields)
+    # The writer records a channel with its first message: /log, when nothing logged, is
+    # Foxglove's Log panel's topic all the same (it shows it the moment a message comes).
+    out.setdefault("/log", ("foxglove.Log", set()))
     return out
 
 

@@ -33,23 +33,26 @@ def default_run(run_cli, tmp_path_factory):
 def test_an_independent_reader_sees_the_same_file(default_run, mcap_js):
     js = mcap_js(default_run)
     rec = read(default_run)
-    assert js["library"] == "hapticfmu 0.1.0" and js["profile"] == ""
+    assert js["library"].startswith("foxglove-sdk-python/") and js["profile"] == ""
     assert js["compression"] == ["zstd"] and js["chunkIndexes"] >= 1
     assert js["globalOrder"]  # log_time never decreases through the file
     counts = {ch["topic"]: ch["count"] for ch in js["channels"]}
     assert counts == {**{f"/{c}": 2001 for c in
-                         ("operator", "plant", "wall", "controller", "dob", "zoh")}, "/log": 0}
+                         ("operator", "plant", "wall", "controller", "dob", "zoh")}}
     assert js["messageCount"] == sum(counts.values())
     assert js["statisticsChannelCounts"] == {t: n for t, n in counts.items() if n}
     for ch in js["channels"]:
-        assert ch["sequenceMatchesTime"] and ch["nondecreasing"], ch["topic"]
+        assert ch["timesOnSteps"] and ch["sequenceCounts"] and ch["nondecreasing"], ch["topic"]
         if ch["topic"] == "/log":
             assert ch["schema"] == "foxglove.Log"
             continue
         component = ch["topic"][1:]
-        assert ch["schema"].startswith("hapticfmu.Haptic") and ch["encoding"] == "json"
-        for name, value in ch["last"].items():
-            assert value == rec[f"{component}.{name}"][-1]  # exact: shortest round-trip text
+        assert ch["schema"].startswith("hapticfmu.Haptic") and ch["encoding"] == "ros1"
+        assert ch["schemaEncoding"] == "ros1msg"
+        for name, value in ch["last"].items():  # Foxglove's decoder: the same doubles
+            assert value == rec[f"{component}.{name}"][-1]
+        for name, value in ch["first"].items():
+            assert value == rec[f"{component}.{name}"][0]
         assert set(ch["first"]) == set(ch["last"])  # one key set per channel
     assert js["metadata"] == ["hapticfmu.parameters", "hapticfmu.run"]
     assert "fmu/plant/modelDescription.xml" in js["attachments"]
@@ -59,7 +62,7 @@ def test_run_metadata_is_complete(default_run):
     run = read(default_run).metadata["hapticfmu.run"]
     for key in ("scenario", "master", "step_ns", "component_steps_ns", "outcome",
                 "wall_clock_start", "wall_clock_end", "command_line", "hapticfmu", "fmpy",
-                "pythonfmu", "mcap", "python", "fmu_guids", "non_finite_values"):
+                "pythonfmu", "foxglove_sdk", "python", "fmu_guids", "non_finite_values"):
         assert run[key], key
     assert run["outcome"] == "completed" and run["non_finite_values"] == "0"
     params = read(default_run).metadata["hapticfmu.parameters"]
@@ -93,7 +96,7 @@ def test_record_pattern_matching_nothing_is_an_error(run_cli, tmp_path):
 
 
 def _header(width: int) -> dict:
-    return {"library": "test", "start_ns": 0, "step_ns": 1_000_000, "row_width": width,
+    return {"start_ns": 0, "step_ns": 1_000_000, "row_width": width,
             "channels": [{"topic": "/plant", "schema_name": "hapticfmu.HapticPlant",
                           "fields": [{"name": "x", "unit": "m", "description": "x",
                                       "index": 0},
@@ -102,7 +105,7 @@ def _header(width: int) -> dict:
             "metadata": {}, "attachments": []}
 
 
-def test_non_finite_values_become_null_and_are_counted(tmp_path, mcap_js):
+def test_non_finite_values_are_kept_and_counted(tmp_path, mcap_js):
     rows = array("d", [0, 0.5, 1.0, 1, math.nan, 2.0, 2, 0.25, math.inf])
     stream = io.BytesIO(frames.encode_json(frames.HEADER, _header(3))
                         + frames.encode(frames.BLOCK, rows.tobytes())
@@ -112,9 +115,9 @@ def test_non_finite_values_become_null_and_are_counted(tmp_path, mcap_js):
     assert run_sink(out, stream) == 0
     rec = read(out)
     assert rec.metadata["hapticfmu.run"]["non_finite_values"] == "2"
-    assert math.isnan(rec["plant.x"][1]) and math.isnan(rec["plant.v"][2])
+    assert math.isnan(rec["plant.x"][1]) and rec["plant.v"][2] == math.inf
     assert rec["plant.v"][0] == 1.0
-    js = mcap_js(out)  # valid JSON for a strict reader: null, not NaN
+    js = mcap_js(out)  # (the reader prints JSON, where infinity is null)
     assert js["channels"][0]["last"] == {"x": 0.25, "v": None}
 
 

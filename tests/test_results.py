@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 from mcap.reader import make_reader
@@ -34,17 +32,18 @@ def test_mcap_layout_one_channel_per_component_with_units(simulate_scenario, tmp
     info = summarize(path)
     topics = {ch["topic"]: ch["messages"] for ch in info["channels"]}
     assert topics == {**{f"/{c}": 11 for c in
-                         ("operator", "plant", "zoh", "dob", "wall", "controller")}, "/log": 0}
+                         ("operator", "plant", "zoh", "dob", "wall", "controller")}}
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
         assert summary.chunk_indexes and summary.statistics.message_count == 66
         schema = next(s for s in summary.schemas.values() if s.name == "hapticfmu.HapticPlant")
-        props = json.loads(schema.data)["properties"]
-        assert props["x"]["description"].endswith("[m]")
-        for _, _channel, message in reader.iter_messages():
+        assert schema.encoding == "ros1msg" and b"float64 x  # " in schema.data
+        assert schema.data.splitlines()[0].endswith(b"[m]")
+        for _, channel, message in reader.iter_messages():
             assert message.log_time == message.publish_time
-            assert message.sequence == message.log_time // 1_000_000
+            if channel.topic != "/log":  # a channel's messages count from 1
+                assert message.sequence == message.log_time // 1_000_000 + 1
     assert "scenario/paper-typical.toml" in info["attachments"]
 
 

@@ -62,7 +62,13 @@ class McapRecorder:
         self.patterns = [p.strip() for item in (record or ["*"]) for p in item.split(",")
                          if p.strip()]
         self.every = every
-        self._proc: subprocess.Popen | None = None
+        # Started now, so that its start-up (~0.15 s: Python, numpy, the SDK) overlaps the
+        # FMUs' instantiation instead of the closed loop; ``start`` sends it the header.
+        self._proc: subprocess.Popen | None = subprocess.Popen(
+            [sys.executable, "-m", "hapticfmu.results.sink", str(self.path)],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        )
+        _enlarge_pipe(self._pipe().fileno())
 
     def _fields(self, system: System, signals: Signals) -> list[dict]:
         channels, matched = [], set()
@@ -100,19 +106,20 @@ class McapRecorder:
                 attachments.append((f"fmu/{name}/modelDescription.xml", "application/xml",
                                     fmu.read("modelDescription.xml")))
         header = {
-            "library": f"hapticfmu {hapticfmu.__version__}",
             "start_ns": signals.start_ns, "step_ns": signals.step_ns,
             "row_width": 1 + len(signals.values), "channels": channels,
             "metadata": {PARAMETERS_METADATA: system.parameter_values()},
             "attachments": [{"name": n, "media_type": m, "data": base64.b64encode(d).decode()}
                             for n, m, d in attachments],
         }
-        self._proc = subprocess.Popen(
-            [sys.executable, "-m", "hapticfmu.results.sink", str(self.path)],
-            stdin=subprocess.PIPE, stderr=subprocess.PIPE,
-        )
-        _enlarge_pipe(self._pipe().fileno())
         self._send(frames.encode_json(frames.HEADER, header))
+        self._pipe().flush()
+        # The file is open and its channels declared before the first step (or the reason it
+        # cannot be: "cannot write", raised here rather than after the run).
+        stdout = self._running().stdout
+        assert stdout is not None  # (stdout=PIPE)
+        if stdout.readline() != frames.READY:
+            raise self._failure("failed")
         width = 1 + len(signals.values)
         self._width_bytes = width * 8
         self._block = (ctypes.c_double * (self.ROWS_PER_BLOCK * width))()
@@ -219,7 +226,7 @@ class McapRecorder:
             "hapticfmu": hapticfmu.__version__,
             "fmpy": version("fmpy"),
             "pythonfmu": version("pythonfmu"),
-            "mcap": version("mcap"),
+            "foxglove_sdk": version("foxglove-sdk"),  # the MCAP writer
             "python": sys.version.split()[0],
             "fmu_guids": " ".join(f"{n}={c.model_description.guid}"
                                   for n, c in system.components.items()),

@@ -1,12 +1,15 @@
 """The frames a run process sends to its recording process over a pipe.
 
+The recording process answers the header with ``READY`` on its stdout once the file is open.
+
 A frame is one type byte, a 4-byte little-endian payload length and the payload:
 
 - ``H`` header (JSON): library, start/step [ns], channels with their fields and indices into the
   signal row, attachments (base64), metadata;
 - ``B`` block of rows (float64): each row is the step index k followed by the signal vector;
 - ``L`` log messages (JSON list of {time_ns, level, name, message});
-- ``F`` finish (JSON): last metadata and whether to keep the file.
+- ``F`` finish (JSON): the run's metadata, other metadata ``records`` by name (timing,
+  tuning) and whether to keep the file.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import struct
 from typing import BinaryIO
 
 HEADER, BLOCK, LOG, FINISH = b"H", b"B", b"L", b"F"
+READY = b"ready\n"  # the recording process's answer to the header, on its stdout
 _PREFIX = struct.Struct("<cI")
 
 

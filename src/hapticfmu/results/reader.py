@@ -13,7 +13,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from .errors import ResultsFileError
-from .schema import LOG_SCHEMA_NAME
+from .schema import LOG_SCHEMA_NAME, SCHEMA_ENCODING, schema_fields
 
 
 @dataclass(frozen=True)
@@ -83,10 +83,11 @@ def read(path: str | Path) -> Recording:
     ResultsFileError
         The file cannot be opened or is not a readable MCAP file (one line, naming it).
     """
-    columns: dict[str, list[float]] = {}
+    columns: dict[str, list[np.ndarray]] = {}  # per component: blocks of rows, or JSON
     times: dict[str, list[int]] = {}
     log: list[LogEntry] = []
     units: dict[str, str] = {}
+    names: dict[str, list[str]] = {}
     with _open(path) as f:
         try:
             reader = make_reader(f)
@@ -97,15 +98,13 @@ def read(path: str | Path) -> Recording:
                                         entry["message"]))
                     continue
                 component = channel.topic.lstrip("/")
-                if component not in times and schema is not None:
-                    units.update(_units(component, schema.data))
+                if component not in times:
+                    names[component] = _declare(component, schema, units)
                 times.setdefault(component, []).append(message.log_time)
-                for name, value in json.loads(message.data).items():
-                    columns.setdefault(f"{component}.{name}", []).append(
-                        np.nan if value is None else value
-                    )
+                columns.setdefault(component, []).append(_values(message.data, schema,
+                                                                 names[component]))
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        except (McapError, json.JSONDecodeError, ValueError, EOFError) as exc:
+        except (McapError, json.JSONDecodeError, ValueError, EOFError, KeyError) as exc:
             raise ResultsFileError(f"{path}: not a readable MCAP recording: {exc}") from None
     if not times:
         return Recording(np.zeros(0), {}, metadata, log=log, units=units)
@@ -113,9 +112,36 @@ def read(path: str | Path) -> Recording:
     for component, t in times.items():
         if t != reference:
             raise ResultsFileError(f"{path}: channel '/{component}' has other times")
+    signals = {}
+    for component, rows in columns.items():
+        table = np.vstack(rows)
+        for i, name in enumerate(names[component]):
+            signals[f"{component}.{name}"] = table[:, i].copy()
     time_ns = np.asarray(reference, dtype=np.int64)
-    signals = {key: np.asarray(values, dtype=float) for key, values in columns.items()}
     return Recording(time_ns / 1e9, signals, metadata, time_ns, log, units)
+
+
+def _declare(component: str, schema, units: dict[str, str]) -> list[str]:
+    """A channel's field names, its units added to ``units``."""
+    if schema is None:
+        return []
+    if schema.encoding == SCHEMA_ENCODING:
+        fields = schema_fields(schema.data)
+        units.update({f"{component}.{n}": u for n, u in fields if u is not None})
+        return [n for n, _ in fields]
+    units.update(_units(component, schema.data))  # jsonschema (recordings before 0.2)
+    return _fields(schema.data)
+
+
+def _values(data: bytes, schema, names: list[str]) -> np.ndarray:
+    """One message's values in ``names`` order: float64 little-endian (ros1), or JSON."""
+    if schema is not None and schema.encoding == SCHEMA_ENCODING:
+        if len(data) != 8 * len(names):
+            raise ValueError(f"a {schema.name} message of {len(data)} bytes, not "
+                             f"{8 * len(names)}")
+        return np.frombuffer(data, dtype="<f8")
+    fields = json.loads(data)
+    return np.array([np.nan if fields[n] is None else fields[n] for n in names], dtype=float)
 
 
 def _units(component: str, schema_data: bytes) -> dict[str, str]:
@@ -170,7 +196,7 @@ def summarize(path: str | Path) -> dict:
             channels = [
                 {"topic": ch.topic, "schema": summary.schemas[ch.schema_id].name,
                  "messages": counts.get(ch_id, 0),
-                 "fields": _fields(summary.schemas[ch.schema_id].data)}
+                 "fields": _declare("", summary.schemas[ch.schema_id], {})}
                 for ch_id, ch in sorted(summary.channels.items())
             ]
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}

@@ -1,45 +1,50 @@
 """The MCAP layout of a run.
 
-One channel per component, topic ``/<component>``, one JSON message per recorded communication
-point holding that component's outputs as flat numeric fields (what Foxglove's Plot panel
-plots), with the unit in each field's schema description. ``log_time`` = ``publish_time`` =
-simulation time [ns]; ``sequence`` = step index. Metadata records ``hapticfmu.run`` and
-``hapticfmu.parameters``; the scenario file and each FMU's modelDescription.xml are attachments.
+One channel per component, topic ``/<component>``, one message per recorded communication
+point holding that component's outputs as flat float64 fields (what Foxglove's Plot panel
+plots). The encoding is ROS 1's (schema ``ros1msg``, messages ``ros1``): a message of float64
+fields is just their little-endian values, so a row of the signal vector is written as it
+is (no encoding work, bit-identical, NaN and infinities kept), and Foxglove decodes it in
+files and live. ``log_time`` = ``publish_time`` = simulation time [ns]; ``sequence`` counts a
+channel's messages from 1. Metadata records ``hapticfmu.run`` and ``hapticfmu.parameters``;
+the scenario file and each FMU's modelDescription.xml are attachments.
 """
 
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Sequence
 
-SCHEMA_ENCODING = "jsonschema"
-MESSAGE_ENCODING = "json"
+SCHEMA_ENCODING = "ros1msg"
+MESSAGE_ENCODING = "ros1"
+JSON_ENCODING = "json"  # the /log channel, and recordings of earlier versions
 RUN_METADATA = "hapticfmu.run"
 PARAMETERS_METADATA = "hapticfmu.parameters"
+TUNING_METADATA = "hapticfmu.tuning"
+TIMING_METADATA = "hapticfmu.timing"
 
 
-def output_schema(
-    schema_name: str, fields: Sequence[tuple[str, str, str]]
-) -> bytes:
-    """The JSON schema of a component channel from (name, unit, description) rows."""
-    properties = {
-        name: {"type": "number", "description": f"{description} [{unit or '1'}]"}
-        for name, unit, description in fields
-    }
-    schema = {
-        "title": schema_name,
-        "type": "object",
-        "properties": properties,
-        "required": [name for name, _, _ in fields],
-        "additionalProperties": False,
-    }
-    return json.dumps(schema, separators=(",", ":")).encode()
+def output_schema(fields: Sequence[tuple[str, str, str]]) -> bytes:
+    """A ros1msg definition of float64 fields from (name, unit, description) rows; the unit
+    ends each field's comment, ``[unit]``, where the reader finds it."""
+    return "".join(f"float64 {name}  # {description} [{unit or '1'}]\n"
+                   for name, unit, description in fields).encode()
 
 
-def message_template(field_names: Sequence[str]) -> str:
-    """A %-template that renders the fields' floats as JSON; repr round-trips every float."""
-    body = ",".join(f'"{name}":%r' for name in field_names)
-    return "{" + body + "}"
+_FIELD = re.compile(r"^\s*float64\s+(\w+)\s*(?:#(.*))?$")
+_UNIT = re.compile(r"\[([^\]]*)\]\s*$")
+
+
+def schema_fields(schema_data: bytes) -> list[tuple[str, str | None]]:
+    """(name, unit or None) of each field of a definition ``output_schema`` wrote."""
+    fields = []
+    for line in schema_data.decode(errors="replace").splitlines():
+        match = _FIELD.match(line)
+        if match:
+            unit = _UNIT.search(match.group(2) or "")
+            fields.append((match.group(1), unit.group(1) if unit else None))
+    return fields
 
 
 LOG_SCHEMA_NAME = "foxglove.Log"

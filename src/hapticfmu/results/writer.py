@@ -3,124 +3,113 @@
 The file is written as ``<name>.partial`` next to the target and renamed over it by ``close``,
 so an existing result is never half-overwritten and an interrupted run still leaves a valid,
 finalized file (summary and indexes present) holding every point recorded.
+
+The writer is the Foxglove SDK's (Rust, zstd chunks): ~1.2 us a message from Python, against
+~4 us for the pure-Python ``mcap`` writer. Its context can also feed a live WebSocket server
+(:mod:`.live`), so a live view gets exactly the channels and schemas of the file.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 
-from mcap.writer import CompressionType, Writer
+import foxglove
+from foxglove import Channel, Context, Schema
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from .errors import ResultsFileError
 from .schema import (
+    JSON_ENCODING,
     LOG_SCHEMA_NAME,
     MESSAGE_ENCODING,
     SCHEMA_ENCODING,
     log_schema,
-    message_template,
     output_schema,
 )
 
 
 class RecordingWriter:
-    """Context manager: ``with RecordingWriter(path) as w: w.add_channel(...); w.write(...)``."""
+    """Context manager: ``with RecordingWriter(path) as w: w.add_channel(...); w.write(...)``.
 
-    def __init__(self, path: str | Path, library: str) -> None:
+    Lifecycle: channels, metadata and attachments may be added at any time before ``close``;
+    messages go in non-decreasing ``time_ns``. ``context`` is the SDK context the channels live
+    in (a live server started on it streams every channel).
+    """
+
+    def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self._partial = self.path.with_name(self.path.name + ".partial")
+        self.context = Context()
         try:
-            self._file = open(self._partial, "wb")  # noqa: SIM115 - closed in close()
+            open(self._partial, "wb").close()  # the SDK's own error would not name the path
+            # compression_threads=0: compress on the writer's thread, never on the loop's core
+            options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_threads=0)
+            self._writer = foxglove.open_mcap(self._partial, allow_overwrite=True,
+                                              context=self.context, writer_options=options)
         except OSError as exc:
             raise ResultsFileError(f"{self.path}: cannot write: {exc.strerror}") from None
-        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library=library)
-        self._templates: dict[int, str] = {}
-        self._fields: dict[int, list[str]] = {}
-        self._log_channel = -1
-        self._log_count = 0
+        self._channels: list[Channel] = []
+        self._log: Channel | None = None
+        self._closed = False
         self.message_count = 0
-        self.non_finite_count = 0
 
     def add_channel(self, topic: str, schema_name: str,
                     fields: Sequence[tuple[str, str, str]]) -> int:
-        schema_id = self._writer.register_schema(
-            name=schema_name, encoding=SCHEMA_ENCODING, data=output_schema(schema_name, fields)
-        )
-        channel_id = self._writer.register_channel(
-            topic=topic, message_encoding=MESSAGE_ENCODING, schema_id=schema_id
-        )
-        self._templates[channel_id] = message_template([name for name, _, _ in fields])
-        self._fields[channel_id] = [name for name, _, _ in fields]
-        return channel_id
+        """A channel of float64 fields (name, unit, description); its id for ``write``."""
+        schema = Schema(name=schema_name, encoding=SCHEMA_ENCODING,
+                        data=output_schema(fields))
+        self._channels.append(Channel(topic, schema=schema, message_encoding=MESSAGE_ENCODING,
+                                      context=self.context))
+        return len(self._channels) - 1
 
-    def write(self, channel_id: int, sequence: int, time_ns: int, values: tuple) -> None:
-        if math.isfinite(sum(values)):
-            data = (self._templates[channel_id] % values).encode()
-        else:  # JSON has no NaN or Infinity: write null, and count it
-            data = self._with_nulls(channel_id, values)
-        self._writer.add_message(channel_id, log_time=time_ns, data=data,
-                                 publish_time=time_ns, sequence=sequence)
+    def log_function(self, channel_id: int):
+        """The SDK's ``log(data, time_ns, sink_id)`` of a channel: the recording process's hot
+        path calls it directly."""
+        return self._channels[channel_id].base.log
+
+    def write(self, channel_id: int, time_ns: int, data: bytes) -> None:
+        """One message: the fields' float64 values, little-endian (see :mod:`.schema`)."""
+        self._channels[channel_id].base.log(data, time_ns, None)
         self.message_count += 1
 
-    def write_finite(self, channel_id: int, sequence: int, time_ns: int, values: tuple) -> None:
-        """``write`` for values known to be finite (the recording process checks whole rows)."""
-        self._writer.add_message(channel_id, log_time=time_ns,
-                                 data=(self._templates[channel_id] % values).encode(),
-                                 publish_time=time_ns, sequence=sequence)
-        self.message_count += 1
-
-    def _with_nulls(self, channel_id: int, values: tuple) -> bytes:
-        cleaned = []
-        for v in values:
-            if math.isfinite(v):
-                cleaned.append(v)
-            else:
-                cleaned.append(None)
-                self.non_finite_count += 1
-        return json.dumps(dict(zip(self._fields[channel_id], cleaned))).encode()
-
-    def add_log_channel(self, topic: str = "/log") -> int:
+    def add_log_channel(self, topic: str = "/log") -> None:
         """A channel of foxglove.Log messages (Foxglove's Log panel shows it)."""
-        schema_id = self._writer.register_schema(
-            name=LOG_SCHEMA_NAME, encoding=SCHEMA_ENCODING, data=log_schema()
-        )
-        self._log_channel = self._writer.register_channel(
-            topic=topic, message_encoding=MESSAGE_ENCODING, schema_id=schema_id
-        )
-        return self._log_channel
+        schema = Schema(name=LOG_SCHEMA_NAME, encoding="jsonschema", data=log_schema())
+        self._log = Channel(topic, schema=schema, message_encoding=JSON_ENCODING,
+                            context=self.context)
 
     def write_log(self, time_ns: int, level: int, name: str, message: str) -> None:
+        if self._log is None:
+            self.add_log_channel()
+        assert self._log is not None
         data = json.dumps({
             "timestamp": {"sec": time_ns // 1_000_000_000, "nsec": time_ns % 1_000_000_000},
             "level": level, "message": message, "name": name, "file": "", "line": 0,
         }).encode()
-        self._writer.add_message(self._log_channel, log_time=time_ns, data=data,
-                                 publish_time=time_ns, sequence=self._log_count)
-        self._log_count += 1
+        self._log.base.log(data, time_ns, None)
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
-        self._writer.add_metadata(name, {k: str(v) for k, v in data.items()})
+        self._writer.write_metadata(name, {k: str(v) for k, v in data.items()})
 
     def add_attachment(self, name: str, media_type: str, data: bytes, time_ns: int = 0) -> None:
-        self._writer.add_attachment(create_time=time_ns, log_time=time_ns, name=name,
-                                    media_type=media_type, data=data)
+        self._writer.attach(log_time=time_ns, create_time=time_ns, name=name,
+                            media_type=media_type, data=data)
 
     def close(self, keep: bool = True) -> None:
         """Write the summary, then move the file into place (``keep``) or delete it. Idempotent.
 
         With ``keep=False`` an existing file at the target path is left as it was.
         """
-        if self._file.closed:
+        if self._closed:
             return
+        self._closed = True
         try:
-            self._writer.finish()
+            self._writer.close()
         finally:
-            self._file.close()
             if keep:
                 os.replace(self._partial, self.path)
             else:
