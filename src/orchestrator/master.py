@@ -89,6 +89,15 @@ class Observer(Protocol):
     def finish(self, result: RunResult) -> None: ...
 
 
+class Pace(Protocol):
+    """Holds the loop to a clock (``orchestrator.pacing.Pacer``): ``begin`` before the first
+    point, ``wait(k)`` before resolving point k."""
+
+    def begin(self, step_ns: int) -> None: ...
+
+    def wait(self, k: int) -> None: ...
+
+
 class StopRequest(Protocol):
     """What tells a run to stop at the end of the current step (a threading.Event fits)."""
 
@@ -101,6 +110,7 @@ def simulate(
     stop: StopRequest | None = None,
     stop_reason: Callable[[], BaseException] | None = None,
     pool: InstancePool | None = None,
+    pace: Pace | None = None,
 ) -> RunResult:
     """Run ``system`` to its stop time; observers see every point, and ``finish`` always runs.
 
@@ -118,6 +128,9 @@ def simulate(
     pool : InstancePool, optional
         The FMU instances come from it and go back to it (reset by the next run) instead of
         being extracted for this run and freed after it.
+    pace : Pace, optional
+        Releases each point on its clock's deadline (``orchestrator.pacing.Pacer``: the wall
+        clock); default: as fast as possible.
 
     Returns
     -------
@@ -143,7 +156,7 @@ def simulate(
                 obs.start(system, signals)
                 started.append(obs)
             _run_points(system, loop, started, result, current_ns, stop=stop,
-                        stop_reason=stop_reason or KeyboardInterrupt)
+                        stop_reason=stop_reason or KeyboardInterrupt, pace=pace)
     except BaseException as exc:
         result.outcome = outcome_of(exc)
         result.wall_seconds = time.perf_counter() - wall_start
@@ -196,7 +209,7 @@ def _channels(loop: Loop) -> tuple[Channel, ...]:
 
 def _run_points(system: System, loop: Loop, observers: Sequence[Observer], result: RunResult,
                 current_ns: list[int], *, stop: StopRequest | None,
-                stop_reason: Callable[[], BaseException]) -> None:
+                stop_reason: Callable[[], BaseException], pace: Pace | None) -> None:
     """Resolve, check, record and step every point t_0 .. t_N (time: the integer step k)."""
     exp = system.experiment
     step_ns, start_ns = round(exp.step * 1e9), round(exp.start_time * 1e9)
@@ -206,9 +219,14 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
     one_rate = resolve.period == loop.steps.period == 1
     resolve_all, step_all = resolve.at(0), loop.steps.at(0)
     run, check = loop.run, loop.check
+    wait = pace.wait if pace is not None else None
+    if pace is not None:
+        pace.begin(step_ns)
     loop_start = time.perf_counter()
     k = 0
     while True:
+        if wait is not None:
+            wait(k)
         t = exp.start_time + k * h
         now.value = t
         current_ns[0] = time_ns = start_ns + k * step_ns

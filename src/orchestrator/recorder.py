@@ -17,10 +17,15 @@ from typing import IO
 import hapticfmu
 from hapticfmu.results import frames
 from hapticfmu.results.errors import ResultsFileError
-from hapticfmu.results.schema import LEVEL_OF_FMI_STATUS, PARAMETERS_METADATA
+from hapticfmu.results.schema import (
+    LEVEL_OF_FMI_STATUS,
+    PARAMETERS_METADATA,
+    TIMING_METADATA,
+)
 
 from .errors import ScenarioError
 from .master import RunResult, Signals
+from .pacing import Pacer
 from .system import System
 
 
@@ -51,9 +56,11 @@ class McapRecorder:
 
     def __init__(self, path: str | Path, command_line: Sequence[str] | None = None,
                  keep_partial: bool = True, record: Sequence[str] | None = None,
-                 every: int = 1) -> None:
+                 every: int = 1, timing: Pacer | None = None) -> None:
         """``keep_partial``: a run that fails still replaces ``path`` with the finalized file of
-        the points it completed; else a failed run leaves ``path`` as it was."""
+        the points it completed; else a failed run leaves ``path`` as it was. ``timing``: the
+        run's pacer, recorded on ``/timing`` at every recorded point and summarized in the
+        metadata record ``hapticfmu.timing``."""
         if every < 1:
             raise ScenarioError(f"--record-every must be at least 1, got {every}")
         self.path = Path(path)
@@ -62,6 +69,7 @@ class McapRecorder:
         self.patterns = [p.strip() for item in (record or ["*"]) for p in item.split(",")
                          if p.strip()]
         self.every = every
+        self.timing = timing
         # Started now, so that its start-up (~0.15 s: Python, numpy, the SDK) overlaps the
         # FMUs' instantiation instead of the closed loop; ``start`` sends it the header.
         self._proc: subprocess.Popen | None = subprocess.Popen(
@@ -93,6 +101,15 @@ class McapRecorder:
                                 f"(outputs are COMPONENT.VARIABLE, e.g. plant.x)")
         return channels
 
+    def _extra_fields(self) -> tuple[tuple[str, str, str], ...]:
+        return self.timing.FIELDS if self.timing is not None else ()
+
+    def _timing_channel(self, offset: int) -> list[dict]:
+        fields = [{"name": n, "unit": u, "description": d, "index": offset + i}
+                  for i, (n, u, d) in enumerate(self._extra_fields())]
+        return [{"topic": "/timing", "schema_name": "hapticfmu.Timing", "fields": fields}] \
+            if fields else []
+
     def start(self, system: System, signals: Signals) -> None:
         self._system = system
         self._signals = signals
@@ -107,7 +124,8 @@ class McapRecorder:
                                     fmu.read("modelDescription.xml")))
         header = {
             "start_ns": signals.start_ns, "step_ns": signals.step_ns,
-            "row_width": 1 + len(signals.values), "channels": channels,
+            "row_width": 1 + len(signals.values) + len(self._extra_fields()),
+            "channels": channels + self._timing_channel(len(signals.values)),
             "metadata": {PARAMETERS_METADATA: system.parameter_values()},
             "attachments": [{"name": n, "media_type": m, "data": base64.b64encode(d).decode()}
                             for n, m, d in attachments],
@@ -120,12 +138,14 @@ class McapRecorder:
         assert stdout is not None  # (stdout=PIPE)
         if stdout.readline() != frames.READY:
             raise self._failure("failed")
-        width = 1 + len(signals.values)
+        width = 1 + len(signals.values) + len(self._extra_fields())
         self._width_bytes = width * 8
         self._block = (ctypes.c_double * (self.ROWS_PER_BLOCK * width))()
         self._block_address = ctypes.addressof(self._block)
         self._signals_address = ctypes.addressof(signals.values)
         self._signals_bytes = len(signals.values) * 8
+        self._extra = (ctypes.addressof(self.timing.values), ctypes.sizeof(self.timing.values)) \
+            if self.timing is not None else None
         self._rows = 0
         self._last_k = -1
         self._logs_sent = 0
@@ -183,6 +203,8 @@ class McapRecorder:
         address = self._block_address + self._rows * self._width_bytes
         self._block[self._rows * (self._width_bytes // 8)] = k
         ctypes.memmove(address + 8, self._signals_address, self._signals_bytes)
+        if self._extra is not None:  # the pacer's lateness and wall time, after the signals
+            ctypes.memmove(address + 8 + self._signals_bytes, *self._extra)
         self._last_k = k
         self._rows += 1
         if self._rows == self.ROWS_PER_BLOCK:
@@ -232,7 +254,11 @@ class McapRecorder:
                                   for n, c in system.components.items()),
         }
         keep = self.keep_partial or completed
-        self._send(frames.encode_json(frames.FINISH, {"metadata": metadata, "keep": keep}))
+        records = {}
+        if self.timing is not None:
+            records[TIMING_METADATA] = self.timing.stats().metadata()
+        self._send(frames.encode_json(frames.FINISH, {"metadata": metadata, "keep": keep,
+                                                      "records": records}))
         proc, pipe = self._running(), self._pipe()
         self._proc = None
         pipe.close()

@@ -89,7 +89,7 @@ METAVARS = {
     "gauss-seidel|jacobi", "param": "COMPONENT.PARAMETER", "span": "LOW HIGH",
     "reading": "wall|paper", "weight_hz": "HZ", "stiffness": "GRID", "damping": "VALUES",
     "axis": "x|y|z|rx|ry|rz", "omega_min": "RAD/S", "omega_max": "RAD/S",
-    "duration": "SECONDS", "time_window": "START END", "show": "NAME",
+    "duration": "SECONDS", "time_window": "START END", "show": "NAME", "realtime": "[FACTOR]",
 }
 
 
@@ -215,9 +215,36 @@ def main() -> None:
     os._exit(code)
 
 
+# Options whose value may be left out, with the value they then take; the value that follows
+# is theirs only if it looks like one (a scenario name after them stays the scenario).
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+OPTIONAL_VALUES = {"--realtime": ("1", _is_number)}
+
+
+def with_optional_values(args: list[str]) -> list[str]:
+    """``args`` with each value-less optional-value option given its default value."""
+    out = []
+    for i, arg in enumerate(args):
+        out.append(arg)
+        if arg in OPTIONAL_VALUES:
+            default, looks_like_value = OPTIONAL_VALUES[arg]
+            following = args[i + 1] if i + 1 < len(args) else None
+            if following is None or not looks_like_value(following):
+                out.append(default)
+    return out
+
+
 def run_command(args: list[str]) -> int:
     """Run the command line; a usage error is one line on stderr (exit 2), as ours are."""
     root = command()
+    args = with_optional_values(args)
     try:
         result = root.main(args, prog_name="hapticfmu", standalone_mode=False)
         return result if isinstance(result, int) else 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -35,41 +36,69 @@ def run(
         "--keep-partial/--no-keep-partial",
         help="On failure or interrupt, still replace the output with the finalized file of the "
              "steps completed (else leave an existing output untouched).")] = True,
+    realtime: Annotated[Optional[float], typer.Option(
+        "--realtime", help="Pace the loop to the wall clock: FACTOR 1 (the default when "
+        "given alone) is real time, 0.5 half speed. Without --stop-time the run goes on until "
+        "Ctrl-C (or SIGTERM).")] = None,
 ) -> None:
     """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
+    from ..errors import Interrupted
+    from ..pacing import Pacer, realtime_priority
     from ..recorder import McapRecorder
-    from ..roles import Role, signal
     from ..runner import prepare, run_system
     from ..verdict import StabilityWatch
 
     with reported():
-        system = prepare(scenario, assignments or [], stop_time=stop_time,
+        pacer = Pacer(realtime) if realtime is not None else None
+        open_ended = pacer is not None and stop_time is None
+        system = prepare(scenario, assignments or [],
+                         stop_time=OPEN_ENDED_S if open_ended else stop_time,
                          master=master.value if master else None)
         warn(system)
         path = output or Path(f"{system.scenario.name}.mcap")
-        with stop_on_signals() as (stop, reason):
-            recorder = McapRecorder(path, keep_partial=keep_partial, record=record,
-                                    every=record_every)
-            result = run_system(system, [StabilityWatch(), recorder], stop=stop,
-                                stop_reason=reason)
-        exp = system.experiment
-        rate = (result.end_time_ns * 1e-9 - exp.start_time) / max(result.loop_seconds, 1e-12)
-        out.print(
-            f"{system.scenario.name}: {result.steps} steps of {exp.step * 1e3:g} ms "
-            f"({exp.master}) in {result.wall_seconds:.2f} s; closed loop "
-            f"{result.loop_seconds:.2f} s = {rate:.1f}x real time"
-        )
-        shown = [signal(system, role, variable) for role, variable in (
-            (Role.OPERATOR, "F"), (Role.WALL, "F"), (Role.DOB, "d_hat"), (Role.PLANT, "x"),
-            (Role.PLANT, "v"))]
-        finals = ", ".join(f"{k} = {result.final[k]:.6g}" for k in shown if k in result.final)
-        if finals:
-            out.print(f"final: {finals}")
-        if result.verdict.startswith("unstable"):
-            err.print(f"hapticfmu: warning: the loop is {result.verdict}", markup=False)
-        elif result.verdict:
-            out.print(f"verdict: {result.verdict}")
-        out.print(f"results: {path}")
+        try:
+            with stop_on_signals() as (stop, reason):
+                recorder = McapRecorder(path, keep_partial=keep_partial, record=record,
+                                        every=record_every, timing=pacer)
+                with realtime_priority(pacer) if pacer else contextlib.nullcontext():
+                    result = run_system(system, [StabilityWatch(), recorder], stop=stop,
+                                        stop_reason=reason, pace=pacer)
+        except Interrupted as exc:
+            if not open_ended:
+                raise
+            out.print(f"{system.scenario.name}: stopped by {exc.signal_name}")
+            return
+        finally:
+            if pacer is not None:
+                out.print(pacer.stats().line())
+        _report_run(system, result, path)
+
+
+OPEN_ENDED_S = 1e7  # a paced run without --stop-time: ~116 days, i.e. until stopped
+
+
+def _report_run(system, result, path: Path) -> None:
+    """The run's one-line summary, final values, verdict and file."""
+    from ..roles import Role, signal
+
+    exp = system.experiment
+    rate = (result.end_time_ns * 1e-9 - exp.start_time) / max(result.loop_seconds, 1e-12)
+    out.print(
+        f"{system.scenario.name}: {result.steps} steps of {exp.step * 1e3:g} ms "
+        f"({exp.master}) in {result.wall_seconds:.2f} s; closed loop "
+        f"{result.loop_seconds:.2f} s = {rate:.1f}x real time"
+    )
+    shown = [signal(system, role, variable) for role, variable in (
+        (Role.OPERATOR, "F"), (Role.WALL, "F"), (Role.DOB, "d_hat"), (Role.PLANT, "x"),
+        (Role.PLANT, "v"))]
+    finals = ", ".join(f"{k} = {result.final[k]:.6g}" for k in shown if k in result.final)
+    if finals:
+        out.print(f"final: {finals}")
+    if result.verdict.startswith("unstable"):
+        err.print(f"hapticfmu: warning: the loop is {result.verdict}", markup=False)
+    elif result.verdict:
+        out.print(f"verdict: {result.verdict}")
+    out.print(f"results: {path}")
 
 
 @app.command()

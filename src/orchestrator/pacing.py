@@ -1,0 +1,185 @@
+"""Pacing a run to the wall clock: point t_k is released at T0 + k h / factor.
+
+Deadlines are absolute (``CLOCK_MONOTONIC``, the clock ``time.monotonic_ns`` reads), so the
+loop never drifts however long it runs: a late step does not push the later ones back. On
+Linux the wait is ``clock_nanosleep(TIMER_ABSTIME)`` with the thread's timer slack lowered to
+1 ns (the default 50 us would be added to every wake-up); elsewhere ``time.sleep``.
+
+What is measured, per step k:
+
+- lateness: how long after its deadline the step started [s] (the wake-up's delay, or how far
+  behind the loop was);
+- overrun: the loop was still busy with earlier steps at the deadline (it found itself behind,
+  without sleeping); the longest run of consecutive overruns says how long it stayed behind.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import ctypes.util
+import gc
+import os
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from .errors import ScenarioError
+
+_CLOCK_MONOTONIC, _TIMER_ABSTIME, _PR_SET_TIMERSLACK = 1, 1, 29
+SPIN_NS = 150_000  # wake this long before a deadline and wait for it awake
+_BINS = 1_000_000  # lateness histogram: 1 us bins up to 1 s (the last bin holds the rest)
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+
+def _absolute_sleep():
+    """``sleep_until(t_ns)`` on CLOCK_MONOTONIC."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(_PR_SET_TIMERSLACK, ctypes.c_ulong(1), 0, 0, 0)
+        nanosleep = libc.clock_nanosleep
+        spec = _Timespec()
+
+        def sleep_until(t_ns: int) -> None:
+            spec.tv_sec, spec.tv_nsec = divmod(t_ns, 1_000_000_000)
+            while nanosleep(_CLOCK_MONOTONIC, _TIMER_ABSTIME, ctypes.byref(spec), None) == 4:
+                pass  # EINTR: a signal arrived (its handler has run); sleep on to the deadline
+        return sleep_until
+
+    def sleep_until_portable(t_ns: int) -> None:
+        time.sleep(max(0.0, (t_ns - time.monotonic_ns()) * 1e-9))
+    return sleep_until_portable
+
+
+@dataclass(frozen=True)
+class TimingStats:
+    """A paced run's timing: lateness percentiles [s] (1 us resolution), the steps paced,
+    overruns and the longest run of them, wall and simulated time [s]."""
+
+    factor: float
+    steps: int
+    lateness_p50: float
+    lateness_p99: float
+    lateness_max: float
+    overruns: int
+    longest_overrun_run: int
+    wall_seconds: float
+    sim_seconds: float
+    scheduler: str
+
+    def metadata(self) -> dict[str, str]:
+        return {"factor": repr(self.factor), "steps": str(self.steps),
+                "lateness_p50_s": repr(self.lateness_p50),
+                "lateness_p99_s": repr(self.lateness_p99),
+                "lateness_max_s": repr(self.lateness_max), "overruns": str(self.overruns),
+                "longest_overrun_run": str(self.longest_overrun_run),
+                "wall_seconds": repr(self.wall_seconds), "sim_seconds": repr(self.sim_seconds),
+                "scheduler": self.scheduler}
+
+    def line(self) -> str:
+        drift = (self.wall_seconds * self.factor / self.sim_seconds - 1) if self.sim_seconds \
+            else 0.0
+        return (f"paced x{self.factor:g}: {self.steps} steps, lateness p50 "
+                f"{self.lateness_p50 * 1e6:.0f} us, p99 {self.lateness_p99 * 1e6:.0f} us, max "
+                f"{self.lateness_max * 1e6:.0f} us; {self.overruns} overruns (longest run "
+                f"{self.longest_overrun_run}); wall {self.wall_seconds:.3f} s for "
+                f"{self.sim_seconds:.3f} s simulated ({drift:+.3%})")
+
+
+class Pacer:
+    """Holds each step until its wall-clock deadline and measures how late it started.
+
+    Lifecycle: ``begin`` once, before the first point; ``wait(k)`` before resolving each point
+    k; ``stats`` at any time after. ``values`` holds the current step's (lateness [s], wall
+    time since the first deadline [s]), for the ``/timing`` channel.
+    """
+
+    FIELDS = (("lateness", "s", "How long after its wall-clock deadline the step started"),
+              ("wall", "s", "Wall-clock time of the step's start since the run's first step"))
+
+    def __init__(self, factor: float = 1.0) -> None:
+        if not (factor > 0 and factor < float("inf")):
+            raise ScenarioError(f"--realtime {factor:g}: the factor must be positive "
+                                "(1 = real time, 0.5 = half speed)")
+        self.factor = factor
+        self.spin_ns = SPIN_NS
+        self.scheduler = "SCHED_OTHER"  # see realtime_priority
+        self.values = (ctypes.c_double * len(self.FIELDS))()
+        self._sleep_until = _absolute_sleep()
+        self._histogram = [0] * _BINS
+        self._steps = self._overruns = self._run = self._longest = 0
+        self._max_ns = 0
+        self._t0 = 0
+        self._period_ns = 0.0
+        self._last_k = 0
+
+    def begin(self, step_ns: int) -> None:
+        self._period_ns = step_ns / self.factor
+        self._t0 = time.monotonic_ns() + round(self._period_ns)  # point 0: one period on
+
+    def wait(self, k: int) -> None:
+        deadline = self._t0 + round(k * self._period_ns)
+        now = time.monotonic_ns()
+        if now < deadline:
+            self._run = 0
+            if deadline - now > self.spin_ns:
+                self._sleep_until(deadline - self.spin_ns)
+            while (now := time.monotonic_ns()) < deadline:
+                pass  # the last stretch awake: a wake-up from sleep is 50-100 us late
+        else:  # still busy at the deadline
+            self._overruns += 1
+            self._run += 1
+            self._longest = max(self._longest, self._run)
+        late = now - deadline
+        self._histogram[min(late // 1000, _BINS - 1)] += 1
+        self._max_ns = max(self._max_ns, late)
+        self._steps += 1
+        self._last_k = k
+        self.values[0], self.values[1] = late * 1e-9, (now - self._t0) * 1e-9
+
+    def _percentile(self, q: float) -> float:
+        target, seen = q * self._steps, 0
+        for us, count in enumerate(self._histogram):
+            seen += count
+            if count and seen >= target:
+                return us * 1e-6
+        return 0.0
+
+    def stats(self) -> TimingStats:
+        """The statistics of the steps paced so far; wall time is the last step's start since
+        the first's [s], simulated time the same span's [s]."""
+        sim = self._last_k * self._period_ns * self.factor * 1e-9
+        return TimingStats(self.factor, self._steps, self._percentile(0.5),
+                           self._percentile(0.99), self._max_ns * 1e-9, self._overruns,
+                           self._longest, self.values[1], sim, self.scheduler)
+
+
+@contextlib.contextmanager
+def realtime_priority(pacer: Pacer, priority: int = 10) -> Iterator[None]:
+    """Run the block with the process at real-time priority (Linux SCHED_FIFO), if allowed,
+    so other processes' work does not delay a step; the policy is restored after. The pacer
+    notes which scheduler it ran under. A paced loop sleeps most of each period, so it leaves
+    the core to others between steps."""
+    if not hasattr(os, "sched_setscheduler"):
+        yield
+        return
+    # What exists now never needs collecting again: a full collection of a process with
+    # numpy and the FMUs loaded took milliseconds in the middle of a paced run.
+    gc.collect()
+    gc.freeze()
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        pacer.scheduler = f"SCHED_FIFO {priority}"
+    except OSError as exc:  # no CAP_SYS_NICE / RLIMIT_RTPRIO: paced all the same
+        pacer.scheduler = f"SCHED_OTHER (SCHED_FIFO refused: {exc.strerror})"
+        yield
+        return
+    try:
+        yield
+    finally:
+        os.sched_setscheduler(0, policy, param)
