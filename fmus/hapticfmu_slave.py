@@ -67,9 +67,10 @@ class ModelSlave(Fmi2Slave):
         self._model = None
         self._y: tuple = ()
         for row in self._param_rows:
-            self._register(row, Fmi2Causality.parameter, Fmi2Variability.fixed, Fmi2Initial.exact,
+            variability = Fmi2Variability.tunable if row.tunable else Fmi2Variability.fixed
+            self._register(row, Fmi2Causality.parameter, variability, Fmi2Initial.exact,
                            getter=self._param_getter(row.name),
-                           setter=self._param_setter(row.name, _CASTS[row.type]))
+                           setter=self._param_setter(row.name, _CASTS[row.type], row.tunable))
         for i, row in enumerate(cls.INPUTS):
             self._register(row, Fmi2Causality.input, Fmi2Variability.continuous, None,
                            getter=self._input_getter(i), setter=self._input_setter(i))
@@ -173,10 +174,13 @@ class ModelSlave(Fmi2Slave):
     def _param_getter(self, name):
         return lambda: self._params[name]
 
-    def _param_setter(self, name, cast):
+    def _param_setter(self, name, cast, tunable=False):
         def set_param(value):
             self._params[name] = cast(value)
-            self._model = None
+            if tunable and self._model is not None:  # between steps: the state is kept
+                self._model.retune(self.model_class.Params(**self._params))
+            else:
+                self._model = None
             self._valid[0] = 0  # the outputs of the model to come are not known yet
         return set_param
 

@@ -32,6 +32,7 @@ class Signal:
     min: float | None = None
     max: float | None = None
     depends_on: tuple[str, ...] = ()
+    tunable: bool = False  # a parameter a running FMU takes between steps (FMI "tunable")
 
 
 def param(
@@ -41,11 +42,14 @@ def param(
     *,
     min: float | None = None,  # noqa: A002 - mirrors the FMI attribute name
     max: float | None = None,  # noqa: A002
+    tunable: bool = False,
 ) -> Any:
-    """A parameter field of a component's frozen parameter dataclass."""
+    """A parameter field of a component's frozen parameter dataclass; ``tunable``: the model
+    takes a new value between steps, keeping its state (its ``retune``)."""
     return dataclasses.field(
         default=default,
-        metadata={"unit": unit, "description": description, "min": min, "max": max},
+        metadata={"unit": unit, "description": description, "min": min, "max": max,
+                  "tunable": tunable},
     )
 
 
@@ -74,6 +78,7 @@ def parameter_signals(params_type: type) -> tuple[Signal, ...]:
                 type=_value_type(field.default),
                 min=meta["min"],
                 max=meta["max"],
+                tunable=meta.get("tunable", False),
             )
         )
     return tuple(rows)

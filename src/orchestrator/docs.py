@@ -17,6 +17,10 @@ def _start(row) -> str:
     return str(row.start).lower() if isinstance(row.start, bool) else repr(row.start)
 
 
+def _causality(row) -> str:
+    return f"{row.causality} (tunable)" if getattr(row, "tunable", False) else row.causality
+
+
 def _rows(table: dict) -> list[str]:
     """One line a variable; the six axis variables ``name_x .. name_rz`` share one line."""
     lines: list[str] = []
@@ -36,10 +40,10 @@ def _rows(table: dict) -> list[str]:
             units = dict.fromkeys(r.unit for r in group if r.type == "Real")
             unit = " / ".join(units) + (" (rx, ry, rz)" if len(units) > 1 else "")
             description = row.description.removesuffix(", axis x")
-            lines.append(f"| `{base}_*` | {row.causality} | {row.type} | {unit} | {start} | "
+            lines.append(f"| `{base}_*` | {_causality(row)} | {row.type} | {unit} | {start} | "
                          f"{description}; `*` = x, y, z, rx, ry, rz |")
         else:
-            lines.append(f"| `{name}` | {row.causality} | {row.type} | {unit} | {_start(row)} "
+            lines.append(f"| `{name}` | {_causality(row)} | {row.type} | {unit} | {_start(row)} "
                          f"| {row.description} |")
     return lines
 

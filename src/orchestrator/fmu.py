@@ -157,6 +157,11 @@ class FmuInstance:
             self._guard(f"fmi2Set{var.type}({name})",
                         functools.partial(setter, [var.valueReference], [value]))
 
+    def tune(self, values: dict[str, float]) -> None:
+        """Set tunable parameters between two steps (FMI 2: variability="tunable" may be set
+        in step mode); an error status raises the FMU's error."""
+        self._apply(values)
+
     def real_port(self, names: Sequence[str], buffer=None, offset: int = 0) -> RealPort:
         vrs = [self.component.variables[n].valueReference for n in names]
         return RealPort(names, vrs, buffer, offset)

@@ -87,6 +87,7 @@ class Loop:
 
     def __init__(self, system: System, instances: dict[str, FmuInstance]) -> None:
         self.now = fmi2Real(system.experiment.start_time)  # the time of the current point
+        self.instances = instances
         names = {name: _reals(system, name) for name in instances}
         self.signals = (fmi2Real * sum(len(n) for n in names.values()))()
         self._signal_view = np.frombuffer(self.signals, dtype=float)

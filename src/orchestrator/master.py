@@ -98,6 +98,15 @@ class Pace(Protocol):
     def wait(self, k: int) -> None: ...
 
 
+class Tune(Protocol):
+    """Changes parameters between steps (``orchestrator.tuning.Tuner``)."""
+
+    def pending(self) -> bool: ...
+
+    def apply(self, instances: dict[str, FmuInstance], time_ns: int,
+              log: list[LogMessage]) -> None: ...
+
+
 class StopRequest(Protocol):
     """What tells a run to stop at the end of the current step (a threading.Event fits)."""
 
@@ -111,6 +120,7 @@ def simulate(
     stop_reason: Callable[[], BaseException] | None = None,
     pool: InstancePool | None = None,
     pace: Pace | None = None,
+    tune: Tune | None = None,
 ) -> RunResult:
     """Run ``system`` to its stop time; observers see every point, and ``finish`` always runs.
 
@@ -126,11 +136,10 @@ def simulate(
     stop_reason : callable, optional
         Makes the error a stopped run raises (default: KeyboardInterrupt).
     pool : InstancePool, optional
-        The FMU instances come from it and go back to it (reset by the next run) instead of
-        being extracted for this run and freed after it.
-    pace : Pace, optional
-        Releases each point on its clock's deadline (``orchestrator.pacing.Pacer``: the wall
-        clock); default: as fast as possible.
+        The FMU instances come from it and go back to it (reset by the next run).
+    pace, tune : optional
+        ``orchestrator.pacing.Pacer`` releases each point on its wall-clock deadline (default:
+        as fast as possible); ``orchestrator.tuning.Tuner`` changes parameters between steps.
 
     Returns
     -------
@@ -140,8 +149,7 @@ def simulate(
     Raises
     ------
     FmuError, DivergenceError, Interrupted
-        What stopped the run, after the observers have finished with every point resolved
-        so far.
+        What stopped the run, once the observers have finished with every point resolved.
     """
     result = RunResult(steps=0, end_time_ns=round(system.experiment.start_time * 1e9),
                        outcome="completed")
@@ -156,7 +164,7 @@ def simulate(
                 obs.start(system, signals)
                 started.append(obs)
             _run_points(system, loop, started, result, current_ns, stop=stop,
-                        stop_reason=stop_reason or KeyboardInterrupt, pace=pace)
+                        stop_reason=stop_reason or KeyboardInterrupt, pace=pace, tune=tune)
     except BaseException as exc:
         result.outcome = outcome_of(exc)
         result.wall_seconds = time.perf_counter() - wall_start
@@ -209,7 +217,8 @@ def _channels(loop: Loop) -> tuple[Channel, ...]:
 
 def _run_points(system: System, loop: Loop, observers: Sequence[Observer], result: RunResult,
                 current_ns: list[int], *, stop: StopRequest | None,
-                stop_reason: Callable[[], BaseException], pace: Pace | None) -> None:
+                stop_reason: Callable[[], BaseException], pace: Pace | None,
+                tune: Tune | None) -> None:
     """Resolve, check, record and step every point t_0 .. t_N (time: the integer step k)."""
     exp = system.experiment
     step_ns, start_ns = round(exp.step * 1e9), round(exp.start_time * 1e9)
@@ -239,6 +248,8 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
             break
         if stop is not None and stop.is_set():
             raise stop_reason()
+        if tune is not None and tune.pending():  # after t_k is recorded, before its step
+            tune.apply(loop.instances, time_ns + step_ns, result.log)
         run(step_all if one_rate else loop.steps.at(k))
         k += 1
     result.loop_seconds = time.perf_counter() - loop_start

@@ -21,12 +21,15 @@ from hapticfmu.results.schema import (
     LEVEL_OF_FMI_STATUS,
     PARAMETERS_METADATA,
     TIMING_METADATA,
+    TUNING_METADATA,
 )
 
 from .errors import ScenarioError
+from .live import LiveOptions, Requests
 from .master import RunResult, Signals
 from .pacing import Pacer
 from .system import System
+from .tuning import Tuner, tunable_parameters
 
 
 def _now() -> str:
@@ -56,11 +59,13 @@ class McapRecorder:
 
     def __init__(self, path: str | Path, command_line: Sequence[str] | None = None,
                  keep_partial: bool = True, record: Sequence[str] | None = None,
-                 every: int = 1, timing: Pacer | None = None) -> None:
+                 every: int = 1, timing: Pacer | None = None,
+                 live: LiveOptions | None = None) -> None:
         """``keep_partial``: a run that fails still replaces ``path`` with the finalized file of
         the points it completed; else a failed run leaves ``path`` as it was. ``timing``: the
         run's pacer, recorded on ``/timing`` at every recorded point and summarized in the
-        metadata record ``hapticfmu.timing``."""
+        metadata record ``hapticfmu.timing``. ``live``: also serve every channel to Foxglove
+        over WebSocket while the run goes on (see ``orchestrator.live``)."""
         if every < 1:
             raise ScenarioError(f"--record-every must be at least 1, got {every}")
         self.path = Path(path)
@@ -70,6 +75,9 @@ class McapRecorder:
                          if p.strip()]
         self.every = every
         self.timing = timing
+        self.live = live
+        self.requests: Requests | None = None  # what live clients ask to change
+        self._tuner: Tuner | None = None
         # Started now, so that its start-up (~0.15 s: Python, numpy, the SDK) overlaps the
         # FMUs' instantiation instead of the closed loop; ``start`` sends it the header.
         self._proc: subprocess.Popen | None = subprocess.Popen(
@@ -101,6 +109,23 @@ class McapRecorder:
                                 f"(outputs are COMPONENT.VARIABLE, e.g. plant.x)")
         return channels
 
+    def make_tuner(self, system: System) -> Tuner:
+        """The tuner that applies what live clients ask for (pass it to ``simulate``); its
+        changes go into this file's ``hapticfmu.tuning`` record."""
+        self._tuner = Tuner(system, lambda: self.requests, self.applied)
+        return self._tuner
+
+    def applied(self, values: dict[str, float]) -> None:
+        """Tell the live view the values now in effect."""
+        self._send(frames.encode_json(frames.APPLIED, values))
+
+    def _live_header(self, system: System) -> dict | None:
+        if self.live is None:
+            return None
+        return {"host": self.live.host, "port": self.live.port,
+                "name": f"hapticfmu {system.scenario.name}",
+                "parameters": tunable_parameters(system)}
+
     def _extra_fields(self) -> tuple[tuple[str, str, str], ...]:
         return self.timing.FIELDS if self.timing is not None else ()
 
@@ -129,6 +154,7 @@ class McapRecorder:
             "metadata": {PARAMETERS_METADATA: system.parameter_values()},
             "attachments": [{"name": n, "media_type": m, "data": base64.b64encode(d).decode()}
                             for n, m, d in attachments],
+            "live": self._live_header(system),
         }
         self._send(frames.encode_json(frames.HEADER, header))
         self._pipe().flush()
@@ -136,11 +162,21 @@ class McapRecorder:
         # cannot be: "cannot write", raised here rather than after the run).
         stdout = self._running().stdout
         assert stdout is not None  # (stdout=PIPE)
-        if stdout.readline() != frames.READY:
+        ready = stdout.readline()
+        if not ready.startswith(frames.READY[:-1]):
             raise self._failure("failed")
+        if self.live is not None:
+            self.requests = Requests(stdout)
+            if self.live.announce is not None:
+                self.live.announce(ready[len(frames.READY):].decode().strip())
+            # a live view sees a point ~10 ms after it is computed, not a block of 256 later
+            self._rows_per_block = max(1, min(self.ROWS_PER_BLOCK,
+                                              round(10_000_000 / signals.step_ns)))
         width = 1 + len(signals.values) + len(self._extra_fields())
         self._width_bytes = width * 8
         self._block = (ctypes.c_double * (self.ROWS_PER_BLOCK * width))()
+        if self.live is None:
+            self._rows_per_block = self.ROWS_PER_BLOCK
         self._block_address = ctypes.addressof(self._block)
         self._signals_address = ctypes.addressof(signals.values)
         self._signals_bytes = len(signals.values) * 8
@@ -184,6 +220,8 @@ class McapRecorder:
             payload = bytes(memoryview(self._block).cast("B")[: self._rows * self._width_bytes])
             self._send(frames.encode(frames.BLOCK, payload))
             self._rows = 0
+            if self.live is not None:  # now, not when the pipe's buffer is full
+                self._pipe().flush()
 
     def _send_logs(self) -> None:
         log = self._signals.log
@@ -207,7 +245,7 @@ class McapRecorder:
             ctypes.memmove(address + 8 + self._signals_bytes, *self._extra)
         self._last_k = k
         self._rows += 1
-        if self._rows == self.ROWS_PER_BLOCK:
+        if self._rows == self._rows_per_block:
             self._flush()
 
     def finish(self, result: RunResult) -> None:
@@ -257,6 +295,8 @@ class McapRecorder:
         records = {}
         if self.timing is not None:
             records[TIMING_METADATA] = self.timing.stats().metadata()
+        if self._tuner is not None:
+            records[TUNING_METADATA] = self._tuner.metadata()
         self._send(frames.encode_json(frames.FINISH, {"metadata": metadata, "keep": keep,
                                                       "records": records}))
         proc, pipe = self._running(), self._pipe()

@@ -38,7 +38,7 @@ def _params_type(model: Any, name: str,
             fields.append((f"{f.name}_{a}", f.type, param(
                 default, axis_unit(meta["unit"], a), f"{meta['description']}, axis {a}",
                 min=meta["min"],
-                max=meta["max"])))
+                max=meta["max"], tunable=meta.get("tunable", False))))
     return dataclasses.make_dataclass(f"{name}Params", fields, frozen=True,
                                       namespace={"__module__": __name__})
 
@@ -71,6 +71,12 @@ def six_axis(model: Any, name: str, description: str,
         def reset(self, t0: float) -> None:
             for c in self.channels:
                 c.reset(t0)
+
+        def retune(self, params) -> None:
+            self.p = params
+            for a, c in zip(AXES, self.channels):
+                c.retune(model.Params(**{f.name: getattr(params, f"{f.name}_{a}")
+                                         for f in dataclasses.fields(model.Params)}))
 
         def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
             ys = [c.outputs(t, u[k::6]) for k, c in enumerate(self.channels)]

@@ -17,7 +17,7 @@ from .base import (
 
 @dataclass(frozen=True)
 class ControllerParams:
-    Bc: float = param(0.0, "N.s/m", "Velocity feedback gain")
+    Bc: float = param(0.0, "N.s/m", "Velocity feedback gain", tunable=True)
     Kc: float = param(0.0, "N/m", "Position feedback gain (the paper sets it to 0)")
     velocity_from_position: bool = velocity_option()
     velocity_cutoff: float = velocity_cutoff_option()
@@ -42,6 +42,10 @@ class Controller:
     def __init__(self, params: ControllerParams) -> None:
         self.p = params
         self._velocity = VelocityEstimate(params.velocity_from_position, params.velocity_cutoff)
+
+    def retune(self, params: ControllerParams) -> None:
+        """A new Bc from the next output on; the velocity estimate's state is kept."""
+        self.p = params
 
     def reset(self, t0: float) -> None:
         self._velocity.reset()

@@ -21,8 +21,8 @@ class DobParams:
     M_n: float = param(0.6576, "kg", "Nominal mass of the axis (M-bar)", min=1e-9)
     B_n: float = param(1.566, "N.s/m", "Nominal viscous friction of the axis (B-bar)", min=0.0)
     cutoff: float = param(
-        30.0, "Hz", "Corner frequency of each first-order section of Q", min=1e-6
-    )
+        30.0, "Hz", "Corner frequency of each first-order section of Q", min=1e-6,
+        tunable=True)
     order: int = param(2, "1", "Order of Q: number of identical first-order sections", min=1, max=8)
     enabled: bool = param(True, "1", "Subtract the estimate from the command (else only observe)")
     velocity_from_position: bool = velocity_option()
@@ -66,6 +66,12 @@ class DisturbanceObserver:
         self._velocity = VelocityEstimate(params.velocity_from_position, params.velocity_cutoff)
         self._T = -1.0
         self.reset(0.0)
+
+    def retune(self, params: DobParams) -> None:
+        """A new cut-off from the next output on: Q's sections keep their state, their
+        coefficient is recomputed."""
+        self.p = params
+        self._T = -1.0
 
     def reset(self, t0: float) -> None:
         self._velocity.reset()

@@ -17,8 +17,8 @@ from .base import (
 
 @dataclass(frozen=True)
 class VirtualWallParams:
-    K: float = param(200.0, "N/m", "Wall stiffness", min=0.0)
-    B: float = param(1.0, "N.s/m", "Wall damping")
+    K: float = param(200.0, "N/m", "Wall stiffness", min=0.0, tunable=True)
+    B: float = param(1.0, "N.s/m", "Wall damping", tunable=True)
     x_w: float = param(0.0, "m", "Wall position")
     unilateral: bool = param(False, "1", "Push only while x > x_w (else bilateral spring-damper)")
     velocity_from_position: bool = velocity_option()
@@ -44,6 +44,10 @@ class VirtualWall:
 
     def reset(self, t0: float) -> None:
         self._velocity.reset()
+
+    def retune(self, params: VirtualWallParams) -> None:
+        """New K and B from the next output on; the velocity estimate's state is kept."""
+        self.p = params
 
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
         x = u[0]

@@ -1,12 +1,16 @@
 """The frames a run process sends to its recording process over a pipe.
 
-The recording process answers the header with ``READY`` on its stdout once the file is open.
+The recording process answers the header with ``READY`` on its stdout once the file is open
+(``ready ws://HOST:PORT`` when it serves a live view; live tuning requests follow on the same
+stdout, see :mod:`.live`).
 
 A frame is one type byte, a 4-byte little-endian payload length and the payload:
 
-- ``H`` header (JSON): library, start/step [ns], channels with their fields and indices into the
-  signal row, attachments (base64), metadata;
+- ``H`` header (JSON): start/step [ns], channels with their fields and indices into the
+  signal row, attachments (base64), metadata, and ``live`` (host, port, name, parameters) or
+  null;
 - ``B`` block of rows (float64): each row is the step index k followed by the signal vector;
+- ``P`` parameter values the run applied (JSON {name: value}), for the live view;
 - ``L`` log messages (JSON list of {time_ns, level, name, message});
 - ``F`` finish (JSON): the run's metadata, other metadata ``records`` by name (timing,
   tuning) and whether to keep the file.
@@ -18,7 +22,7 @@ import json
 import struct
 from typing import BinaryIO
 
-HEADER, BLOCK, LOG, FINISH = b"H", b"B", b"L", b"F"
+HEADER, BLOCK, LOG, FINISH, APPLIED = b"H", b"B", b"L", b"F", b"P"
 READY = b"ready\n"  # the recording process's answer to the header, on its stdout
 _PREFIX = struct.Struct("<cI")
 

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .frames import BLOCK, FINISH, HEADER, LOG, READY, read_frame
+from .frames import APPLIED, BLOCK, FINISH, HEADER, LOG, READY, read_frame
+from .live import LiveServer
 from .schema import RUN_METADATA
 from .writer import RecordingWriter
 
@@ -70,30 +71,42 @@ def run(path: Path, stream, ready=None) -> int:
         return 2
     header = json.loads(frame[1])
     writer = RecordingWriter(path)
+    server = None
     try:
         plan = _Plan(writer, header)
+        if header.get("live") is not None:
+            server = LiveServer(writer.context, header["live"], ready or sys.stdout.buffer)
         if ready is not None:
-            ready.write(READY)
+            ready.write(READY if server is None else READY[:-1] + b" " + server.url.encode()
+                        + b"\n")
             ready.flush()
-        return _record(writer, plan, stream)
+        return _record(writer, plan, stream, server)
     except Exception as exc:
         # Whatever went wrong here, the rows already written stay in a finalized file.
         writer.add_metadata(RUN_METADATA, {"outcome": f"recorder-error: {exc}"})
         writer.close(keep=True)
         raise
+    finally:
+        if server is not None:  # never left behind: stopped before the file is closed
+            server.stop()
 
 
-def _record(writer: RecordingWriter, plan: _Plan, stream) -> int:
+def _record(writer: RecordingWriter, plan: _Plan, stream, server: LiveServer | None) -> int:
     rows = 0
     while (frame := read_frame(stream)) is not None:
         kind, payload = frame
         if kind == BLOCK:
             rows += plan.write_rows(payload)
+        elif kind == APPLIED:
+            if server is not None:
+                server.publish(json.loads(payload))
         elif kind == LOG:
             for entry in json.loads(payload):
                 writer.write_log(entry["time_ns"], entry["level"], entry["name"],
                                  entry["message"])
         elif kind == FINISH:
+            if server is not None:
+                server.stop()
             finish = json.loads(payload)
             run_metadata = dict(finish["metadata"])
             run_metadata["non_finite_values"] = str(plan.non_finite)

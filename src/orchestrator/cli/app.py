@@ -90,6 +90,7 @@ METAVARS = {
     "reading": "wall|paper", "weight_hz": "HZ", "stiffness": "GRID", "damping": "VALUES",
     "axis": "x|y|z|rx|ry|rz", "omega_min": "RAD/S", "omega_max": "RAD/S",
     "duration": "SECONDS", "time_window": "START END", "show": "NAME", "realtime": "[FACTOR]",
+    "live": "[HOST:PORT]",
 }
 
 
@@ -225,7 +226,13 @@ def _is_number(text: str) -> bool:
     return True
 
 
-OPTIONAL_VALUES = {"--realtime": ("1", _is_number)}
+def _is_address(text: str) -> bool:
+    from ..live import looks_like_address
+
+    return looks_like_address(text)
+
+
+OPTIONAL_VALUES = {"--realtime": ("1", _is_number), "--live": ("127.0.0.1:8765", _is_address)}
 
 
 def with_optional_values(args: list[str]) -> list[str]:

@@ -40,9 +40,15 @@ def run(
         "--realtime", help="Pace the loop to the wall clock: FACTOR 1 (the default when "
         "given alone) is real time, 0.5 half speed. Without --stop-time the run goes on until "
         "Ctrl-C (or SIGTERM).")] = None,
+    live: Annotated[Optional[str], typer.Option(
+        "--live", help="Also stream every recorded signal to Foxglove over WebSocket while "
+        "the run goes on, at HOST:PORT (default when given alone: 127.0.0.1:8765; port 0 "
+        "picks a free one); its parameters panel tunes the wall's K and B, the controller's "
+        "Bc and the DOB's cut-off.")] = None,
 ) -> None:
     """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
     from ..errors import Interrupted
+    from ..live import parse_address
     from ..pacing import Pacer, realtime_priority
     from ..recorder import McapRecorder
     from ..runner import prepare, run_system
@@ -50,6 +56,7 @@ def run(
 
     with reported():
         pacer = Pacer(realtime) if realtime is not None else None
+        streaming = parse_address(live, _announce) if live is not None else None
         open_ended = pacer is not None and stop_time is None
         system = prepare(scenario, assignments or [],
                          stop_time=OPEN_ENDED_S if open_ended else stop_time,
@@ -59,19 +66,25 @@ def run(
         try:
             with stop_on_signals() as (stop, reason):
                 recorder = McapRecorder(path, keep_partial=keep_partial, record=record,
-                                        every=record_every, timing=pacer)
+                                        every=record_every, timing=pacer, live=streaming)
+                tuner = recorder.make_tuner(system) if streaming else None
                 with realtime_priority(pacer) if pacer else contextlib.nullcontext():
                     result = run_system(system, [StabilityWatch(), recorder], stop=stop,
-                                        stop_reason=reason, pace=pacer)
+                                        stop_reason=reason, pace=pacer, tune=tuner)
         except Interrupted as exc:
             if not open_ended:
                 raise
             out.print(f"{system.scenario.name}: stopped by {exc.signal_name}")
             return
         finally:
-            if pacer is not None:
+            if pacer is not None and pacer.stats().steps:
                 out.print(pacer.stats().line())
         _report_run(system, result, path)
+
+
+def _announce(url: str) -> None:
+    out.print(f"live: {url} (Foxglove: open connection, Foxglove WebSocket)")
+    out.file.flush()
 
 
 OPEN_ENDED_S = 1e7  # a paced run without --stop-time: ~116 days, i.e. until stopped
