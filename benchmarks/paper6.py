@@ -79,7 +79,7 @@ def main() -> None:
                                            out) for _ in range(args.repeat))
     loop_us, plant_us = statistics.median(loop), statistics.median(plant)
     print(f"real-time factor   : {(t2 - t1) / (w2 - w1):.2f}x, {args.scenario} at 1 kHz with "
-          f"full recording (marginal, {t1:g} s and {t2:g} s; goal >= 10)")
+          f"full recording (marginal, {t1:g} s and {t2:g} s; goal >= 25)")
     print(f"closed-loop step   : {loop_us:.0f} us without recording")
     print(f"plant model step   : {plant_us:.1f} us = {plant_us / loop_us:.0%} of the loop step "
           f"(C kernel, RK4: 4 evaluations of Eq. 2's terms)")

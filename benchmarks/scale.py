@@ -96,7 +96,7 @@ def main() -> None:
         w1 = statistics.median(cli("run", "--stop-time", str(t1), "-o", out)[0] for _ in range(3))
         w2 = statistics.median(cli("run", "--stop-time", str(t2), "-o", out)[0] for _ in range(3))
         print(f"real-time factor         : {(t2 - t1) / (w2 - w1):.1f}x, paper-proposed at 1 kHz "
-              f"with full recording (marginal, {t1:g} s and {t2:g} s; goal >= 25)")
+              f"with full recording (marginal, {t1:g} s and {t2:g} s; goal >= 35)")
     for label, stop in (("10 s", 10.0), (f"{args.long:g} s", args.long)):
         with tempfile.TemporaryDirectory() as tmp:
             wall, rss = cli("run", "--stop-time", str(stop), "-o", str(Path(tmp) / "m.mcap"))

@@ -164,6 +164,15 @@ def test_a_bad_address_is_one_line_naming_it(run_cli, tmp_path):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert "--live 127.0.0.1:99999" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+    with socket.socket() as busy:  # a port another server holds
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        proc = run_cli("run", "--live", f"127.0.0.1:{port}", "--stop-time", "0.1", "-o",
+                       str(tmp_path / "x.mcap"))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.startswith(f"hapticfmu: error: --live 127.0.0.1:{port}: cannot serve")
+    assert not list(tmp_path.iterdir())  # the run never started: no file
 
 
 def test_the_tunable_parameters_are_declared_in_the_model_descriptions(fmus):

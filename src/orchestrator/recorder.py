@@ -50,7 +50,7 @@ class McapRecorder:
     """Records each component's outputs on channel ``/<component>`` (see hapticfmu.results).
 
     The run process only copies the signal vector into a block per point; a recording process
-    (``hapticfmu.results.sink``) encodes and writes the MCAP file on the other core.
+    (``hapticfmu.results.sink``) writes the MCAP file on the other core, and serves it live.
     ``record``: patterns of ``component.variable`` to keep (fnmatch, e.g. ``plant.*``; default
     all); ``every``: record every N-th point (the last point of a completed run always).
     """
@@ -158,25 +158,25 @@ class McapRecorder:
         }
         self._send(frames.encode_json(frames.HEADER, header))
         self._pipe().flush()
-        # The file is open and its channels declared before the first step (or the reason it
-        # cannot be: "cannot write", raised here rather than after the run).
-        stdout = self._running().stdout
-        assert stdout is not None  # (stdout=PIPE)
-        ready = stdout.readline()
-        if not ready.startswith(frames.READY[:-1]):
-            raise self._failure("failed")
+        self._rows_per_block = self.ROWS_PER_BLOCK
+        self._ready = False
+        if self.timing is not None or self.live is not None:
+            # Paced or live: the file is open and the server listening before the first
+            # step, so the recording process's start-up never delays a step. Else its
+            # start-up overlaps the loop, and ``finish`` checks it started.
+            ready = self._wait_ready()
         if self.live is not None:
+            stdout = self._running().stdout
+            assert stdout is not None  # (stdout=PIPE)
             self.requests = Requests(stdout)
-            if self.live.announce is not None:
-                self.live.announce(ready[len(frames.READY):].decode().strip())
+            if self.live.announce is not None:  # "ready ws://HOST:PORT"
+                self.live.announce(ready.removeprefix(frames.READY[:-1]).decode().strip())
             # a live view sees a point ~10 ms after it is computed, not a block of 256 later
             self._rows_per_block = max(1, min(self.ROWS_PER_BLOCK,
                                               round(10_000_000 / signals.step_ns)))
         width = 1 + len(signals.values) + len(self._extra_fields())
         self._width_bytes = width * 8
         self._block = (ctypes.c_double * (self.ROWS_PER_BLOCK * width))()
-        if self.live is None:
-            self._rows_per_block = self.ROWS_PER_BLOCK
         self._block_address = ctypes.addressof(self._block)
         self._signals_address = ctypes.addressof(signals.values)
         self._signals_bytes = len(signals.values) * 8
@@ -185,6 +185,16 @@ class McapRecorder:
         self._rows = 0
         self._last_k = -1
         self._logs_sent = 0
+
+    def _wait_ready(self) -> bytes:
+        """The recording process's READY line; its error (e.g. "cannot write") if none."""
+        stdout = self._running().stdout
+        assert stdout is not None  # (stdout=PIPE)
+        ready = stdout.readline()
+        if not ready.startswith(frames.READY[:-1]):
+            raise self._failure("failed")
+        self._ready = True
+        return ready
 
     def _running(self) -> subprocess.Popen:
         if self._proc is None:
@@ -260,6 +270,8 @@ class McapRecorder:
             self.every = every
         self._flush()
         self._send_logs()
+        if not self._ready:
+            self._wait_ready()
         values = system.parameter_values()
         metadata = {
             "scenario": system.scenario.name,

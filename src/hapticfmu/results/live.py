@@ -19,6 +19,8 @@ import foxglove
 from foxglove import Context, Parameter, ParameterType
 from foxglove.websocket import Capability, Client, ServerListener, WebSocketServer
 
+from .errors import ResultsFileError
+
 REQUEST = b"set "  # a line on the recording process's stdout: b"set " + JSON + b"\n"
 
 
@@ -70,10 +72,14 @@ class LiveServer:
 
     def __init__(self, context: Context, options: dict, requests: BinaryIO) -> None:
         self._listener = _Listener(options.get("parameters", {}), requests)
-        self._server: WebSocketServer | None = foxglove.start_server(
-            name=options.get("name", "hapticfmu"), host=options["host"], port=options["port"],
-            capabilities=[Capability.Parameters], server_listener=self._listener,
-            context=context)
+        try:
+            self._server: WebSocketServer | None = foxglove.start_server(
+                name=options.get("name", "hapticfmu"), host=options["host"],
+                port=options["port"], capabilities=[Capability.Parameters],
+                server_listener=self._listener, context=context)
+        except RuntimeError as exc:  # the SDK's FoxgloveError: "Failed to bind port: ..."
+            raise ResultsFileError(f"--live {options['host']}:{options['port']}: cannot "
+                                   f"serve: {str(exc).removeprefix('FoxgloveError: ')}") from None
         self.url = f"ws://{options['host']}:{self._server.port}"
 
     def publish(self, applied: dict[str, float]) -> None:

@@ -76,6 +76,10 @@ def run(path: Path, stream, ready=None) -> int:
         plan = _Plan(writer, header)
         if header.get("live") is not None:
             server = LiveServer(writer.context, header["live"], ready or sys.stdout.buffer)
+    except Exception:
+        writer.close(keep=False)  # the run has not started: no file
+        raise
+    try:
         if ready is not None:
             ready.write(READY if server is None else READY[:-1] + b" " + server.url.encode()
                         + b"\n")
