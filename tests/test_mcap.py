@@ -192,3 +192,16 @@ def test_foxglove_layout_plots_signals_that_a_run_records(default_run):
     for path in paths:
         topic, _, field = path.lstrip("/").partition(".")
         assert f"{topic}.{field}" in rec, path
+
+
+def test_fields_apart_in_the_row_are_recorded_as_they_were(run_cli, tmp_path):
+    """plant.x_x and plant.x_z are not adjacent in the signal row: the recording process
+    gathers them (the other path slices adjacent fields); both read back bit for bit."""
+    some, every = tmp_path / "some.mcap", tmp_path / "all.mcap"
+    for out, extra in ((some, ["--record", "plant.x_x,plant.x_z,wall.F_rz"]), (every, [])):
+        proc = run_cli("run", "paper6-typical", "--stop-time", "0.05", *extra, "-o", str(out))
+        assert proc.returncode == 0, proc.stderr
+    picked, full = read(some), read(every)
+    assert sorted(picked) == ["plant.x_x", "plant.x_z", "wall.F_rz"]
+    for key in picked:
+        assert picked[key].tobytes() == full[key].tobytes() and picked[key].any(), key

@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import base64
 import json
+import math
 import os
 import signal
+import struct
 import sys
+from collections.abc import Callable
+from operator import itemgetter
 from pathlib import Path
-
-import numpy as np
+from typing import Any
 
 from .frames import APPLIED, BLOCK, FINISH, HEADER, LOG, READY, read_frame
 from .live import LiveServer
@@ -25,21 +28,35 @@ from .writer import RecordingWriter
 
 
 class _Plan:
-    """Which columns of a row each channel takes; writes blocks of rows."""
+    """Which columns of a row each channel takes; writes blocks of rows.
+
+    No numpy here: importing it was most of this process's start-up, which a short run pays
+    while its loop runs. A channel whose fields are adjacent in the row (all of them, unless
+    ``--record`` picks some) is a slice of the block's bytes: ros1's encoding of float64s.
+    """
 
     def __init__(self, writer: RecordingWriter, header: dict) -> None:
         self.start_ns = header["start_ns"]
         self.step_ns = header["step_ns"]
         self.width = header["row_width"]
-        self.channels = []
+        # (log, first byte, end byte) of a slice, or a gather of columns and its packer
+        self.channels: list[tuple[Callable, int, int, tuple[Callable, struct.Struct] | None]] = []
         recorded: set[int] = set()
         for ch in header["channels"]:
             fields = [(f["name"], f["unit"], f["description"]) for f in ch["fields"]]
-            channel_id = writer.add_channel(ch["topic"], ch["schema_name"], fields)
-            columns = np.array([1 + f["index"] for f in ch["fields"]], dtype=np.intp)
-            recorded.update(columns.tolist())
-            self.channels.append((writer.log_function(channel_id), columns, 8 * len(columns)))
-        self.recorded = np.array(sorted(recorded), dtype=np.intp)
+            log = writer.log_function(writer.add_channel(ch["topic"], ch["schema_name"], fields))
+            columns = [1 + f["index"] for f in ch["fields"]]
+            recorded.update(columns)
+            if columns == list(range(columns[0], columns[0] + len(columns))):
+                self.channels.append((log, 8 * columns[0], 8 * (columns[-1] + 1), None))
+            else:
+                gather: Callable[[list[float]], Any]
+                if len(columns) > 1:
+                    gather = itemgetter(*columns)
+                else:  # one field: still a tuple, as the packer takes
+                    gather = _single(columns[0])
+                self.channels.append((log, 0, 0, (gather, struct.Struct(f"<{len(columns)}d"))))
+        self.recorded = sorted(recorded)
         writer.add_log_channel()
         for name, data in header["metadata"].items():
             writer.add_metadata(name, data)
@@ -48,16 +65,27 @@ class _Plan:
         self.non_finite = 0
 
     def write_rows(self, payload: bytes) -> int:
-        rows = np.frombuffer(payload, dtype="<f8").reshape(-1, self.width)
-        times = (self.start_ns + rows[:, 0].astype(np.int64) * self.step_ns).tolist()
-        self.non_finite += int(np.count_nonzero(~np.isfinite(rows[:, self.recorded])))
-        # one gather per channel and block; a message is its fields' float64 values (ros1)
-        messages = [(log, rows[:, columns].tobytes(), size)
-                    for log, columns, size in self.channels]
-        for r, time_ns in enumerate(times):  # row by row: log times never decrease
-            for log, data, size in messages:
-                log(data[r * size:(r + 1) * size], time_ns, None)
-        return len(times)
+        values = memoryview(payload).cast("d")
+        width, size = self.width, 8 * self.width
+        n = len(values) // width
+        if not math.isfinite(sum(values)):  # rare (the master stops at a non-finite point)
+            self.non_finite += sum(not math.isfinite(values[r * width + c])
+                                   for r in range(n) for c in self.recorded)
+        start_ns, step_ns = self.start_ns, self.step_ns
+        for r in range(n):  # row by row: log times never decrease through the file
+            base = r * size
+            time_ns = start_ns + int(values[r * width]) * step_ns
+            for log, a, b, gather in self.channels:
+                if gather is None:
+                    log(payload[base + a:base + b], time_ns, None)
+                else:
+                    row = values[r * width:(r + 1) * width].tolist()
+                    log(gather[1].pack(*gather[0](row)), time_ns, None)
+        return n
+
+
+def _single(index: int):
+    return lambda row: (row[index],)
 
 
 def run(path: Path, stream, ready=None) -> int:
