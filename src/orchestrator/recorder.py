@@ -177,10 +177,13 @@ class McapRecorder:
         width = 1 + len(signals.values) + len(self._extra_fields())
         self._width_bytes = width * 8
         self._block = (ctypes.c_double * (self.ROWS_PER_BLOCK * width))()
-        self._block_address = ctypes.addressof(self._block)
-        self._signals_address = ctypes.addressof(signals.values)
-        self._signals_bytes = len(signals.values) * 8
-        self._extra = (ctypes.addressof(self.timing.values), ctypes.sizeof(self.timing.values)) \
+        # memoryviews of doubles: a slice assignment copies a row in ~0.2 us, a quarter of
+        # what a ctypes.memmove call costs
+        self._view = memoryview(self._block).cast("B").cast("d")
+        self._signals_view = memoryview(signals.values).cast("B").cast("d")
+        self._signals_end = 1 + len(signals.values)
+        self._width = width
+        self._extra = memoryview(self.timing.values).cast("B").cast("d") \
             if self.timing is not None else None
         self._rows = 0
         self._last_k = -1
@@ -248,14 +251,16 @@ class McapRecorder:
             return
         if len(self._signals.log) > self._logs_sent:
             self._send_logs()
-        address = self._block_address + self._rows * self._width_bytes
-        self._block[self._rows * (self._width_bytes // 8)] = k
-        ctypes.memmove(address + 8, self._signals_address, self._signals_bytes)
+        rows = self._rows
+        base = rows * self._width
+        view = self._view
+        view[base] = k
+        view[base + 1:base + self._signals_end] = self._signals_view
         if self._extra is not None:  # the pacer's lateness and wall time, after the signals
-            ctypes.memmove(address + 8 + self._signals_bytes, *self._extra)
+            view[base + self._signals_end:base + self._width] = self._extra
         self._last_k = k
-        self._rows += 1
-        if self._rows == self._rows_per_block:
+        self._rows = rows + 1
+        if rows + 1 == self._rows_per_block:
             self._flush()
 
     def finish(self, result: RunResult) -> None:

@@ -10,6 +10,7 @@ outcome says so.
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import math
 import os
@@ -159,6 +160,10 @@ def _record(writer: RecordingWriter, plan: _Plan, stream, server: LiveServer | N
 def main() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    # Below the run's priority: on a machine whose other core is busy, this process yields
+    # the shared core to the loop and catches up while the loop waits (the pipe holds ~1 MB).
+    with contextlib.suppress(OSError, AttributeError):
+        os.nice(10)
     code = run(Path(sys.argv[1]), sys.stdin.buffer, sys.stdout.buffer)
     sys.stderr.flush()
     os._exit(code)  # the file is closed and in place; the run waits only for this exit
