@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from hapticfmu.results import read, summarize
+from hapticfmu.results.schema import schema_fields
 
 websockets = pytest.importorskip("websockets.sync.client")
 
@@ -113,7 +114,9 @@ def test_a_live_client_sees_every_value_and_tunes_the_wall(fmus, tmp_path):
     assert set(client.channels) == {c["topic"] for c in info["channels"]}  # /log: the changes
     # what the client decoded is what the file holds, value for value, time for time
     index = {t: i for i, t in enumerate(rec.time_ns.tolist())}
-    for topic, names in (("/wall", ["F"]), ("/plant", ["x", "v"])):
+    for topic in ("/wall", "/plant"):  # decoded by the schema the server advertised
+        names = [n for n, _ in schema_fields(client.channels[topic]["schema"].encode())]
+        assert "F" in names if topic == "/wall" else {"x", "v"} <= set(names)
         got = client.received[topic]
         assert len(got) > 300, topic
         for log_time, values in got:
