@@ -17,11 +17,19 @@ from typing import IO
 import hapticfmu
 from hapticfmu.results import frames
 from hapticfmu.results.errors import ResultsFileError
-from hapticfmu.results.schema import LEVEL_OF_FMI_STATUS, PARAMETERS_METADATA
+from hapticfmu.results.schema import (
+    LEVEL_OF_FMI_STATUS,
+    PARAMETERS_METADATA,
+    TIMING_METADATA,
+    TUNING_METADATA,
+)
 
 from .errors import ScenarioError
+from .live import LiveOptions, Requests
 from .master import RunResult, Signals
+from .pacing import Pacer
 from .system import System
+from .tuning import Tuner, tunable_parameters
 
 
 def _now() -> str:
@@ -42,7 +50,7 @@ class McapRecorder:
     """Records each component's outputs on channel ``/<component>`` (see hapticfmu.results).
 
     The run process only copies the signal vector into a block per point; a recording process
-    (``hapticfmu.results.sink``) encodes and writes the MCAP file on the other core.
+    (``hapticfmu.results.sink``) writes the MCAP file on the other core, and serves it live.
     ``record``: patterns of ``component.variable`` to keep (fnmatch, e.g. ``plant.*``; default
     all); ``every``: record every N-th point (the last point of a completed run always).
     """
@@ -51,9 +59,13 @@ class McapRecorder:
 
     def __init__(self, path: str | Path, command_line: Sequence[str] | None = None,
                  keep_partial: bool = True, record: Sequence[str] | None = None,
-                 every: int = 1) -> None:
+                 every: int = 1, timing: Pacer | None = None,
+                 live: LiveOptions | None = None) -> None:
         """``keep_partial``: a run that fails still replaces ``path`` with the finalized file of
-        the points it completed; else a failed run leaves ``path`` as it was."""
+        the points it completed; else a failed run leaves ``path`` as it was. ``timing``: the
+        run's pacer, recorded on ``/timing`` at every recorded point and summarized in the
+        metadata record ``hapticfmu.timing``. ``live``: also serve every channel to Foxglove
+        over WebSocket while the run goes on (see ``orchestrator.live``)."""
         if every < 1:
             raise ScenarioError(f"--record-every must be at least 1, got {every}")
         self.path = Path(path)
@@ -62,7 +74,17 @@ class McapRecorder:
         self.patterns = [p.strip() for item in (record or ["*"]) for p in item.split(",")
                          if p.strip()]
         self.every = every
-        self._proc: subprocess.Popen | None = None
+        self.timing = timing
+        self.live = live
+        self.requests: Requests | None = None  # what live clients ask to change
+        self._tuner: Tuner | None = None
+        # Started now, so that its start-up (~0.15 s: Python, numpy, the SDK) overlaps the
+        # FMUs' instantiation instead of the closed loop; ``start`` sends it the header.
+        self._proc: subprocess.Popen | None = subprocess.Popen(
+            [sys.executable, "-m", "hapticfmu.results.sink", str(self.path)],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        )
+        _enlarge_pipe(self._pipe().fileno())
 
     def _fields(self, system: System, signals: Signals) -> list[dict]:
         channels, matched = [], set()
@@ -87,6 +109,32 @@ class McapRecorder:
                                 f"(outputs are COMPONENT.VARIABLE, e.g. plant.x)")
         return channels
 
+    def make_tuner(self, system: System) -> Tuner:
+        """The tuner that applies what live clients ask for (pass it to ``simulate``); its
+        changes go into this file's ``hapticfmu.tuning`` record."""
+        self._tuner = Tuner(system, lambda: self.requests, self.applied)
+        return self._tuner
+
+    def applied(self, values: dict[str, float]) -> None:
+        """Tell the live view the values now in effect."""
+        self._send(frames.encode_json(frames.APPLIED, values))
+
+    def _live_header(self, system: System) -> dict | None:
+        if self.live is None:
+            return None
+        return {"host": self.live.host, "port": self.live.port,
+                "name": f"hapticfmu {system.scenario.name}",
+                "parameters": tunable_parameters(system)}
+
+    def _extra_fields(self) -> tuple[tuple[str, str, str], ...]:
+        return self.timing.FIELDS if self.timing is not None else ()
+
+    def _timing_channel(self, offset: int) -> list[dict]:
+        fields = [{"name": n, "unit": u, "description": d, "index": offset + i}
+                  for i, (n, u, d) in enumerate(self._extra_fields())]
+        return [{"topic": "/timing", "schema_name": "hapticfmu.Timing", "fields": fields}] \
+            if fields else []
+
     def start(self, system: System, signals: Signals) -> None:
         self._system = system
         self._signals = signals
@@ -100,28 +148,56 @@ class McapRecorder:
                 attachments.append((f"fmu/{name}/modelDescription.xml", "application/xml",
                                     fmu.read("modelDescription.xml")))
         header = {
-            "library": f"hapticfmu {hapticfmu.__version__}",
             "start_ns": signals.start_ns, "step_ns": signals.step_ns,
-            "row_width": 1 + len(signals.values), "channels": channels,
+            "row_width": 1 + len(signals.values) + len(self._extra_fields()),
+            "channels": channels + self._timing_channel(len(signals.values)),
             "metadata": {PARAMETERS_METADATA: system.parameter_values()},
             "attachments": [{"name": n, "media_type": m, "data": base64.b64encode(d).decode()}
                             for n, m, d in attachments],
+            "live": self._live_header(system),
         }
-        self._proc = subprocess.Popen(
-            [sys.executable, "-m", "hapticfmu.results.sink", str(self.path)],
-            stdin=subprocess.PIPE, stderr=subprocess.PIPE,
-        )
-        _enlarge_pipe(self._pipe().fileno())
         self._send(frames.encode_json(frames.HEADER, header))
-        width = 1 + len(signals.values)
+        self._pipe().flush()
+        self._rows_per_block = self.ROWS_PER_BLOCK
+        self._ready = False
+        if self.timing is not None or self.live is not None:
+            # Paced or live: the file is open and the server listening before the first
+            # step, so the recording process's start-up never delays a step. Else its
+            # start-up overlaps the loop, and ``finish`` checks it started.
+            ready = self._wait_ready()
+        if self.live is not None:
+            stdout = self._running().stdout
+            assert stdout is not None  # (stdout=PIPE)
+            self.requests = Requests(stdout)
+            if self.live.announce is not None:  # "ready ws://HOST:PORT"
+                self.live.announce(ready.removeprefix(frames.READY[:-1]).decode().strip())
+            # a live view sees a point ~10 ms after it is computed, not a block of 256 later
+            self._rows_per_block = max(1, min(self.ROWS_PER_BLOCK,
+                                              round(10_000_000 / signals.step_ns)))
+        width = 1 + len(signals.values) + len(self._extra_fields())
         self._width_bytes = width * 8
         self._block = (ctypes.c_double * (self.ROWS_PER_BLOCK * width))()
-        self._block_address = ctypes.addressof(self._block)
-        self._signals_address = ctypes.addressof(signals.values)
-        self._signals_bytes = len(signals.values) * 8
+        # memoryviews of doubles: a slice assignment copies a row in ~0.2 us, a quarter of
+        # what a ctypes.memmove call costs
+        self._view = memoryview(self._block).cast("B").cast("d")
+        self._signals_view = memoryview(signals.values).cast("B").cast("d")
+        self._signals_end = 1 + len(signals.values)
+        self._width = width
+        self._extra = memoryview(self.timing.values).cast("B").cast("d") \
+            if self.timing is not None else None
         self._rows = 0
         self._last_k = -1
         self._logs_sent = 0
+
+    def _wait_ready(self) -> bytes:
+        """The recording process's READY line; its error (e.g. "cannot write") if none."""
+        stdout = self._running().stdout
+        assert stdout is not None  # (stdout=PIPE)
+        ready = stdout.readline()
+        if not ready.startswith(frames.READY[:-1]):
+            raise self._failure("failed")
+        self._ready = True
+        return ready
 
     def _running(self) -> subprocess.Popen:
         if self._proc is None:
@@ -157,6 +233,8 @@ class McapRecorder:
             payload = bytes(memoryview(self._block).cast("B")[: self._rows * self._width_bytes])
             self._send(frames.encode(frames.BLOCK, payload))
             self._rows = 0
+            if self.live is not None:  # now, not when the pipe's buffer is full
+                self._pipe().flush()
 
     def _send_logs(self) -> None:
         log = self._signals.log
@@ -173,12 +251,16 @@ class McapRecorder:
             return
         if len(self._signals.log) > self._logs_sent:
             self._send_logs()
-        address = self._block_address + self._rows * self._width_bytes
-        self._block[self._rows * (self._width_bytes // 8)] = k
-        ctypes.memmove(address + 8, self._signals_address, self._signals_bytes)
+        rows = self._rows
+        base = rows * self._width
+        view = self._view
+        view[base] = k
+        view[base + 1:base + self._signals_end] = self._signals_view
+        if self._extra is not None:  # the pacer's lateness and wall time, after the signals
+            view[base + self._signals_end:base + self._width] = self._extra
         self._last_k = k
-        self._rows += 1
-        if self._rows == self.ROWS_PER_BLOCK:
+        self._rows = rows + 1
+        if rows + 1 == self._rows_per_block:
             self._flush()
 
     def finish(self, result: RunResult) -> None:
@@ -193,6 +275,8 @@ class McapRecorder:
             self.every = every
         self._flush()
         self._send_logs()
+        if not self._ready:
+            self._wait_ready()
         values = system.parameter_values()
         metadata = {
             "scenario": system.scenario.name,
@@ -219,13 +303,19 @@ class McapRecorder:
             "hapticfmu": hapticfmu.__version__,
             "fmpy": version("fmpy"),
             "pythonfmu": version("pythonfmu"),
-            "mcap": version("mcap"),
+            "foxglove_sdk": version("foxglove-sdk"),  # the MCAP writer
             "python": sys.version.split()[0],
             "fmu_guids": " ".join(f"{n}={c.model_description.guid}"
                                   for n, c in system.components.items()),
         }
         keep = self.keep_partial or completed
-        self._send(frames.encode_json(frames.FINISH, {"metadata": metadata, "keep": keep}))
+        records = {}
+        if self.timing is not None:
+            records[TIMING_METADATA] = self.timing.stats().metadata()
+        if self._tuner is not None:
+            records[TUNING_METADATA] = self._tuner.metadata()
+        self._send(frames.encode_json(frames.FINISH, {"metadata": metadata, "keep": keep,
+                                                      "records": records}))
         proc, pipe = self._running(), self._pipe()
         self._proc = None
         pipe.close()

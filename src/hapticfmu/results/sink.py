@@ -1,65 +1,87 @@
 """The recording process: reads frames (see :mod:`.frames`) on stdin and writes the MCAP file.
 
-Run as ``python -m hapticfmu.results.sink PATH``. Encoding JSON and the mcap writer cost about
-as much as the FMI calls of a step; doing them here, on the other core, keeps them off the
-closed loop. It ignores SIGINT and SIGTERM (a Ctrl-C reaches the whole process group): the run
-process decides when to stop. If the run process dies without the finish frame, the file is
-still finalized with every row received, and its outcome says so.
+Run as ``python -m hapticfmu.results.sink PATH``. The writer costs ~1.5 us a message; doing it
+here, on the other core, keeps it off the closed loop. It ignores SIGINT and SIGTERM (a Ctrl-C
+reaches the whole process group): the run process decides when to stop. If the run process
+dies without the finish frame, the file is still finalized with every row received, and its
+outcome says so.
 """
 
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import math
 import os
 import signal
+import struct
 import sys
-from array import array
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
-from .frames import BLOCK, FINISH, HEADER, LOG, read_frame
+from .frames import APPLIED, BLOCK, FINISH, HEADER, LOG, READY, read_frame
+from .live import LiveServer
 from .schema import RUN_METADATA
 from .writer import RecordingWriter
 
 
 class _Plan:
+    """Which columns of a row each channel takes; writes blocks of rows.
+
+    No numpy here: importing it was most of this process's start-up, which a short run pays
+    while its loop runs. A channel whose fields are adjacent in the row (all of them, unless
+    ``--record`` picks some) is a slice of the block's bytes: ros1's encoding of float64s.
+    """
+
     def __init__(self, writer: RecordingWriter, header: dict) -> None:
         self.start_ns = header["start_ns"]
         self.step_ns = header["step_ns"]
         self.width = header["row_width"]
-        self.channels = []
+        # (log, first byte, end byte) of a slice, or a gather of columns and its packer
+        self.channels: list[tuple[Callable, int, int, tuple[Callable, struct.Struct] | None]] = []
+        recorded: set[int] = set()
         for ch in header["channels"]:
             fields = [(f["name"], f["unit"], f["description"]) for f in ch["fields"]]
-            channel_id = writer.add_channel(ch["topic"], ch["schema_name"], fields)
-            indices = [1 + f["index"] for f in ch["fields"]]
-            getter: Callable[[Sequence[float]], Any]
-            if len(indices) > 1:
-                getter = itemgetter(*indices)
-            else:  # one field: still a tuple, as the frame encoder takes
-                getter = _single(indices[0])
-            self.channels.append((channel_id, getter))
+            log = writer.log_function(writer.add_channel(ch["topic"], ch["schema_name"], fields))
+            columns = [1 + f["index"] for f in ch["fields"]]
+            recorded.update(columns)
+            if columns == list(range(columns[0], columns[0] + len(columns))):
+                self.channels.append((log, 8 * columns[0], 8 * (columns[-1] + 1), None))
+            else:
+                gather: Callable[[list[float]], Any]
+                if len(columns) > 1:
+                    gather = itemgetter(*columns)
+                else:  # one field: still a tuple, as the packer takes
+                    gather = _single(columns[0])
+                self.channels.append((log, 0, 0, (gather, struct.Struct(f"<{len(columns)}d"))))
+        self.recorded = sorted(recorded)
         writer.add_log_channel()
         for name, data in header["metadata"].items():
             writer.add_metadata(name, data)
         for att in header["attachments"]:
             writer.add_attachment(att["name"], att["media_type"], base64.b64decode(att["data"]))
+        self.non_finite = 0
 
-    def write_rows(self, writer: RecordingWriter, payload: bytes) -> int:
-        rows = array("d")
-        rows.frombytes(payload)
-        width = self.width
-        n = len(rows) // width
-        for r in range(n):
-            row = rows[r * width:(r + 1) * width]
-            k = int(row[0])
-            time_ns = self.start_ns + k * self.step_ns
-            write = writer.write_finite if math.isfinite(sum(row)) else writer.write
-            for channel_id, getter in self.channels:
-                write(channel_id, k, time_ns, getter(row))
+    def write_rows(self, payload: bytes) -> int:
+        values = memoryview(payload).cast("d")
+        width, size = self.width, 8 * self.width
+        n = len(values) // width
+        if not math.isfinite(sum(values)):  # rare (the master stops at a non-finite point)
+            self.non_finite += sum(not math.isfinite(values[r * width + c])
+                                   for r in range(n) for c in self.recorded)
+        start_ns, step_ns = self.start_ns, self.step_ns
+        for r in range(n):  # row by row: log times never decrease through the file
+            base = r * size
+            time_ns = start_ns + int(values[r * width]) * step_ns
+            for log, a, b, gather in self.channels:
+                if gather is None:
+                    log(payload[base + a:base + b], time_ns, None)
+                else:
+                    row = values[r * width:(r + 1) * width].tolist()
+                    log(gather[1].pack(*gather[0](row)), time_ns, None)
         return n
 
 
@@ -67,43 +89,69 @@ def _single(index: int):
     return lambda row: (row[index],)
 
 
-def run(path: Path, stream) -> int:
+def run(path: Path, stream, ready=None) -> int:
+    """Record the frames of ``stream`` to ``path``; ``READY`` goes to ``ready`` once the file
+    is open. 0 when the run finished the file, 1 when the stream ended without finishing."""
     frame = read_frame(stream)
-    if frame is None or frame[0] != HEADER:
+    if frame is None:
+        return 2  # the run process never started recording: no file
+    if frame[0] != HEADER:
         print("hapticfmu recorder: no header frame", file=sys.stderr)
         return 2
     header = json.loads(frame[1])
-    writer = RecordingWriter(path, library=header["library"])
+    writer = RecordingWriter(path)
+    server = None
     try:
-        return _record(writer, _Plan(writer, header), stream)
+        plan = _Plan(writer, header)
+        if header.get("live") is not None:
+            server = LiveServer(writer.context, header["live"], ready or sys.stdout.buffer)
+    except Exception:
+        writer.close(keep=False)  # the run has not started: no file
+        raise
+    try:
+        if ready is not None:
+            ready.write(READY if server is None else READY[:-1] + b" " + server.url.encode()
+                        + b"\n")
+            ready.flush()
+        return _record(writer, plan, stream, server)
     except Exception as exc:
         # Whatever went wrong here, the rows already written stay in a finalized file.
         writer.add_metadata(RUN_METADATA, {"outcome": f"recorder-error: {exc}"})
         writer.close(keep=True)
         raise
+    finally:
+        if server is not None:  # never left behind: stopped before the file is closed
+            server.stop()
 
 
-def _record(writer: RecordingWriter, plan: _Plan, stream) -> int:
+def _record(writer: RecordingWriter, plan: _Plan, stream, server: LiveServer | None) -> int:
     rows = 0
     while (frame := read_frame(stream)) is not None:
         kind, payload = frame
         if kind == BLOCK:
-            rows += plan.write_rows(writer, payload)
+            rows += plan.write_rows(payload)
+        elif kind == APPLIED:
+            if server is not None:
+                server.publish(json.loads(payload))
         elif kind == LOG:
             for entry in json.loads(payload):
                 writer.write_log(entry["time_ns"], entry["level"], entry["name"],
                                  entry["message"])
         elif kind == FINISH:
+            if server is not None:
+                server.stop()
             finish = json.loads(payload)
             run_metadata = dict(finish["metadata"])
-            run_metadata["non_finite_values"] = str(writer.non_finite_count)
+            run_metadata["non_finite_values"] = str(plan.non_finite)
             writer.add_metadata(RUN_METADATA, run_metadata)
+            for name, record in finish.get("records", {}).items():  # timing, tuning
+                writer.add_metadata(name, record)
             writer.close(keep=finish["keep"])
             return 0
     writer.add_metadata(RUN_METADATA, {
         "outcome": "recorder-lost-run: the run process ended without finishing the file",
         "rows_received": str(rows),
-        "non_finite_values": str(writer.non_finite_count),
+        "non_finite_values": str(plan.non_finite),
     })
     writer.close(keep=True)
     return 1
@@ -112,7 +160,11 @@ def _record(writer: RecordingWriter, plan: _Plan, stream) -> int:
 def main() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    code = run(Path(sys.argv[1]), sys.stdin.buffer)
+    # Below the run's priority: on a machine whose other core is busy, this process yields
+    # the shared core to the loop and catches up while the loop waits (the pipe holds ~1 MB).
+    with contextlib.suppress(OSError, AttributeError):
+        os.nice(10)
+    code = run(Path(sys.argv[1]), sys.stdin.buffer, sys.stdout.buffer)
     sys.stderr.flush()
     os._exit(code)  # the file is closed and in place; the run waits only for this exit
 
