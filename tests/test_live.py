@@ -15,11 +15,10 @@ import time
 
 import numpy as np
 import pytest
+import websockets.sync.client as websockets  # a test dependency (pyproject.toml)
 
 from hapticfmu.results import read, summarize
 from hapticfmu.results.schema import schema_fields
-
-websockets = pytest.importorskip("websockets.sync.client")
 
 SUBPROTOCOL = "foxglove.sdk.v1"  # what the SDK 0.30 server accepts (the app offers it too)
 
