@@ -38,6 +38,7 @@ PUBLIC = {
     "hapticfmu.analysis.hand": None,
     "hapticfmu.analysis.coupling": None,
     "hapticfmu.analysis.quantization": None,
+    "hapticfmu.analysis.energy": None,
     "hapticfmu.results": ["read", "summarize"],
     "hapticfmu.results.export": ["to_csv", "select", "plot"],
     "orchestrator": ["prepare", "simulate"],

@@ -14,7 +14,14 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
+from .energy import colgate_schenkel_required, energy_of_gain
 from .loop import Coupling, LoopParams
+
+
+def _coupling_of(p: LoopParams) -> Coupling:
+    if p.coupling is None:
+        raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
+    return p.coupling
 
 
 def tool_step(c: Coupling, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -76,9 +83,7 @@ def coupled_loop(device_A: np.ndarray, device_B: np.ndarray, device_C: np.ndarra
         A, B (input F_h) and C (rows x, v) over the state (device, x_e, v_e, x_{k-1},
         x_e,{k-1}).
     """
-    c = p.coupling
-    if c is None:
-        raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
+    c = _coupling_of(p)
     if p.wall_fc > 0.0:
         raise NotImplementedError("the coupled loop is modelled with an unfiltered wall "
                                   "velocity")
@@ -123,9 +128,7 @@ def coupling_margin(p: LoopParams, backward_difference: bool, points: int = 2000
         [N s/m]; for the backward difference b - K_vc T/2 - |B_vc|. >= 0: the display is
         passive with any passive environment behind the coupling.
     """
-    c = p.coupling
-    if c is None:
-        raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
+    c = _coupling_of(p)
     if p.controller_fc > 0.0 and p.Bc:
         raise NotImplementedError("the coupling's margin is modelled with an unfiltered "
                                   "controller velocity")
@@ -134,15 +137,13 @@ def coupling_margin(p: LoopParams, backward_difference: bool, points: int = 2000
     bd = (1.0 - np.exp(-1j * theta)) / p.T
     d = bd if backward_difference else 1j * w
     g = c.K_vc + c.B_vc * d + p.Kc + p.Bc * (bd if p.controller_bd else 1j * w)
-    required = p.T / (2.0 * (1.0 - np.cos(theta))) * np.real((1.0 - np.exp(-1j * theta)) * g)
-    return float(np.min(p.b - required))
+    return float(np.min(p.b - colgate_schenkel_required(p, theta, g)))
 
 
 def _tool_and_wall(p: LoopParams) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) of the virtual tool with the wall on it, state (x_e, v_e, x_e,{k-1}), driven by
     the device's sampled (x_k, v^_k): what the device's motion sees behind the coupling."""
-    c = p.coupling
-    assert c is not None
+    c = _coupling_of(p)
     phi, gamma = tool_step(c, p.T)
     wall = np.array([-p.K, -p.B, 0.0])  # over (x_e, v_e, x_e_prev)
     if p.wall_bd:
@@ -176,9 +177,7 @@ def coupled_force_gain(p: LoopParams, backward_difference: bool,
     ndarray of complex
         G [N/m] at each frequency.
     """
-    c = p.coupling
-    if c is None:
-        raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
+    c = _coupling_of(p)
     A, B = _tool_and_wall(p)
     w = np.atleast_1d(np.asarray(omega, dtype=float))
     z = np.exp(1j * w * p.T)
@@ -212,11 +211,8 @@ def coupled_energy_per_cycle(p: LoopParams, backward_difference: bool, omega: fl
     float
         Energy [J]; < 0: the display is active.
     """
-    theta = omega * p.T
     g = complex(coupled_force_gain(p, backward_difference, np.array([omega]))[0])
-    generated = float(np.real(g * (1.0 - np.exp(-1j * theta)))) / (2.0 * p.T)
-    dissipated = p.b * (1.0 - math.cos(theta)) / p.T**2
-    return (dissipated - generated) * amplitude**2 * 2.0 * math.pi / omega
+    return energy_of_gain(p, g, omega, amplitude, "least-dissipating")
 
 
 def tool_settling(p: LoopParams, tolerance: float = 1e-9) -> float:

@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from .admittance import discrete_response, sampled_data_loop
+from .energy import colgate_schenkel_required, energy_of_gain
 from .loop import LoopParams
 
 
@@ -110,8 +111,7 @@ def colgate_schenkel_margin(p: LoopParams, backward_difference: bool,
         passive.
     """
     w, theta, g = _up_to_nyquist(p, backward_difference, points)
-    required = p.T / (2.0 * (1.0 - np.cos(theta))) * np.real((1.0 - np.exp(-1j * theta)) * g)
-    return float(np.min(p.b - required))
+    return float(np.min(p.b - colgate_schenkel_required(p, theta, g)))
 
 
 def energy_per_cycle(p: LoopParams, backward_difference: bool, omega: float,
@@ -142,16 +142,8 @@ def energy_per_cycle(p: LoopParams, backward_difference: bool, omega: float,
     float
         Energy [J]; < 0: the display is active.
     """
-    theta = omega * p.T
     g = complex(_force_gain(p, backward_difference, np.array([omega]))[0])
-    generated = float(np.real(g * (1.0 - np.exp(-1j * theta)))) / (2.0 * p.T)
-    if motion == "sine":
-        dissipated = p.b * omega**2 / 2.0
-    elif motion == "least-dissipating":
-        dissipated = p.b * (1.0 - math.cos(theta)) / p.T**2
-    else:
-        raise ValueError(f"unknown motion '{motion}' (sine or least-dissipating)")
-    return (dissipated - generated) * amplitude**2 * 2.0 * math.pi / omega
+    return energy_of_gain(p, g, omega, amplitude, motion)
 
 
 def passivity_boundary(p: LoopParams, backward_difference: bool, K_high: float = 1e7) -> float:
