@@ -273,22 +273,33 @@ def test_guid_mismatch_is_refused_by_the_fmu(run_cli, fmus, tmp_path):
     _one_line(proc, 3, "component 'wall'", "fmi2Instantiate", "GUID mismatch")
 
 
-@pytest.mark.parametrize("few", [True, False])
-def test_divergence_check_names_the_culprit_and_passes_large_but_bounded_values(few):
-    """The fast test (sum of |values| or numpy's max) only gates the exact one."""
+@pytest.mark.parametrize("path", ["sum", "numpy", "native"])
+def test_divergence_check_names_the_culprit_and_passes_large_but_bounded_values(path):
+    """The fast test (sum of |values|, numpy's max or the stepper's C loop) only gates the
+    exact one."""
+    import ctypes
     import types
 
     import numpy as np
 
+    from orchestrator import stepper
     from orchestrator.errors import DivergenceError
     from orchestrator.loop import Loop
+
+    lib = stepper.library()
+    if path == "native" and lib is None:
+        pytest.skip("no C compiler for the stepper")
 
     def loop(values):
         view = np.array(values, dtype=float)
         port = types.SimpleNamespace(names=[f"y{i}" for i in range(len(values))], values=view)
-        return types.SimpleNamespace(_few_signals=few, _signal_memory=view.data,
+        native = None
+        if path == "native":
+            native = types.SimpleNamespace(within=lambda b: bool(lib.hapticfmu_within(
+                view.ctypes.data_as(ctypes.c_void_p), len(view), b)))
+        return types.SimpleNamespace(_few_signals=path == "sum", _signal_memory=view.data,
                                      _signal_view=view, checked=[("c", port)], bounds=[],
-                                     blame=lambda t, b: Loop.blame(fake, t, b))
+                                     stepper=native, blame=lambda t, b: Loop.blame(fake, t, b))
 
     for values, culprit in (([0.6e6] * 14, None), ([1.0, float("nan")], "y1"),
                             ([1.0, -2e6, 3.0], "y1"), ([float("inf")], "y0")):

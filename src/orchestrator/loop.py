@@ -26,6 +26,7 @@ from typing import Any, Callable, NamedTuple
 import numpy as np
 from fmpy.fmi2 import fmi2Real
 
+from . import stepper
 from .errors import DivergenceError
 from .fmu import FmuInstance, RealPort
 from .system import System
@@ -99,6 +100,11 @@ class Loop:
             self.outputs[name] = inst.real_port(names[name], self.signals, offset)
             offset += self.outputs[name].n
         self.gauss_seidel, self.jacobi, self.steps = _plans(system, instances, self)
+        # The same calls made from C (orchestrator.stepper), None where it cannot be built.
+        self.stepper = stepper.for_plans(
+            (v for plans in (self.gauss_seidel, self.jacobi, self.steps) for v in plans.by_residue),
+            self.signals, self.now, self.run)
+        self.fast_run = self.stepper.run if self.stepper is not None else self.run
         # checked in evaluation order, so a NaN is blamed on the component that produced it
         self.checked = [(name, self.outputs[name]) for name in system.evaluation_order]
         self.bounds = [
@@ -120,7 +126,9 @@ class Loop:
         """Raise DivergenceError if an output is non-finite or beyond its bound at t."""
         # One test over every output, NaN failing <=; the culprit is named in blame. Below
         # ~50 signals a sum of |values| (<= bound implies each is) beats numpy's call overhead.
-        if self._few_signals:
+        if self.stepper is not None:
+            ok = self.stepper.within(bound)
+        elif self._few_signals:
             ok = sum(map(abs, self._signal_memory)) <= bound
         else:
             ok = np.abs(self._signal_view).max(initial=0.0) <= bound

@@ -227,7 +227,7 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
     resolve = loop.jacobi if exp.master == "jacobi" else loop.gauss_seidel
     one_rate = resolve.period == loop.steps.period == 1
     resolve_all, step_all = resolve.at(0), loop.steps.at(0)
-    run, check = loop.run, loop.check
+    run, check = loop.fast_run, loop.check
     wait = pace.wait if pace is not None else None
     if pace is not None:
         pace.begin(step_ns)

@@ -1,0 +1,58 @@
+/* The master's hot path in C: one plan of FMI calls (orchestrator.loop) per call from Python.
+ *
+ * From Python every FMI call is a ctypes call (~0.8 us of argument conversion and GIL
+ * hand-over) and every connection a ctypes array copy; a 6-DOF point makes 17 calls and ~50
+ * copies. Here a whole plan is one ctypes call. The calls, their order, their arguments and
+ * the status check are the Python loop's (Loop.run), which stays the reference and fallback.
+ */
+#include <math.h>
+#include <stddef.h>
+
+typedef unsigned int vr_t; /* fmi2ValueReference */
+typedef int (*values_fn)(void *, const vr_t *, size_t, double *); /* fmi2GetReal/SetReal */
+typedef int (*step_fn)(void *, double, double, int);              /* fmi2DoStep */
+
+typedef struct {
+    double *destination;
+    const double *source;
+} Copy;
+
+typedef struct {
+    void *function;
+    void *handle;
+    const vr_t *vr;
+    size_t n;
+    double *values;
+    double step;        /* fmi2DoStep's step size; 0 for fmi2GetReal / fmi2SetReal */
+    size_t first_copy;  /* this call's copies: copies[first_copy .. first_copy + n_copies) */
+    size_t n_copies;
+} Call;
+
+#define WARNING 1 /* fmi2Warning: a status above it stops the run */
+
+/* Make calls[0 .. n), each after its copies, at time t. Returns -1, or the index of the
+ * first call whose status exceeded fmi2Warning (the status in *status); no call after it. */
+__attribute__((visibility("default"))) long hapticfmu_run(const Call *calls, size_t n,
+                                                          const Copy *copies, double t,
+                                                          int *status) {
+    for (size_t i = 0; i < n; i++) {
+        const Call *c = &calls[i];
+        for (size_t j = c->first_copy; j < c->first_copy + c->n_copies; j++)
+            *copies[j].destination = *copies[j].source;
+        int s = c->step > 0.0 ? ((step_fn)c->function)(c->handle, t, c->step, 1)
+                              : ((values_fn)c->function)(c->handle, c->vr, c->n, c->values);
+        if (s > WARNING) {
+            *status = s;
+            return (long)i;
+        }
+    }
+    return -1;
+}
+
+/* 1 if every value is finite and |value| <= bound (NaN fails), else 0. */
+__attribute__((visibility("default"))) int hapticfmu_within(const double *values, size_t n,
+                                                            double bound) {
+    for (size_t i = 0; i < n; i++)
+        if (!(fabs(values[i]) <= bound)) return 0;
+    return 1;
+}

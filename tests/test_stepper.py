@@ -1,0 +1,78 @@
+"""The compiled stepper (orchestrator.stepper) makes the Python loop's calls: the same run bit
+for bit, the same errors, for every master, rate and size of loop."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator import prepare, simulate, stepper
+from orchestrator.errors import FmuError
+from orchestrator.master import RunResult, _instances, simulate_to_arrays
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
+                                reason="the stepper needs a C compiler")
+
+MULTI_RATE = """extends = "paper-proposed"
+[experiment]
+stop_time = 0.3
+[components.controller]
+step = 0.002
+[components.dob]
+step = 0.003
+"""
+
+
+def _both(monkeypatch, scenario: str, **kwargs):
+    runs = []
+    for native in ("1", "0"):
+        monkeypatch.setenv("HAPTICFMU_NATIVE_LOOP", native)
+        runs.append(simulate_to_arrays(prepare(scenario, **kwargs)))
+    return runs
+
+
+@pytest.mark.parametrize("scenario, kwargs", [
+    ("paper-proposed", {"stop_time": 0.5}),
+    ("paper-typical", {"stop_time": 0.5, "master": "jacobi"}),
+    ("paper6-proposed", {"stop_time": 0.2}),
+    ("multi-rate", {}),
+])
+def test_the_stepper_runs_the_python_loop_bit_for_bit(fmus, monkeypatch, tmp_path, scenario,
+                                                      kwargs):
+    if scenario == "multi-rate":
+        scenario = str(tmp_path / "multi.toml")
+        Path(scenario).write_text(MULTI_RATE)
+    (native, t_native), (python, t_python) = _both(monkeypatch, scenario, **kwargs)
+    assert np.array_equal(t_native, t_python)
+    assert native.keys() == python.keys()
+    for key in native:
+        assert np.array_equal(native[key], python[key], equal_nan=True), key
+    # the run moved: a stepper making no calls would agree with itself only at zero
+    assert np.ptp(native["plant.x" if "plant.x" in native else "plant.x_x"]) > 1e-3
+
+
+def test_the_loop_uses_the_stepper_where_it_can_be_built(fmus, monkeypatch):
+    monkeypatch.setenv("HAPTICFMU_NATIVE_LOOP", "1")
+    system = prepare("paper-proposed", stop_time=0.01)
+    with _instances(system, None, RunResult(0, 0, "")) as (loop, _):
+        assert loop.stepper is not None and loop.fast_run == loop.stepper.run
+    monkeypatch.setenv("HAPTICFMU_NATIVE_LOOP", "0")
+    with _instances(system, None, RunResult(0, 0, "")) as (loop, _):
+        assert loop.stepper is None and loop.fast_run == loop.run
+    assert stepper.library() is not None
+
+
+@pytest.mark.parametrize("mode", [2, 5])  # fmi2DoStep fatal; fmi2GetReal fatal
+def test_an_fmu_failure_is_the_same_error_from_c(fmus, fault_scenario, monkeypatch, mode):
+    messages = []
+    for native in ("1", "0"):
+        monkeypatch.setenv("HAPTICFMU_NATIVE_LOOP", native)
+        system = prepare(str(fault_scenario(mode, 0.25)))
+        with pytest.raises(FmuError) as caught:
+            simulate(system)
+        messages.append(str(caught.value))
+    assert messages[0] == messages[1]
+    assert "component 'fault'" in messages[0] and "t = 0.25" in messages[0]
