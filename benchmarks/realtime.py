@@ -11,13 +11,15 @@ client received. Goals (issue 18): p99 < 0.5 ms, no step later than 2 ms, wall w
 
 Then the platform's own floor: the same pacer releasing 80 us of busy work, no FMU, no
 recording, for DURATION: what the machine (its scheduler, its hypervisor) does to a sleeping
-process that must wake on time.
+process that must wake on time; and the same loop in C (platform_floor.c, no Python at all),
+beside the time the hypervisor took from this machine's CPUs meanwhile (steal, /proc/stat).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import subprocess
 import sys
@@ -101,6 +103,24 @@ def floor(duration: float) -> None:
     print(f"{'platform floor (80 us busy work, no FMU)':42s}: {pacer.stats().line()}")
 
 
+def steal_seconds() -> float:
+    """CPU time the hypervisor gave to others, all CPUs, since boot (/proc/stat)."""
+    with open("/proc/stat") as f:
+        fields = f.readline().split()
+    return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+
+
+def c_floor(duration: float, tmp: Path) -> None:
+    binary = tmp / "platform_floor"
+    subprocess.run(["cc", "-O2", "-o", str(binary), str(Path(__file__).with_name(
+        "platform_floor.c"))], check=True)
+    before = steal_seconds()
+    out = subprocess.run([str(binary), str(duration)], check=True, capture_output=True,
+                         text=True).stdout.strip()
+    print(f"{'platform floor in C (80 us busy work)':42s}: {out}; steal "
+          f"{steal_seconds() - before:.2f} s of CPU meanwhile")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0)
@@ -112,7 +132,8 @@ def main() -> None:
         for scenario in args.scenario:
             for live in (False, True):
                 paced(scenario, args.duration, live, Path(tmp) / "paced.mcap")
-    floor(args.duration)
+        floor(args.duration)
+        c_floor(args.duration, Path(tmp))
 
 
 if __name__ == "__main__":
