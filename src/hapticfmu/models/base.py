@@ -12,6 +12,10 @@ Inputs and outputs are plain tuples of floats ordered as ``INPUTS`` and ``OUTPUT
 whose ``depends_on`` is empty is a function of the state only (the plant's position); the others
 are *direct feedthrough*: computed from the inputs at the same instant, as a sampled-data
 controller computes the force for [t_k, t_k+1) from the position sampled at t_k.
+
+A model may also offer ``evaluate(t, u) -> (outputs, memo)`` and ``commit(t, dt, u, memo)``,
+which is ``advance`` given the memo of an ``evaluate`` at the same inputs and state: a host that
+has computed the outputs need not compute them again to advance (:mod:`.axes` does so).
 """
 
 from __future__ import annotations
@@ -72,22 +76,23 @@ class VelocityEstimate:
         self._dt_prev = 0.0
         self._filtered_prev = 0.0
 
-    def _raw(self, x: float, v_measured: float) -> float:
-        if not self.from_position:
-            return v_measured
-        if self._dt_prev <= 0.0:
-            return 0.0
-        return (x - self._x_prev) / self._dt_prev
-
     def value(self, x: float, v_measured: float) -> float:
-        raw = self._raw(x, v_measured)
+        if self.from_position:
+            raw = (x - self._x_prev) / self._dt_prev if self._dt_prev > 0.0 else 0.0
+        else:
+            raw = v_measured
         if self.cutoff_hz <= 0.0 or self._dt_prev <= 0.0:
             return raw
         a = math.exp(-2.0 * math.pi * self.cutoff_hz * self._dt_prev)
         return a * self._filtered_prev + (1.0 - a) * raw
 
-    def commit(self, x: float, v_measured: float, dt: float) -> None:
-        """Close the sample at t_k (position x, measured velocity v); the next is dt later."""
-        self._filtered_prev = self.value(x, v_measured)
+    def commit(self, x: float, v_measured: float, dt: float,
+               value: float | None = None) -> None:
+        """Close the sample at t_k (position x, measured velocity v); the next is dt later.
+
+        ``value``, when given, is ``value(x, v_measured)`` since the last commit, not
+        computed again.
+        """
+        self._filtered_prev = self.value(x, v_measured) if value is None else value
         self._x_prev = x
         self._dt_prev = dt

@@ -51,9 +51,19 @@ class Controller:
         self._velocity.reset()
 
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
+        return self.evaluate(t, u)[0]
+
+    def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], float]:
+        """The outputs, and the velocity estimate ``commit`` takes (see :mod:`.base`)."""
         x = u[0]
-        f_c = -self.p.Bc * self._velocity.value(x, u[1]) - self.p.Kc * x
-        return (u[2] + f_c, f_c)
+        p = self.p
+        v = self._velocity.value(x, u[1])
+        f_c = -p.Bc * v - p.Kc * x
+        return (u[2] + f_c, f_c), v
 
     def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
         self._velocity.commit(u[0], u[1], dt)
+
+    def commit(self, t: float, dt: float, u: Sequence[float], memo: float) -> None:
+        """``advance``, with the memo of ``evaluate`` at these inputs and this state."""
+        self._velocity.commit(u[0], u[1], dt, memo)

@@ -107,13 +107,24 @@ class DisturbanceObserver:
         return s, q, v
 
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
-        d_hat = self._estimate(u)[0]
-        return (u[0] - d_hat if self.p.enabled else u[0], d_hat)
+        return self.evaluate(t, u)[0]
+
+    def evaluate(self, t: float, u: Sequence[float]
+                 ) -> tuple[tuple[float, ...], tuple[float, list[float], float]]:
+        """The outputs, and the estimate ``commit`` takes (see :mod:`.base`)."""
+        memo = self._estimate(u)
+        d_hat = memo[0]
+        return (u[0] - d_hat if self.p.enabled else u[0], d_hat), memo
 
     def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
-        d_hat, self._q, v = self._estimate(u)
+        self.commit(t, dt, u, self._estimate(u))
+
+    def commit(self, t: float, dt: float, u: Sequence[float],
+               memo: tuple[float, list[float], float]) -> None:
+        """``advance``, with the memo of ``evaluate`` at these inputs and this state."""
+        d_hat, self._q, v = memo
         force = u[0] - d_hat if self.p.enabled else u[0]
         self._u_prev = force + u[3]
         self._v_prev = v
         self._dt_prev = dt
-        self._velocity.commit(u[2], u[1], dt)
+        self._velocity.commit(u[2], u[1], dt, v)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -61,27 +61,42 @@ class Operator:
                 and not params.band_high > params.band_low):
             raise ValueError(f"band_high ({params.band_high:g} Hz) must be above band_low "
                              f"({params.band_low:g} Hz) for {params.band_lines} lines")
+        # The shape once, not a chain of enum comparisons at every sample.
+        self._start = params.t0 - _TIME_TOLERANCE
+        shapes: dict[int, Callable[[float], float]] = {
+            Waveform.SINE: self._sine, Waveform.CHIRP: self._chirp,
+            Waveform.BAND: self._band_from_t0, Waveform.EXPONENTIAL: self._exponential}
+        self._shape = shapes.get(params.waveform, self._step)
 
     def reset(self, t0: float) -> None:
         pass
 
     def force(self, t: float) -> float:
-        p = self.p
-        if t < p.t0 - _TIME_TOLERANCE:
+        if t < self._start:
             return 0.0
-        if p.waveform == Waveform.SINE:
-            return p.amplitude * math.sin(p.omega * (t - p.t0))
-        if p.waveform == Waveform.CHIRP:
-            tau = t - p.t0
-            if tau > p.duration:
-                return 0.0
-            rate = (p.omega_end - p.omega) / p.duration
-            return p.amplitude * math.sin(p.omega * tau + 0.5 * rate * tau * tau)
-        if p.waveform == Waveform.BAND:
-            return self._band(t - p.t0)
-        if p.waveform == Waveform.EXPONENTIAL:
-            return p.amplitude * math.exp(-max(t - p.t0, 0.0) / p.tau)
-        return p.amplitude
+        return self._shape(t)
+
+    def _step(self, t: float) -> float:
+        return self.p.amplitude
+
+    def _sine(self, t: float) -> float:
+        p = self.p
+        return p.amplitude * math.sin(p.omega * (t - p.t0))
+
+    def _chirp(self, t: float) -> float:
+        p = self.p
+        tau = t - p.t0
+        if tau > p.duration:
+            return 0.0
+        rate = (p.omega_end - p.omega) / p.duration
+        return p.amplitude * math.sin(p.omega * tau + 0.5 * rate * tau * tau)
+
+    def _band_from_t0(self, t: float) -> float:
+        return self._band(t - self.p.t0)
+
+    def _exponential(self, t: float) -> float:
+        p = self.p
+        return p.amplitude * math.exp(-max(t - p.t0, 0.0) / p.tau)
 
     def _band(self, tau: float) -> float:
         """The paper's operator force, "frequency limited ... from 12Hz to 25Hz": equal lines
@@ -96,5 +111,12 @@ class Operator:
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
         return (self.force(t),)
 
+    def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], None]:
+        """The outputs; no memo, there is no state (see :mod:`.base`)."""
+        return (self.force(t),), None
+
     def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
+        pass
+
+    def commit(self, t: float, dt: float, u: Sequence[float], memo: None) -> None:
         pass

@@ -50,11 +50,21 @@ class VirtualWall:
         self.p = params
 
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
+        return self.evaluate(t, u)[0]
+
+    def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], float]:
+        """The outputs, and the velocity estimate ``commit`` takes (see :mod:`.base`)."""
         x = u[0]
-        penetration = x - self.p.x_w
-        if self.p.unilateral and penetration <= 0.0:
-            return (0.0,)
-        return (-self.p.K * penetration - self.p.B * self._velocity.value(x, u[1]),)
+        p = self.p
+        v = self._velocity.value(x, u[1])
+        penetration = x - p.x_w
+        if p.unilateral and penetration <= 0.0:
+            return (0.0,), v
+        return (-p.K * penetration - p.B * v,), v
 
     def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
         self._velocity.commit(u[0], u[1], dt)
+
+    def commit(self, t: float, dt: float, u: Sequence[float], memo: float) -> None:
+        """``advance``, with the memo of ``evaluate`` at these inputs and this state."""
+        self._velocity.commit(u[0], u[1], dt, memo)

@@ -69,13 +69,23 @@ class ZohDac:
         return self._pending[0] if self._pending else self.convert(u[0])
 
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
+        return self.evaluate(t, u)[0]
+
+    def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], float | None]:
+        """The outputs, and the sample ``commit`` takes (None: t is no sample instant)."""
         if self._is_sample_instant(t):
-            return (self._sample(u),)
-        return (self._held,)
+            sample = self._sample(u)
+            return (sample,), sample
+        return (self._held,), None
 
     def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
+        self.commit(t, dt, u, None)
+
+    def commit(self, t: float, dt: float, u: Sequence[float], memo: float | None) -> None:
+        """``advance``, with the memo of ``evaluate`` at these inputs and this state (at any
+        time: the sample does not depend on it, only whether t is an instant)."""
         if self._is_sample_instant(t):
-            self._held = self._sample(u)
+            self._held = self._sample(u) if memo is None else memo
             if self._pending:
                 self._pending.popleft()
                 self._pending.append(self.convert(u[0]))
