@@ -52,9 +52,10 @@ def bits(y) -> bytes:
     return array("d", y).tobytes()
 
 
-def drive(cls, overrides: dict, steps: int = 300, seed: int = 0):
+def drive(cls, overrides: dict, steps: int = 300, seed: int = 0, bound: bool = False):
     """Drive the six-axis ``cls`` and six 1-DOF models with the same calls, a host's odd
-    orders included; the two streams of outputs, as bytes."""
+    orders included; the two streams of outputs, as bytes. With ``bound``, most inputs come
+    in one array bound to the component and rewritten in place, as the FMU's slave does."""
     rng = random.Random(seed)
     model = ONE_DOF[cls]
     params = cls.Params(**overrides)
@@ -67,11 +68,18 @@ def drive(cls, overrides: dict, steps: int = 300, seed: int = 0):
     ones = [model(axis_params(params, a)) for a in AXES]
     n = len(cls.INPUTS)
     got, want = [], []
+    buffer = array("d", bytes(8 * n))
+    pin = memoryview(buffer)  # written through, as the slave writes its pinned inputs
+    if bound:
+        six.bind_inputs(buffer)
 
     def inputs():
         # Zeros of both signs and repeated values reach the branches and the caches' keys.
         u = [rng.choice((0.0, -0.0, 0.25)) if rng.random() < 0.15 else rng.uniform(-1.0, 1.0)
              for _ in range(n)]
+        if bound and rng.random() < 0.8:
+            pin[:] = array("d", u)
+            return buffer
         return array("d", u) if rng.random() < 0.5 else u
 
     def outputs(t, u):
@@ -99,8 +107,11 @@ def drive(cls, overrides: dict, steps: int = 300, seed: int = 0):
             advance(t, dt, u)
         elif case == 2:  # the same values, one zero's sign flipped
             outputs(t, u)
-            u = [(-x if x == 0.0 else x) for x in u]
-            outputs(t, u)
+            flipped = [(-x if x == 0.0 else x) for x in u]
+            if u is buffer:
+                pin[:] = array("d", flipped)
+            else:
+                u = flipped
             advance(t, dt, u)
         elif case == 3:  # outputs at another time than the step's
             outputs(t + dt, u)
@@ -114,6 +125,11 @@ def drive(cls, overrides: dict, steps: int = 300, seed: int = 0):
                 c.retune(axis_params(new, a))
             outputs(t, u)
             advance(t, dt, u)
+        elif case == 6:  # the bound inputs rewritten, the old values in another array
+            outputs(t, u)
+            old = array("d", u)
+            new = inputs()
+            advance(t, dt, old if new is buffer else new)
         elif case == 5 and k == steps // 2:  # a reset
             outputs(t, u)
             for r in (six, *ones):
@@ -129,10 +145,11 @@ def drive(cls, overrides: dict, steps: int = 300, seed: int = 0):
     return got, want
 
 
+@pytest.mark.parametrize("bound", [False, True], ids=["copied", "bound"])
 @pytest.mark.parametrize(("cls", "overrides"), CASES,
                          ids=[f"{c.__name__}-{i}" for i, (c, _) in enumerate(CASES)])
-def test_six_axis_outputs_are_the_one_dof_models_bit_for_bit(cls, overrides):
-    got, want = drive(cls, overrides)
+def test_six_axis_outputs_are_the_one_dof_models_bit_for_bit(cls, overrides, bound):
+    got, want = drive(cls, overrides, bound=bound)
     assert len(got) == len(want) > 300
     first = next((i for i, (g, w) in enumerate(zip(got, want)) if g != w), None)
     assert first is None, f"outputs differ first at call {first}"

@@ -13,6 +13,7 @@ parameter gets per-axis defaults, so a scenario sets ``dob.M_n_rx`` like any oth
 from __future__ import annotations
 
 import dataclasses
+from array import array
 from collections.abc import Mapping, Sequence
 from itertools import chain
 from typing import Any
@@ -51,10 +52,58 @@ def _signals(rows: Sequence[Signal]) -> tuple[Signal, ...]:
         depends_on=tuple(f"{d}_{a}" for d in row.depends_on)) for row in rows for a in AXES)
 
 
+def _bits(u: Sequence[float]) -> bytes | None:
+    """The values of ``u`` as doubles: equal exactly when each value is, zeros' signs included."""
+    if type(u) is array and u.typecode == "d":
+        return u.tobytes()
+    try:
+        return array("d", u).tobytes()
+    except TypeError:
+        return None
+
+
+# Unrolled over the six axes: in CPython 3.11 a comprehension or zip per call costs more than
+# the channels' own arithmetic. Each result r is (outputs, memo), as ``evaluate`` returns.
+def _one_output(r: Sequence[Any]) -> tuple[float, ...]:
+    ((a,), _), ((b,), _), ((c,), _), ((d,), _), ((e,), _), ((f,), _) = r
+    return (a, b, c, d, e, f)
+
+
+def _two_outputs(r: Sequence[Any]) -> tuple[float, ...]:
+    ((a, g), _), ((b, h), _), ((c, i), _), ((d, j), _), ((e, k), _), ((f, m), _) = r
+    return (a, b, c, d, e, f, g, h, i, j, k, m)
+
+
+def _any_outputs(r: Sequence[Any]) -> tuple[float, ...]:
+    return tuple(chain.from_iterable(zip(*(y for y, _ in r))))  # signal-major, as OUTPUTS
+
+
 def six_axis(model: Any, name: str, description: str,
              defaults: Mapping[str, Mapping[str, Any]] | None = None) -> type:
-    """A component class running six instances of ``model``, one per axis."""
+    """A component class running six instances of ``model``, one per axis.
+
+    Parameters
+    ----------
+    model : type
+        A 1-DOF component with ``evaluate`` and ``commit`` besides ``outputs`` and
+        ``advance`` (see :mod:`hapticfmu.models.base`).
+    name, description : str
+        The class's name and ``DESCRIPTION``.
+    defaults : mapping, optional
+        Per-axis parameter defaults, ``{field: {axis: value}}``; else the model's.
+
+    Returns
+    -------
+    type
+        The component: its inputs of axis k are ``u[k::6]``, its outputs signal-major.
+    """
     params_type = _params_type(model, name, defaults or {})
+    fields = dataclasses.fields(model.Params)
+    interleave = {1: _one_output, 2: _two_outputs}.get(len(model.OUTPUTS), _any_outputs)
+    has_inputs = bool(model.INPUTS)
+
+    def axis_params(params: Any, a: str) -> Any:
+        return model.Params(**{f.name: getattr(params, f"{f.name}_{a}") for f in fields})
 
     class SixAxis:
         Params = params_type
@@ -64,27 +113,68 @@ def six_axis(model: Any, name: str, description: str,
 
         def __init__(self, params) -> None:
             self.p = params
-            self.channels = [model(model.Params(**{
-                f.name: getattr(params, f"{f.name}_{a}") for f in dataclasses.fields(model.Params)
-            })) for a in AXES]
+            self.channels = [model(axis_params(params, a)) for a in AXES]
+            self._evaluate = tuple(c.evaluate for c in self.channels)
+            self._commit = tuple(c.commit for c in self.channels)
+            self._advance = tuple(c.advance for c in self.channels)
+            self._bound: object = None
+            self._views: tuple = ()
+            # (inputs' bits, the axes' (outputs, memo)) of the last outputs call since the
+            # state last changed; advance at those inputs commits the memos.
+            self._memo: tuple | None = None
+
+        def bind_inputs(self, u: array) -> None:
+            """Take ``u``, which the caller passes on every call and never resizes, through
+            a strided view per axis instead of a copy per call."""
+            view = memoryview(u)
+            self._bound, self._views = u, tuple(view[k::6] for k in range(6))
+
+        def _axes(self, u: Sequence[float]) -> tuple:
+            if u is self._bound:
+                return self._views
+            if not has_inputs:  # nothing to split; Operator ignores its (empty) inputs
+                return (u, u, u, u, u, u)
+            return (u[0::6], u[1::6], u[2::6], u[3::6], u[4::6], u[5::6])
 
         def reset(self, t0: float) -> None:
+            self._memo = None
             for c in self.channels:
                 c.reset(t0)
 
         def retune(self, params) -> None:
+            self._memo = None
             self.p = params
             for a, c in zip(AXES, self.channels):
-                c.retune(model.Params(**{f.name: getattr(params, f"{f.name}_{a}")
-                                         for f in dataclasses.fields(model.Params)}))
+                c.retune(axis_params(params, a))
 
         def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
-            ys = [c.outputs(t, u[k::6]) for k, c in enumerate(self.channels)]
-            return tuple(chain.from_iterable(zip(*ys)))  # signal-major, as OUTPUTS
+            u0, u1, u2, u3, u4, u5 = self._axes(u)
+            e0, e1, e2, e3, e4, e5 = self._evaluate
+            r = (e0(t, u0), e1(t, u1), e2(t, u2), e3(t, u3), e4(t, u4), e5(t, u5))
+            bits = _bits(u)
+            self._memo = None if bits is None else (bits, r)
+            return interleave(r)
 
         def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
-            for k, c in enumerate(self.channels):
-                c.advance(t, dt, u[k::6])
+            memo, self._memo = self._memo, None
+            u0, u1, u2, u3, u4, u5 = self._axes(u)
+            if memo is not None and memo[0] == _bits(u):
+                r = memo[1]
+                c0, c1, c2, c3, c4, c5 = self._commit
+                c0(t, dt, u0, r[0][1])
+                c1(t, dt, u1, r[1][1])
+                c2(t, dt, u2, r[2][1])
+                c3(t, dt, u3, r[3][1])
+                c4(t, dt, u4, r[4][1])
+                c5(t, dt, u5, r[5][1])
+                return
+            a0, a1, a2, a3, a4, a5 = self._advance
+            a0(t, dt, u0)
+            a1(t, dt, u1)
+            a2(t, dt, u2)
+            a3(t, dt, u3)
+            a4(t, dt, u4)
+            a5(t, dt, u5)
 
     SixAxis.__name__ = SixAxis.__qualname__ = name
     SixAxis.__module__ = __name__
