@@ -62,6 +62,7 @@ class ModelSlave(Fmi2Slave):
         # [0]: _y and _y_shared hold the current outputs; [1]: log messages are waiting.
         self._valid = array("b", [0, 0])
         self._pins = (memoryview(self._u), memoryview(self._y_shared), memoryview(self._valid))
+        self._pack_y = struct.Struct(f"={len(cls.OUTPUTS)}d").pack_into
         self._t0 = 0.0
         self._t = 0.0
         self._model = None
@@ -215,26 +216,36 @@ class ModelSlave(Fmi2Slave):
 
     def _ensure_model(self):
         if self._model is None:
-            self._model = self.model_class(self.model_class.Params(**self._params),
-                                           **self._model_options())
-            self._model.reset(self._t0)
+            model = self.model_class(self.model_class.Params(**self._params),
+                                     **self._model_options())
+            model.reset(self._t0)
+            bind = getattr(model, "bind_inputs", None)
+            if bind is not None:  # _u is pinned: the model may keep views on it
+                bind(self._u)
+            self._model = model
             self._valid[0] = 0
         return self._model
 
     def _outputs(self) -> tuple:
         if not self._valid[0]:
-            y = self._ensure_model().outputs(self._t, self._u)
-            if len(y) != len(self._y_shared):
-                raise ValueError(f"{self.model_class.__name__}.outputs returned {len(y)} "
-                                 f"values; its signal table declares {len(self._y_shared)}")
+            model = self._model
+            if model is None:
+                model = self._ensure_model()
+            y = model.outputs(self._t, self._u)
+            try:  # pack_into checks the count; the message says whose mistake it is
+                self._pack_y(self._pins[1], 0, *y)
+            except struct.error:
+                if len(y) != len(self._y_shared):
+                    raise ValueError(f"{self.model_class.__name__}.outputs returned {len(y)} "
+                                     f"values; its signal table declares "
+                                     f"{len(self._y_shared)}") from None
+                raise
             self._y = y
-            self._y_shared[:] = array("d", y)
             self._valid[0] = 1
         return self._y
 
-    def _refresh(self) -> None:
-        """Our runtime's call when its outputs are stale."""
-        self._outputs()
+    # Our runtime's call when its outputs are stale: _outputs itself, one call fewer.
+    _refresh = _outputs
 
     def _fast_io(self) -> bytes:
         """For our runtime: buffer addresses, and the value references of inputs and outputs
@@ -261,7 +272,10 @@ class ModelSlave(Fmi2Slave):
         self._ensure_model()
 
     def do_step(self, current_time, step_size):
-        self._ensure_model().advance(current_time, step_size, self._u)
+        model = self._model
+        if model is None:
+            model = self._ensure_model()
+        model.advance(current_time, step_size, self._u)
         self._t = current_time + step_size
         self._valid[0] = 0
         return True
