@@ -153,3 +153,55 @@ def test_six_axis_outputs_are_the_one_dof_models_bit_for_bit(cls, overrides, bou
     assert len(got) == len(want) > 300
     first = next((i for i, (g, w) in enumerate(zip(got, want)) if g != w), None)
     assert first is None, f"outputs differ first at call {first}"
+
+
+@pytest.mark.parametrize(("key", "cls", "overrides"),
+                         [("dob6", DisturbanceObserver6, {}),
+                          ("controller6", Controller6, {"Bc_x": 3.0}),
+                          ("zoh6", ZohDac6, {}), ("wall6", VirtualWall6, {})])
+def test_the_fmus_are_the_one_dof_models_bit_for_bit(fmus, tmp_path, key, cls, overrides):
+    """Through FMI (our runtime, the slave's bound inputs): inputs set again between
+    fmi2GetReal and fmi2DoStep, or a step without fmi2GetReal, change nothing."""
+    import zipfile
+
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmus[key]))
+    zipfile.ZipFile(fmus[key]).extractall(tmp_path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(tmp_path),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=key)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    for name, value in overrides.items():
+        fmu.setReal([vr[name]], [value])
+    fmu.exitInitializationMode()
+    model = ONE_DOF[cls]
+    params = cls.Params(**overrides)
+    ones = [model(model.Params(**{f.name: getattr(params, f"{f.name}_{a}")
+                                  for f in dataclasses.fields(model.Params)})) for a in AXES]
+    for c in ones:
+        c.reset(0.0)
+    ins = [vr[row.name] for row in cls.INPUTS]
+    outs = [vr[row.name] for row in cls.OUTPUTS]
+    rng = random.Random(1)
+    try:
+        for k in range(200):
+            t = k * 1e-3
+            u = [rng.uniform(-1.0, 1.0) for _ in ins]
+            fmu.setReal(ins, u)
+            if k % 5:
+                want = [c.outputs(t, u[j::6]) for j, c in enumerate(ones)]
+                assert bits(fmu.getReal(outs)) == bits([y[i] for i in range(len(want[0]))
+                                                        for y in want])
+            if k % 3 == 0:
+                u = [rng.choice((x, -x, 0.0)) for x in u]
+                fmu.setReal(ins, u)
+            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=1e-3)
+            for j, c in enumerate(ones):
+                c.advance(t, 1e-3, u[j::6])
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 from array import array
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from itertools import chain
 from typing import Any
 
@@ -118,6 +118,7 @@ def six_axis(model: Any, name: str, description: str,
             self._commit = tuple(c.commit for c in self.channels)
             self._advance = tuple(c.advance for c in self.channels)
             self._bound: object = None
+            self._bound_bits: Callable[[], bytes] = bytes
             self._views: tuple = ()
             # (inputs' bits, the axes' (outputs, memo)) of the last outputs call since the
             # state last changed; advance at those inputs commits the memos.
@@ -127,7 +128,8 @@ def six_axis(model: Any, name: str, description: str,
             """Take ``u``, which the caller passes on every call and never resizes, through
             a strided view per axis instead of a copy per call."""
             view = memoryview(u)
-            self._bound, self._views = u, tuple(view[k::6] for k in range(6))
+            self._bound, self._bound_bits = u, u.tobytes
+            self._views = tuple(view[k::6] for k in range(6))
 
         def _axes(self, u: Sequence[float]) -> tuple:
             if u is self._bound:
@@ -151,14 +153,15 @@ def six_axis(model: Any, name: str, description: str,
             u0, u1, u2, u3, u4, u5 = self._axes(u)
             e0, e1, e2, e3, e4, e5 = self._evaluate
             r = (e0(t, u0), e1(t, u1), e2(t, u2), e3(t, u3), e4(t, u4), e5(t, u5))
-            bits = _bits(u)
+            bits = self._bound_bits() if u is self._bound else _bits(u)
             self._memo = None if bits is None else (bits, r)
             return interleave(r)
 
         def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
             memo, self._memo = self._memo, None
             u0, u1, u2, u3, u4, u5 = self._axes(u)
-            if memo is not None and memo[0] == _bits(u):
+            if memo is not None and memo[0] == (
+                    self._bound_bits() if u is self._bound else _bits(u)):
                 r = memo[1]
                 c0, c1, c2, c3, c4, c5 = self._commit
                 c0(t, dt, u0, r[0][1])

@@ -90,6 +90,7 @@ class DisturbanceObserver:
             self._a = 1.0
             self._c = p.M_n / T
         self._aq = math.exp(-T * 2.0 * math.pi * p.cutoff)
+        self._bq = 1.0 - self._aq
 
     def _estimate(self, u: Sequence[float]) -> tuple[float, list[float], float]:
         v = self._velocity.value(u[2], u[1])
@@ -99,10 +100,10 @@ class DisturbanceObserver:
         if T != self._T:
             self._coefficients(T)
         s = self._c * (v - self._a * self._v_prev) - self._u_prev
-        aq = self._aq
+        aq, bq = self._aq, self._bq
         q = []
         for q_i in self._q:
-            s = aq * q_i + (1.0 - aq) * s
+            s = aq * q_i + bq * s
             q.append(s)
         return s, q, v
 

@@ -42,6 +42,9 @@ class ZohDac:
     def __init__(self, params: ZohDacParams) -> None:
         self.p = params
         self._lsb = 2.0 * params.range / 2**params.bits if params.bits > 0 else 0.0
+        # The common case, a sample at every step converted as is, without a call per step.
+        self._every_step = params.Ts <= 0.0
+        self._converts = params.limit > 0.0 or self._lsb > 0.0
         self.reset(0.0)
 
     def reset(self, t0: float) -> None:
@@ -66,14 +69,16 @@ class ZohDac:
         return t >= self._t0 + self._n_next * self.p.Ts - 1e-9 * self.p.Ts
 
     def _sample(self, u: Sequence[float]) -> float:
-        return self._pending[0] if self._pending else self.convert(u[0])
+        if self._pending:
+            return self._pending[0]
+        return self.convert(u[0]) if self._converts else u[0]
 
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
         return self.evaluate(t, u)[0]
 
     def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], float | None]:
         """The outputs, and the sample ``commit`` takes (None: t is no sample instant)."""
-        if self._is_sample_instant(t):
+        if self._every_step or self._is_sample_instant(t):
             sample = self._sample(u)
             return (sample,), sample
         return (self._held,), None
@@ -84,7 +89,7 @@ class ZohDac:
     def commit(self, t: float, dt: float, u: Sequence[float], memo: float | None) -> None:
         """``advance``, with the memo of ``evaluate`` at these inputs and this state (at any
         time: the sample does not depend on it, only whether t is an instant)."""
-        if self._is_sample_instant(t):
+        if self._every_step or self._is_sample_instant(t):
             self._held = self._sample(u) if memo is None else memo
             if self._pending:
                 self._pending.popleft()
