@@ -78,7 +78,7 @@ class VelocityEstimate:
 
     def value(self, x: float, v_measured: float) -> float:
         if self.from_position:
-            raw = (x - self._x_prev) / self._dt_prev if self._dt_prev > 0.0 else 0.0
+            raw = 0.0 if self._dt_prev <= 0.0 else (x - self._x_prev) / self._dt_prev
         else:
             raw = v_measured
         if self.cutoff_hz <= 0.0 or self._dt_prev <= 0.0:
