@@ -20,35 +20,58 @@ import sysconfig
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import hapticfmu
-from hapticfmu import models
 
 from . import model_description
 from .archive import file_version
 from .errors import BuildError
 
-# Built-in FMU key -> (slave script stem, model class). The key is what scenarios name.
-BUILTIN_FMUS: dict[str, tuple[str, Any]] = {  # (its model: a class of hapticfmu.models)
-    "operator": ("hapticfmu_operator", models.Operator),
-    "plant": ("hapticfmu_plant", models.Plant1DOF),
-    "zoh": ("hapticfmu_zoh", models.ZohDac),
-    "dob": ("hapticfmu_dob", models.DisturbanceObserver),
-    "wall": ("hapticfmu_wall", models.VirtualWall),
-    "controller": ("hapticfmu_controller", models.Controller),
-    "motion": ("hapticfmu_motion", models.PrescribedMotion),
-    "hand": ("hapticfmu_hand", models.Hand),
-    "coupling": ("hapticfmu_coupling", models.VirtualCoupling),
-    "plant6": ("hapticfmu_plant6", models.Plant6DOF),
-    "operator6": ("hapticfmu_operator6", models.Operator6),
-    "zoh6": ("hapticfmu_zoh6", models.ZohDac6),
-    "dob6": ("hapticfmu_dob6", models.DisturbanceObserver6),
-    "wall6": ("hapticfmu_wall6", models.VirtualWall6),
-    "controller6": ("hapticfmu_controller6", models.Controller6),
+# Built-in FMU key -> (slave script stem, model class name in hapticfmu.models). The key is
+# what scenarios name.
+_MODELS = {
+    "operator": ("hapticfmu_operator", "Operator"),
+    "plant": ("hapticfmu_plant", "Plant1DOF"),
+    "zoh": ("hapticfmu_zoh", "ZohDac"),
+    "dob": ("hapticfmu_dob", "DisturbanceObserver"),
+    "wall": ("hapticfmu_wall", "VirtualWall"),
+    "controller": ("hapticfmu_controller", "Controller"),
+    "motion": ("hapticfmu_motion", "PrescribedMotion"),
+    "hand": ("hapticfmu_hand", "Hand"),
+    "coupling": ("hapticfmu_coupling", "VirtualCoupling"),
+    "plant6": ("hapticfmu_plant6", "Plant6DOF"),
+    "operator6": ("hapticfmu_operator6", "Operator6"),
+    "zoh6": ("hapticfmu_zoh6", "ZohDac6"),
+    "dob6": ("hapticfmu_dob6", "DisturbanceObserver6"),
+    "wall6": ("hapticfmu_wall6", "VirtualWall6"),
+    "controller6": ("hapticfmu_controller6", "Controller6"),
 }
+
+
+class _BuiltinFmus(Mapping[str, tuple[str, Any]]):
+    """Key -> (slave script stem, model class). The class is imported when asked for: a run
+    of cached FMUs needs none of the host's models (the 6-DOF ones alone take ~30 ms)."""
+
+    def __getitem__(self, key: str) -> tuple[str, Any]:
+        from hapticfmu import models
+
+        stem, name = _MODELS[key]
+        return stem, getattr(models, name)
+
+    def __contains__(self, key: object) -> bool:
+        return key in _MODELS
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_MODELS)
+
+    def __len__(self) -> int:
+        return len(_MODELS)
+
+
+BUILTIN_FMUS: Mapping[str, tuple[str, Any]] = _BuiltinFmus()
 ADAPTER = "hapticfmu_slave.py"
 # Our Linux FMU binary, in place of pythonfmu's: one library for every FMU, and what each FMU
 # tells it (its GUID, the Python it was built with) in a manifest in its resources.
@@ -169,7 +192,7 @@ def _bundled_sources() -> list[tuple[Path, str]]:
 def _digest(key: str) -> str:
     import pythonfmu
 
-    script = fmu_sources_dir() / f"{BUILTIN_FMUS[key][0]}.py"
+    script = fmu_sources_dir() / f"{_MODELS[key][0]}.py"
     runtime = (*RUNTIME_SOURCES, *RUNTIME_HEADERS, LOADER)
     parts = [script, fmu_sources_dir() / ADAPTER, *(fmu_sources_dir() / r for r in runtime),
              Path(__file__), Path(model_description.__file__)]
@@ -193,7 +216,7 @@ def _hash_sources(header: str, versions: tuple[tuple[str, int, int, int], ...]) 
 
 
 def model_identifier(key: str) -> str:
-    return "Haptic" + BUILTIN_FMUS[key][0].removeprefix("hapticfmu_").capitalize()
+    return "Haptic" + _MODELS[key][0].removeprefix("hapticfmu_").capitalize()
 
 
 @contextlib.contextmanager
@@ -252,7 +275,7 @@ def _build_one(key: str, dest: Path, cache: Path) -> Path:
 
 def ensure_fmu(key: str, cache: Path | None = None) -> Path:
     """The path of the built FMU for ``key``, building it first if the cache lacks it."""
-    if key not in BUILTIN_FMUS:
+    if key not in _MODELS:
         raise BuildError(f"unknown built-in FMU '{key}' (known: {', '.join(BUILTIN_FMUS)})")
     cache = cache or cache_dir()
     final_dir = cache / "fmus" / f"{key}-{_digest(key)}"
