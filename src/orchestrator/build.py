@@ -202,17 +202,20 @@ def _digest(key: str) -> str:
     return _hash_sources(header, tuple(file_version(p) for p in parts))
 
 
-@functools.lru_cache(maxsize=256)
 def _hash_sources(header: str, versions: tuple[tuple[str, int, int, int], ...]) -> str:
-    """The sources' content hash, read once per version of the files (a sweep asks for it
-    at every point)."""
+    """The sources' content hash; each file is read once per version (the FMUs share most
+    of theirs, and a sweep asks at every point)."""
     h = hashlib.sha256()
     h.update(header.encode())
-    for path, *_ in versions:
-        part = Path(path)
-        h.update(part.name.encode())
-        h.update(part.read_bytes())
+    for version in versions:
+        h.update(Path(version[0]).name.encode())
+        h.update(_file_hash(*version))
     return h.hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=1024)
+def _file_hash(path: str, mtime_ns: int, size: int, inode: int) -> bytes:
+    return hashlib.sha256(Path(path).read_bytes()).digest()
 
 
 def model_identifier(key: str) -> str:
