@@ -12,6 +12,8 @@ import contextlib
 import functools
 import hashlib
 import importlib.resources
+import importlib.util
+import marshal
 import os
 import shutil
 import subprocess
@@ -269,11 +271,28 @@ def _build_one(key: str, dest: Path, cache: Path) -> Path:
                     data = model_description.decorate(data, model_class, tool)
                 if item.filename == linux_binary and runtime is not None:
                     data = runtime.read_bytes()
-                dst.writestr(item.filename, data)
+                _write_source(dst, item.filename, data)
             if runtime is not None:
                 dst.writestr(f"resources/{MANIFEST}", runtime_manifest(guid))
-                dst.write(fmu_sources_dir() / LOADER, "resources/hapticfmu_loader.py")
+                _write_source(dst, "resources/hapticfmu_loader.py",
+                              (fmu_sources_dir() / LOADER).read_bytes())
         return out
+
+
+def _write_source(archive: zipfile.ZipFile, name: str, data: bytes) -> None:
+    """A member, and for the FMU's Python its bytecode: compiling the ~30 modules an FMU
+    imports took most of its fmi2Instantiate, on every run (each extracts afresh)."""
+    archive.writestr(name, data)
+    tag = sys.implementation.cache_tag
+    if not (name.startswith("resources/") and name.endswith(".py")) or tag is None:
+        return
+    # Hash-checked (PEP 552): valid whatever the extracted file's mtime, and a source
+    # edited in an extraction is still compiled afresh.
+    code = compile(data, name, "exec", dont_inherit=True, optimize=0)
+    folder, _, file = name.rpartition("/")
+    archive.writestr(f"{folder}/__pycache__/{file[:-3]}.{tag}.pyc",
+                     importlib.util.MAGIC_NUMBER + (3).to_bytes(4, "little")
+                     + importlib.util.source_hash(data) + marshal.dumps(code))
 
 
 def ensure_fmu(key: str, cache: Path | None = None) -> Path:
