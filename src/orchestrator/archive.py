@@ -36,8 +36,16 @@ def check_archive(fmu_path: Path) -> list[str]:
     return names
 
 
-def safe_extract(fmu_path: Path, dest: Path) -> None:
-    """Extract a checked FMU archive into ``dest``."""
-    check_archive(fmu_path)
+def safe_extract(fmu_path: Path, dest: Path, platform: str | None = None) -> None:
+    """Extract a checked FMU archive into ``dest``; with ``platform`` (``binaries/`` folder
+    name), the binaries of other platforms are left out, as a host loads its own only."""
+    names = check_archive(fmu_path)
+    if platform is not None:
+        names = [n for n in names if not _foreign_binary(n, platform)]
     with zipfile.ZipFile(fmu_path) as archive:
-        archive.extractall(dest)
+        archive.extractall(dest, names)
+
+
+def _foreign_binary(member: str, platform: str) -> bool:
+    parts = member.replace("\\", "/").split("/")
+    return len(parts) > 2 and parts[0] == "binaries" and parts[1] != platform

@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from fmpy import calloc, free
+from fmpy import platform as host_platform
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -56,7 +57,7 @@ class FmuInstance:
         self.name = component.name
         md = component.model_description
         unzipdir = workdir / component.name
-        safe_extract(component.fmu_path, unzipdir)
+        safe_extract(component.fmu_path, unzipdir, host_platform)
         self._log_sink = log_sink
         self.last_problem = ""  # the last warning or error the FMU logged, on one line
         self._callbacks = self._make_callbacks()
