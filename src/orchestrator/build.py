@@ -163,6 +163,7 @@ def _compile_kernel(model_class: type, models_dir: Path) -> None:
               "reference (slower, and C hosts may abort at exit)", file=sys.stderr)
 
 
+@functools.cache  # where the package is installed: fixed for the process
 def fmu_sources_dir() -> Path:
     """The slave scripts: inside the installed package, or fmus/ of a source checkout."""
     packaged = Path(str(importlib.resources.files("orchestrator"))) / "fmus"
@@ -192,14 +193,15 @@ def _bundled_sources() -> list[tuple[Path, str]]:
 
 
 def _digest(key: str) -> str:
-    import pythonfmu
+    # The installed version, not pythonfmu.__version__: importing its builder costs ~15 ms
+    from importlib.metadata import version
 
     script = fmu_sources_dir() / f"{_MODELS[key][0]}.py"
     runtime = (*RUNTIME_SOURCES, *RUNTIME_HEADERS, LOADER)
     parts = [script, fmu_sources_dir() / ADAPTER, *(fmu_sources_dir() / r for r in runtime),
              Path(__file__), Path(model_description.__file__)]
     parts += [f for f, _ in _bundled_sources()]
-    header = (f"pythonfmu {pythonfmu.__version__}\npython {sys.version_info[:2]} libpython "
+    header = (f"pythonfmu {version('pythonfmu')}\npython {sys.version_info[:2]} libpython "
               f"{libpython()} cc {_c_compiler()}\n")
     return _hash_sources(header, tuple(file_version(p) for p in parts))
 
