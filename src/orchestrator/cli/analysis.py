@@ -7,10 +7,9 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.table import Table
 
 from ..errors import ScenarioError
-from .app import app, err, out, print_json, reported, stop_on_signals
+from .app import Table, app, err, out, print_json, reported, stop_on_signals
 
 
 @app.command()

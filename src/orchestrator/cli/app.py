@@ -134,6 +134,13 @@ def first_sentence(help_text: str) -> str:
 
 
 
+def Table(*columns: Any, **options: Any) -> Any:
+    """rich's Table, imported when a command prints one, not in every command's start-up."""
+    from rich.table import Table as RichTable
+
+    return RichTable(*columns, **options)
+
+
 def print_json(data: Any) -> None:
     """``data`` as one JSON object on stdout, for scripts: JSON has no inf or nan, so those
     are written as the strings "inf", "-inf" and "nan"."""

@@ -7,12 +7,11 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.table import Table
 
 from hapticfmu.results.errors import ResultsFileError
 
 from ..errors import ScenarioError
-from .app import Master, app, err, out, reported, stop_on_signals, warn
+from .app import Master, Table, app, err, out, reported, stop_on_signals, warn
 
 
 @app.command()

@@ -7,9 +7,8 @@ import math
 from typing import Annotated, Optional
 
 import typer
-from rich.table import Table
 
-from .app import app, out, print_json, reported
+from .app import Table, app, out, print_json, reported
 
 
 @app.command()
