@@ -7,6 +7,7 @@ codes of :data:`orchestrator.errors.EXIT_CODES`; ``--debug`` shows the traceback
 from __future__ import annotations
 
 import contextlib
+import copy
 import errno
 import os
 import sys
@@ -99,10 +100,18 @@ UsageError: type[Exception] = next(
     c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
 
 
-def command() -> Any:
+def command(only: str | None = None) -> Any:
     """The app's command, every value's placeholder named (``METAVARS``) and every command's
-    first sentence, whole, in the list of ``hapticfmu --help``."""
-    root = typer.main.get_command(app)
+    first sentence, whole, in the list of ``hapticfmu --help``. ``only``: a command line's
+    first word; if it names a command, the group holds that one alone (it parses and helps
+    the same, and making all fifteen is ~15 ms of every command's start-up)."""
+    source = app
+    named = [c for c in app.registered_commands if only == (
+        c.name or typer.main.get_command_name(getattr(c.callback, "__name__", "")))]
+    if only is not None and named:
+        source = copy.copy(app)
+        source.registered_commands = named
+    root = typer.main.get_command(source)
     for sub in getattr(root, "commands", {}).values():
         if not sub.short_help and sub.help:
             sub.short_help = first_sentence(sub.help)
@@ -257,7 +266,7 @@ def with_optional_values(args: list[str]) -> list[str]:
 
 def run_command(args: list[str]) -> int:
     """Run the command line; a usage error is one line on stderr (exit 2), as ours are."""
-    root = command()
+    root = command(args[0] if args else None)
     args = with_optional_values(args)
     try:
         result = root.main(args, prog_name="hapticfmu", standalone_mode=False)
