@@ -17,7 +17,7 @@ from pathlib import Path
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 
-from . import build
+from . import build, descriptions
 from .archive import check_archive, file_version
 from .errors import FmuError, ScenarioError, did_you_mean
 from .scenario import Scenario, line_of
@@ -111,8 +111,12 @@ def _read_description(comp: str, path: Path) -> ModelDescription:
 
 @functools.lru_cache(maxsize=128)
 def _parsed_description(path: str, mtime_ns: int, size: int, inode: int) -> ModelDescription:
-    """Checked and parsed once per file version (a sweep builds a system per point); the
-    result is shared, read only."""
+    """Checked and parsed once per file version (a sweep builds a system per point, and the
+    FMU cache keeps it for later processes); the result is shared, read only."""
+    return descriptions.description(Path(path), lambda: _parse_description(path))
+
+
+def _parse_description(path: str) -> ModelDescription:
     check_archive(Path(path))
     try:
         md = read_model_description(path)
