@@ -1,0 +1,78 @@
+"""What keeps `hapticfmu run`'s start-up short (benchmarks/startup.py times it): the run path
+imports none of the analysis stack, and what one process learnt about an FMU, later ones
+reuse. Not timed: each test checks what was imported or parsed."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+
+from orchestrator import descriptions
+from orchestrator.system import _parse_description
+
+# Modules a run of cached FMUs has no use for; lxml and pythonfmu read and build FMUs.
+UNUSED_BY_RUN = ("scipy", "control", "matplotlib", "pandas", "dask", "lxml", "pythonfmu",
+                 "mcap", "foxglove", "rich.table", "hapticfmu.analysis", "orchestrator.studies")
+
+PROBE = """
+import json, sys
+import orchestrator.cli
+code = sys.modules["orchestrator.cli.app"].run_command(sys.argv[1:])
+print(json.dumps([code, sorted(sys.modules)]))
+"""
+
+
+def _imported_by(*args: str) -> tuple[int, set[str]]:
+    proc = subprocess.run([sys.executable, "-c", PROBE, *args], capture_output=True, text=True,
+                          env=os.environ.copy(), timeout=120, check=True)
+    code, modules = json.loads(proc.stdout.splitlines()[-1])
+    return code, set(modules)
+
+
+def test_run_imports_no_analysis_stack(fmus, tmp_path):
+    args = ("run", "paper-proposed", "--stop-time", "0.01", "-o", str(tmp_path / "r.mcap"))
+    assert _imported_by(*args)[0] == 0  # (this run may parse the descriptions: lxml)
+    code, modules = _imported_by(*args)
+    assert code == 0
+    unused = {m for m in modules for name in UNUSED_BY_RUN
+              if m == name or m.startswith(name + ".")}
+    assert not unused
+    # each FMU's models are its own (hapticfmu_loader.py); the host imports none of them
+    assert "hapticfmu.models.plant" not in modules and "orchestrator" in modules
+
+
+def test_a_description_is_parsed_once_per_file_version(fmus, tmp_path):
+    fmu = tmp_path / "wall.fmu"
+    fmu.write_bytes(fmus["wall"].read_bytes())
+    parsed = []
+
+    def parse():
+        parsed.append(1)
+        return _parse_description(str(fmu))
+
+    first = descriptions.description(fmu, parse)
+    again = descriptions.description(fmu, parse)
+    assert len(parsed) == 1 and again.guid == first.guid
+    assert [v.name for v in again.modelVariables] == [v.name for v in first.modelVariables]
+    st = fmu.stat()
+    with zipfile.ZipFile(fmus["wall"]) as src, zipfile.ZipFile(fmu, "w") as dst:
+        for item in src.infolist():  # rewritten in place, its mtime put back: a new version
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'modelName="', b'modelName="X', 1)
+            dst.writestr(item, data)
+    os.utime(fmu, ns=(st.st_atime_ns, st.st_mtime_ns))
+    changed = descriptions.description(fmu, parse)
+    assert len(parsed) == 2 and changed.modelName.startswith("X")
+
+
+def test_a_damaged_kept_description_is_parsed_again(fmus, tmp_path):
+    fmu = tmp_path / "wall.fmu"
+    fmu.write_bytes(fmus["wall"].read_bytes())
+    descriptions.description(fmu, lambda: _parse_description(str(fmu)))
+    descriptions._entry(fmu).write_bytes(b"not a pickle")
+    md = descriptions.description(fmu, lambda: _parse_description(str(fmu)))
+    assert md.coSimulation.modelIdentifier == "HapticWall"
