@@ -10,8 +10,9 @@ import subprocess
 import sys
 import zipfile
 
+from fmpy import read_model_description
+
 from orchestrator import descriptions
-from orchestrator.system import _parse_description
 
 # Modules a run of cached FMUs has no use for; lxml and pythonfmu read and build FMUs.
 UNUSED_BY_RUN = ("scipy", "control", "matplotlib", "pandas", "dask", "lxml", "pythonfmu",
@@ -51,7 +52,7 @@ def test_a_description_is_parsed_once_per_file_version(fmus, tmp_path):
 
     def parse():
         parsed.append(1)
-        return _parse_description(str(fmu))
+        return read_model_description(str(fmu))
 
     first = descriptions.description(fmu, parse)
     again = descriptions.description(fmu, parse)
@@ -72,7 +73,7 @@ def test_a_description_is_parsed_once_per_file_version(fmus, tmp_path):
 def test_a_damaged_kept_description_is_parsed_again(fmus, tmp_path):
     fmu = tmp_path / "wall.fmu"
     fmu.write_bytes(fmus["wall"].read_bytes())
-    descriptions.description(fmu, lambda: _parse_description(str(fmu)))
-    descriptions._entry(fmu).write_bytes(b"not a pickle")
-    md = descriptions.description(fmu, lambda: _parse_description(str(fmu)))
+    descriptions.description(fmu, lambda: read_model_description(str(fmu)))
+    descriptions.entry(fmu).write_bytes(b"not a pickle")
+    md = descriptions.description(fmu, lambda: read_model_description(str(fmu)))
     assert md.coSimulation.modelIdentifier == "HapticWall"

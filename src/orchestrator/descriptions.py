@@ -19,7 +19,8 @@ from .build import cache_dir
 FORMAT = 1  # bump when what is kept changes
 
 
-def _entry(path: Path) -> Path:
+def entry(path: Path) -> Path:
+    """Where the description of this version of the file at ``path`` is kept."""
     # ctime too: no tool sets it, so a file rewritten in place under the same mtime and size
     # is still a new version
     st = path.stat()
@@ -31,9 +32,9 @@ def _entry(path: Path) -> Path:
 def description(path: Path, parse: Callable[[], ModelDescription]) -> ModelDescription:
     """``parse()``'s result for this version of the file at ``path``: kept from an earlier
     process if one parsed it, else parsed now and kept (when the cache is writable)."""
-    entry = _entry(path)
+    kept_at = entry(path)
     try:
-        with entry.open("rb") as file:
+        with kept_at.open("rb") as file:
             kept = pickle.load(file)
         if isinstance(kept, ModelDescription):
             return kept
@@ -41,7 +42,7 @@ def description(path: Path, parse: Callable[[], ModelDescription]) -> ModelDescr
         pass
     md = parse()
     try:
-        _keep(entry, md)
+        _keep(kept_at, md)
     except Exception:  # noqa: BLE001 - a cache that cannot keep it (read only, full) is no error
         pass
     return md
