@@ -45,9 +45,17 @@ def test_run_imports_no_analysis_stack(fmus, tmp_path):
     assert "hapticfmu.models.plant" not in modules and "orchestrator" in modules
 
 
-def test_a_description_is_parsed_once_per_file_version(fmus, tmp_path):
-    fmu = tmp_path / "wall.fmu"
+def _cached_copy(fmus, tmp_path, monkeypatch):
+    """A copy of the wall FMU where a private FMU cache keeps its built FMUs."""
+    monkeypatch.setenv("HAPTICFMU_CACHE", str(tmp_path / "cache"))
+    fmu = tmp_path / "cache" / "fmus" / "wall-0" / "HapticWall.fmu"
+    fmu.parent.mkdir(parents=True)
     fmu.write_bytes(fmus["wall"].read_bytes())
+    return fmu
+
+
+def test_a_description_is_parsed_once_per_file_version(fmus, tmp_path, monkeypatch):
+    fmu = _cached_copy(fmus, tmp_path, monkeypatch)
     parsed = []
 
     def parse():
@@ -70,10 +78,19 @@ def test_a_description_is_parsed_once_per_file_version(fmus, tmp_path):
     assert len(parsed) == 2 and changed.modelName.startswith("X")
 
 
-def test_a_damaged_kept_description_is_parsed_again(fmus, tmp_path):
-    fmu = tmp_path / "wall.fmu"
-    fmu.write_bytes(fmus["wall"].read_bytes())
+def test_a_damaged_kept_description_is_parsed_again(fmus, tmp_path, monkeypatch):
+    fmu = _cached_copy(fmus, tmp_path, monkeypatch)
     descriptions.description(fmu, lambda: read_model_description(str(fmu)))
     descriptions.entry(fmu).write_bytes(b"not a pickle")
     md = descriptions.description(fmu, lambda: read_model_description(str(fmu)))
     assert md.coSimulation.modelIdentifier == "HapticWall"
+
+
+def test_an_fmu_outside_the_cache_is_parsed_in_every_process(fmus, tmp_path):
+    fmu = tmp_path / "wall.fmu"
+    fmu.write_bytes(fmus["wall"].read_bytes())
+    parsed = []
+    for _ in range(2):
+        descriptions.description(fmu, lambda: parsed.append(1) or read_model_description(
+            str(fmu)))
+    assert len(parsed) == 2 and not descriptions.entry(fmu).exists()

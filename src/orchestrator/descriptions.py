@@ -1,5 +1,7 @@
-"""Parsed model descriptions, kept in the FMU cache: a run of FMUs it has seen before neither
-imports lxml nor checks, parses and validates their archives again (~30 ms for six FMUs)."""
+"""Parsed model descriptions of the built FMUs, kept beside them in the FMU cache: a run of
+FMUs built before neither imports lxml nor checks, parses and validates their archives again
+(~30 ms for six FMUs). Other FMUs are parsed in every process, as they come and go (a run of
+an SSP archive extracts copies of its own)."""
 
 from __future__ import annotations
 
@@ -30,8 +32,11 @@ def entry(path: Path) -> Path:
 
 
 def description(path: Path, parse: Callable[[], ModelDescription]) -> ModelDescription:
-    """``parse()``'s result for this version of the file at ``path``: kept from an earlier
-    process if one parsed it, else parsed now and kept (when the cache is writable)."""
+    """``parse()``'s result for this version of the file at ``path``: for an FMU of the
+    cache, kept from an earlier process if one parsed it, else parsed now and kept (when the
+    cache is writable)."""
+    if not path.absolute().is_relative_to((cache_dir() / "fmus").absolute()):
+        return parse()
     kept_at = entry(path)
     try:
         with kept_at.open("rb") as file:
