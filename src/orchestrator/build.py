@@ -12,6 +12,8 @@ import contextlib
 import functools
 import hashlib
 import importlib.resources
+import importlib.util
+import marshal
 import os
 import shutil
 import subprocess
@@ -20,35 +22,58 @@ import sysconfig
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import hapticfmu
-from hapticfmu import models
 
 from . import model_description
 from .archive import file_version
 from .errors import BuildError
 
-# Built-in FMU key -> (slave script stem, model class). The key is what scenarios name.
-BUILTIN_FMUS: dict[str, tuple[str, Any]] = {  # (its model: a class of hapticfmu.models)
-    "operator": ("hapticfmu_operator", models.Operator),
-    "plant": ("hapticfmu_plant", models.Plant1DOF),
-    "zoh": ("hapticfmu_zoh", models.ZohDac),
-    "dob": ("hapticfmu_dob", models.DisturbanceObserver),
-    "wall": ("hapticfmu_wall", models.VirtualWall),
-    "controller": ("hapticfmu_controller", models.Controller),
-    "motion": ("hapticfmu_motion", models.PrescribedMotion),
-    "hand": ("hapticfmu_hand", models.Hand),
-    "coupling": ("hapticfmu_coupling", models.VirtualCoupling),
-    "plant6": ("hapticfmu_plant6", models.Plant6DOF),
-    "operator6": ("hapticfmu_operator6", models.Operator6),
-    "zoh6": ("hapticfmu_zoh6", models.ZohDac6),
-    "dob6": ("hapticfmu_dob6", models.DisturbanceObserver6),
-    "wall6": ("hapticfmu_wall6", models.VirtualWall6),
-    "controller6": ("hapticfmu_controller6", models.Controller6),
+# Built-in FMU key -> (slave script stem, model class name in hapticfmu.models). The key is
+# what scenarios name.
+_MODELS = {
+    "operator": ("hapticfmu_operator", "Operator"),
+    "plant": ("hapticfmu_plant", "Plant1DOF"),
+    "zoh": ("hapticfmu_zoh", "ZohDac"),
+    "dob": ("hapticfmu_dob", "DisturbanceObserver"),
+    "wall": ("hapticfmu_wall", "VirtualWall"),
+    "controller": ("hapticfmu_controller", "Controller"),
+    "motion": ("hapticfmu_motion", "PrescribedMotion"),
+    "hand": ("hapticfmu_hand", "Hand"),
+    "coupling": ("hapticfmu_coupling", "VirtualCoupling"),
+    "plant6": ("hapticfmu_plant6", "Plant6DOF"),
+    "operator6": ("hapticfmu_operator6", "Operator6"),
+    "zoh6": ("hapticfmu_zoh6", "ZohDac6"),
+    "dob6": ("hapticfmu_dob6", "DisturbanceObserver6"),
+    "wall6": ("hapticfmu_wall6", "VirtualWall6"),
+    "controller6": ("hapticfmu_controller6", "Controller6"),
 }
+
+
+class _BuiltinFmus(Mapping[str, tuple[str, Any]]):
+    """Key -> (slave script stem, model class). The class is imported when asked for: a run
+    of cached FMUs needs none of the host's models (the 6-DOF ones alone take ~30 ms)."""
+
+    def __getitem__(self, key: str) -> tuple[str, Any]:
+        from hapticfmu import models
+
+        stem, name = _MODELS[key]
+        return stem, getattr(models, name)
+
+    def __contains__(self, key: object) -> bool:
+        return key in _MODELS
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_MODELS)
+
+    def __len__(self) -> int:
+        return len(_MODELS)
+
+
+BUILTIN_FMUS: Mapping[str, tuple[str, Any]] = _BuiltinFmus()
 ADAPTER = "hapticfmu_slave.py"
 # Our Linux FMU binary, in place of pythonfmu's: one library for every FMU, and what each FMU
 # tells it (its GUID, the Python it was built with) in a manifest in its resources.
@@ -138,6 +163,7 @@ def _compile_kernel(model_class: type, models_dir: Path) -> None:
               "reference (slower, and C hosts may abort at exit)", file=sys.stderr)
 
 
+@functools.cache  # where the package is installed: fixed for the process
 def fmu_sources_dir() -> Path:
     """The slave scripts: inside the installed package, or fmus/ of a source checkout."""
     packaged = Path(str(importlib.resources.files("orchestrator"))) / "fmus"
@@ -167,33 +193,37 @@ def _bundled_sources() -> list[tuple[Path, str]]:
 
 
 def _digest(key: str) -> str:
-    import pythonfmu
+    # The installed version, not pythonfmu.__version__: importing its builder costs ~15 ms
+    from importlib.metadata import version
 
-    script = fmu_sources_dir() / f"{BUILTIN_FMUS[key][0]}.py"
+    script = fmu_sources_dir() / f"{_MODELS[key][0]}.py"
     runtime = (*RUNTIME_SOURCES, *RUNTIME_HEADERS, LOADER)
     parts = [script, fmu_sources_dir() / ADAPTER, *(fmu_sources_dir() / r for r in runtime),
              Path(__file__), Path(model_description.__file__)]
     parts += [f for f, _ in _bundled_sources()]
-    header = (f"pythonfmu {pythonfmu.__version__}\npython {sys.version_info[:2]} libpython "
+    header = (f"pythonfmu {version('pythonfmu')}\npython {sys.version_info[:2]} libpython "
               f"{libpython()} cc {_c_compiler()}\n")
     return _hash_sources(header, tuple(file_version(p) for p in parts))
 
 
-@functools.lru_cache(maxsize=256)
 def _hash_sources(header: str, versions: tuple[tuple[str, int, int, int], ...]) -> str:
-    """The sources' content hash, read once per version of the files (a sweep asks for it
-    at every point)."""
+    """The sources' content hash; each file is read once per version (the FMUs share most
+    of theirs, and a sweep asks at every point)."""
     h = hashlib.sha256()
     h.update(header.encode())
-    for path, *_ in versions:
-        part = Path(path)
-        h.update(part.name.encode())
-        h.update(part.read_bytes())
+    for version in versions:
+        h.update(Path(version[0]).name.encode())
+        h.update(_file_hash(*version))
     return h.hexdigest()[:16]
 
 
+@functools.lru_cache(maxsize=1024)
+def _file_hash(path: str, mtime_ns: int, size: int, inode: int) -> bytes:
+    return hashlib.sha256(Path(path).read_bytes()).digest()
+
+
 def model_identifier(key: str) -> str:
-    return "Haptic" + BUILTIN_FMUS[key][0].removeprefix("hapticfmu_").capitalize()
+    return "Haptic" + _MODELS[key][0].removeprefix("hapticfmu_").capitalize()
 
 
 @contextlib.contextmanager
@@ -243,16 +273,33 @@ def _build_one(key: str, dest: Path, cache: Path) -> Path:
                     data = model_description.decorate(data, model_class, tool)
                 if item.filename == linux_binary and runtime is not None:
                     data = runtime.read_bytes()
-                dst.writestr(item.filename, data)
+                _write_source(dst, item.filename, data)
             if runtime is not None:
                 dst.writestr(f"resources/{MANIFEST}", runtime_manifest(guid))
-                dst.write(fmu_sources_dir() / LOADER, "resources/hapticfmu_loader.py")
+                _write_source(dst, "resources/hapticfmu_loader.py",
+                              (fmu_sources_dir() / LOADER).read_bytes())
         return out
+
+
+def _write_source(archive: zipfile.ZipFile, name: str, data: bytes) -> None:
+    """A member, and for the FMU's Python its bytecode: compiling the ~30 modules an FMU
+    imports took most of its fmi2Instantiate, on every run (each extracts afresh)."""
+    archive.writestr(name, data)
+    tag = sys.implementation.cache_tag
+    if not (name.startswith("resources/") and name.endswith(".py")) or tag is None:
+        return
+    # Hash-checked (PEP 552): valid whatever the extracted file's mtime, and a source
+    # edited in an extraction is still compiled afresh.
+    code = compile(data, name, "exec", dont_inherit=True, optimize=0)
+    folder, _, file = name.rpartition("/")
+    archive.writestr(f"{folder}/__pycache__/{file[:-3]}.{tag}.pyc",
+                     importlib.util.MAGIC_NUMBER + (3).to_bytes(4, "little")
+                     + importlib.util.source_hash(data) + marshal.dumps(code))
 
 
 def ensure_fmu(key: str, cache: Path | None = None) -> Path:
     """The path of the built FMU for ``key``, building it first if the cache lacks it."""
-    if key not in BUILTIN_FMUS:
+    if key not in _MODELS:
         raise BuildError(f"unknown built-in FMU '{key}' (known: {', '.join(BUILTIN_FMUS)})")
     cache = cache or cache_dir()
     final_dir = cache / "fmus" / f"{key}-{_digest(key)}"
