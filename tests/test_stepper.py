@@ -76,3 +76,44 @@ def test_an_fmu_failure_is_the_same_error_from_c(fmus, fault_scenario, monkeypat
         messages.append(str(caught.value))
     assert messages[0] == messages[1]
     assert "component 'fault'" in messages[0] and "t = 0.25" in messages[0]
+
+
+def _recorded(path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        messages = [(ch.topic, m.log_time, bytes(m.data)) for _, ch, m in
+                    make_reader(f).iter_messages(log_time_order=False)]
+    return messages
+
+
+@pytest.mark.parametrize("case", ["warnings mid-run", "divergence", "every 3rd point"])
+def test_the_recorders_rows_from_c_are_the_file_the_python_loop_writes(
+        fmus, fault_scenario, monkeypatch, tmp_path, case):
+    """The master fills the recorder's block from C (a RowTap): same messages, in the same
+    order, with FMU log messages between the rows they came between, and a partial file."""
+    from orchestrator import McapRecorder
+    from orchestrator.errors import DivergenceError
+
+    mode, every = {"warnings mid-run": (7, 1), "divergence": (3, 1),
+                   "every 3rd point": (7, 3)}[case]
+    files = []
+    for native in ("1", "0"):
+        monkeypatch.setenv("HAPTICFMU_NATIVE_LOOP", native)
+        system = prepare(str(fault_scenario(mode, 0.3001)))
+        out = tmp_path / f"{native}.mcap"
+        recorder = McapRecorder(out, every=every, keep_partial=True)
+        if mode == 3:
+            with pytest.raises(DivergenceError, match="output 'y' = nan at t = 0.302 s"):
+                simulate(system, [recorder])
+        else:
+            simulate(system, [recorder])
+        files.append(_recorded(out))
+    native, python = files
+    data = [m for m in native if m[0] not in ("/log",)]
+    assert native == python
+    assert len(data) > 300 // every
+    logs = [m for m in native if m[0] == "/log"]
+    if mode == 7:
+        assert len(logs) == 2  # steps from 0.301 and 0.302 s: inside one block of rows
+        assert [t for _, t, _ in native] == sorted(t for _, t, _ in native)

@@ -33,6 +33,7 @@ import numpy as np
 from .errors import outcome_of
 from .fmu import FmuInstance, InstancePool, RealPort
 from .loop import Loop
+from .stepper import BLOCK_FULL, KEPT, OUT_OF_BOUND, handover_for
 from .system import Component, System
 
 
@@ -229,32 +230,75 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
     resolve_all, step_all = resolve.at(0), loop.steps.at(0)
     run, check = loop.fast_run, loop.check
     wait = pace.wait if pace is not None else None
+    points, tapped, tap = _from_c(system, loop, resolve, observers)
+    if points is not None:
+        point, address = points.function, points.address
+        address_all = address(resolve_all) if one_rate else 0
+    per_point = [obs for obs in observers if obs is not tapped]
+    log, logs_seen = result.log, len(result.log)
     if pace is not None:
         pace.begin(step_ns)
     loop_start = time.perf_counter()
     k = 0
-    while True:
-        if wait is not None:
-            wait(k)
-        t = exp.start_time + k * h
-        now.value = t
-        current_ns[0] = time_ns = start_ns + k * step_ns
-        run(resolve_all if one_rate else resolve.at(k))
-        check(t, bound)
-        for obs in observers:
-            obs.record(k, time_ns)
-        result.steps, result.end_time_ns = k, time_ns
-        if k == n_steps:
-            break
-        if stop is not None and stop.is_set():
-            raise stop_reason()
-        if tune is not None and tune.pending():  # after t_k is recorded, before its step
-            tune.apply(loop.instances, time_ns + step_ns, result.log)
-        run(step_all if one_rate else loop.steps.at(k))
-        k += 1
+    try:
+        while True:
+            if wait is not None:
+                wait(k)
+            t = exp.start_time + k * h
+            now.value = t
+            current_ns[0] = time_ns = start_ns + k * step_ns
+            plan = resolve_all if one_rate else resolve.at(k)
+            if points is None:
+                run(plan)
+                check(t, bound)
+            else:
+                code = point(address_all if one_rate else address(plan), t, k)
+                if code != KEPT and code != BLOCK_FULL:
+                    _point_failed(loop, points, plan, code, t, bound)
+                if loop.bounds:
+                    check(t, bound)
+            for obs in per_point:
+                obs.record(k, time_ns)
+            if tap is not None and (len(log) != logs_seen or code == BLOCK_FULL):
+                logs_seen = tap.after(k, len(log) != logs_seen, len(log))
+            result.steps, result.end_time_ns = k, time_ns
+            if k == n_steps:
+                break
+            if stop is not None and stop.is_set():
+                raise stop_reason()
+            if tune is not None and tune.pending():  # after t_k is recorded, before its step
+                tune.apply(loop.instances, time_ns + step_ns, result.log)
+            run(step_all if one_rate else loop.steps.at(k))
+            k += 1
+    finally:
+        if tap is not None:
+            tap.close(result.steps)
     result.loop_seconds = time.perf_counter() - loop_start
-    result.final = {f"{name}.{n}": v for name, port in loop.outputs.items()
-                    for n, v in zip(port.names, port.values)}
+    result.final = _final_outputs(loop)
+
+
+def _final_outputs(loop: Loop) -> dict[str, float]:
+    return {f"{name}.{n}": v for name, port in loop.outputs.items()
+            for n, v in zip(port.names, port.values)}
+
+
+def _from_c(system: System, loop: Loop, resolve, observers: Sequence[Observer]):
+    """(points, the tapped observer, its Handover): points resolved from C, with the
+    divergence test and the first observer's row tap in the same call; Nones where the plans
+    do not all run from C (the tap also where per-output bounds are checked in Python)."""
+    if loop.stepper is None or not resolve.by_residue:
+        return None, None, None
+    tapped, tap = handover_for(observers, loop.signals) if not system.bounds else (None, None)
+    points = loop.stepper.points(system.experiment.divergence_bound,
+                                 tap.tap if tap is not None else None)
+    return points, tapped, tap
+
+
+def _point_failed(loop: Loop, points, plan, code: int, t: float, bound: float) -> None:
+    """Raise what stopped point t: an output out of bound, or an FMU's failing call."""
+    if code == OUT_OF_BOUND:
+        loop.blame(t, bound)
+    points.raise_failure(plan, code, t)
 
 
 def _finish(observers: Sequence[Observer], result: RunResult, raise_errors: bool = False) -> None:

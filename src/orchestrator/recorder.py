@@ -28,6 +28,7 @@ from .errors import ScenarioError
 from .live import LiveOptions, Requests
 from .master import RunResult, Signals
 from .pacing import Pacer
+from .stepper import RowTap
 from .system import System
 from .tuning import Tuner, tunable_parameters
 
@@ -185,6 +186,10 @@ class McapRecorder:
         self._width = width
         self._extra = memoryview(self.timing.values).cast("B").cast("d") \
             if self.timing is not None else None
+        # each row's slices, made once: a record is then two slice copies (~0.3 us a row)
+        rows = [width * r for r in range(self.ROWS_PER_BLOCK)]
+        self._row_signals = [self._view[b + 1:b + self._signals_end] for b in rows]
+        self._row_extra = [self._view[b + self._signals_end:b + width] for b in rows]
         self._rows = 0
         self._last_k = -1
         self._logs_sent = 0
@@ -246,18 +251,29 @@ class McapRecorder:
             self._logs_sent = len(log)
             self._send(frames.encode_json(frames.LOG, entries))
 
+    def row_tap(self) -> RowTap | None:
+        """Our block, for the master to fill from C: every point, no pacer fields."""
+        if self.every != 1 or self._extra is not None:
+            return None
+        return RowTap(self._block, self._width, self._rows_per_block, self._filled)
+
+    def _filled(self, rows: int, last_k: int) -> None:
+        self._rows = rows
+        if rows:
+            self._last_k = last_k
+        self._flush()
+        self._send_logs()
+
     def record(self, k: int, time_ns: int) -> None:
         if k % self.every:
             return
         if len(self._signals.log) > self._logs_sent:
             self._send_logs()
         rows = self._rows
-        base = rows * self._width
-        view = self._view
-        view[base] = k
-        view[base + 1:base + self._signals_end] = self._signals_view
+        self._view[rows * self._width] = k
+        self._row_signals[rows][:] = self._signals_view
         if self._extra is not None:  # the pacer's lateness and wall time, after the signals
-            view[base + self._signals_end:base + self._width] = self._extra
+            self._row_extra[rows][:] = self._extra
         self._last_k = k
         self._rows = rows + 1
         if rows + 1 == self._rows_per_block:

@@ -7,6 +7,7 @@
  */
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 
 typedef unsigned int vr_t; /* fmi2ValueReference */
 typedef int (*values_fn)(void *, const vr_t *, size_t, double *); /* fmi2GetReal/SetReal */
@@ -49,10 +50,51 @@ __attribute__((visibility("default"))) long hapticfmu_run(const Call *calls, siz
     return -1;
 }
 
-/* 1 if every value is finite and |value| <= bound (NaN fails), else 0. */
-__attribute__((visibility("default"))) int hapticfmu_within(const double *values, size_t n,
-                                                            double bound) {
+/* A recorder's block, filled a row [k, signals...] per point kept. */
+typedef struct {
+    double *block;
+    size_t width; /* 1 + n_signals */
+    size_t count; /* rows in the block */
+    size_t rows;  /* rows filled */
+} Tap;
+
+/* One point's resolve plan, its divergence test and, optionally, the row kept. */
+typedef struct {
+    const Call *calls;
+    size_t n;
+    const Copy *copies;
+    const double *signals;
+    size_t n_signals;
+    double bound;
+    Tap *tap; /* NULL: no row kept */
+    int status;
+} Point;
+
+enum { KEPT = -1, OUT_OF_BOUND = -2, BLOCK_FULL = -3 };
+
+static int within(const double *values, size_t n, double bound) {
     for (size_t i = 0; i < n; i++)
         if (!(fabs(values[i]) <= bound)) return 0;
     return 1;
+}
+
+/* Resolve point k at time t: the plan, then every output finite and within the bound, then
+ * its row into the tap. Returns KEPT, OUT_OF_BOUND (no row kept), BLOCK_FULL (kept, and the
+ * tap's last row filled), or the index of the failing call (its status in p->status). */
+__attribute__((visibility("default"))) long hapticfmu_point(Point *p, double t, double k) {
+    long failed = hapticfmu_run(p->calls, p->n, p->copies, t, &p->status);
+    if (failed >= 0) return failed;
+    if (!within(p->signals, p->n_signals, p->bound)) return OUT_OF_BOUND;
+    Tap *tap = p->tap;
+    if (!tap) return KEPT;
+    double *row = tap->block + tap->rows * tap->width;
+    row[0] = k;
+    memcpy(row + 1, p->signals, p->n_signals * sizeof *p->signals);
+    return ++tap->rows == tap->count ? BLOCK_FULL : KEPT;
+}
+
+/* 1 if every value is finite and |value| <= bound (NaN fails), else 0. */
+__attribute__((visibility("default"))) int hapticfmu_within(const double *values, size_t n,
+                                                            double bound) {
+    return within(values, n, bound);
 }

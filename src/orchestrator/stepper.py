@@ -17,6 +17,7 @@ import shutil
 import subprocess
 import tempfile
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -68,9 +69,124 @@ def library() -> ctypes.CDLL | None:
     lib.hapticfmu_run.argtypes = [ctypes.POINTER(_Call), ctypes.c_size_t,
                                   ctypes.POINTER(_Copy), ctypes.c_double,
                                   ctypes.POINTER(ctypes.c_int)]
+    lib.hapticfmu_point.restype = ctypes.c_long
+    lib.hapticfmu_point.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double]
     lib.hapticfmu_within.restype = ctypes.c_int
     lib.hapticfmu_within.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double]
     return lib
+
+
+class Tap(ctypes.Structure):
+    """A recorder's block as the C side fills it (see ``Stepper.points``)."""
+
+    _fields_ = [("block", ctypes.c_void_p), ("width", ctypes.c_size_t),
+                ("count", ctypes.c_size_t), ("rows", ctypes.c_size_t)]
+
+
+class _Point(ctypes.Structure):
+    _fields_ = [("calls", ctypes.c_void_p), ("n", ctypes.c_size_t), ("copies", ctypes.c_void_p),
+                ("signals", ctypes.c_void_p), ("n_signals", ctypes.c_size_t),
+                ("bound", ctypes.c_double), ("tap", ctypes.c_void_p), ("status", ctypes.c_int)]
+
+
+KEPT, OUT_OF_BOUND, BLOCK_FULL = -1, -2, -3  # hapticfmu_point's outcomes besides a failure
+
+
+class Points:
+    """Resolving points from C: ``function(address(plan), t, k)`` runs the resolve ``plan``,
+    tests every output against the bound and keeps the row in ``tap``; it returns KEPT,
+    OUT_OF_BOUND, BLOCK_FULL or the failing call's index (``raise_failure``)."""
+
+    def __init__(self, stepper: Stepper, bound: float, tap: Tap | None) -> None:
+        self.function = stepper.lib.hapticfmu_point
+        self.tap = tap
+        self._points = {key: _Point(ctypes.addressof(native.calls), len(native.plan),
+                                    ctypes.addressof(native.copies), stepper.signals[0],
+                                    stepper.signals[1], bound,
+                                    ctypes.addressof(tap) if tap is not None else None, 0)
+                        for key, native in stepper.native.items()}
+        self._addresses = {key: ctypes.addressof(p) for key, p in self._points.items()}
+        self._plans = {key: native.plan for key, native in stepper.native.items()}
+
+    def address(self, plan: Plan) -> int:
+        """The C side of a prepared plan (KeyError for any other)."""
+        if self._plans[id(plan)] is not plan:
+            raise KeyError("a plan the stepper was not given")
+        return self._addresses[id(plan)]
+
+    def raise_failure(self, plan: Plan, failed: int, t: float) -> None:
+        """Raise the error of ``plan``'s call ``failed``."""
+        call = plan[failed]
+        raise call.instance.failure(call.name, self._points[id(plan)].status, t)
+
+
+@dataclass(frozen=True)
+class RowTap:
+    """Rows the master writes from C instead of calling an observer's ``record`` per point.
+
+    ``block`` holds ``count`` rows of ``width`` doubles, each [k, every Real output...] in
+    ``Signals.values``' order. ``filled(rows, last_k)`` is called when its first ``rows`` rows
+    hold points up to ``last_k`` (the block is full, an FMU logged, or the run ended; rows may
+    be 0) and the block is then refilled from its first row. An observer offers one through
+    ``row_tap()``; the master takes it where its plans run from C, and calls ``record``
+    otherwise.
+    """
+
+    block: ctypes.Array
+    width: int
+    count: int
+    filled: Callable[[int, int], None]
+
+
+class Handover:
+    """The master's side of a RowTap: the C side's ``tap`` fills it; this hands it over."""
+
+    def __init__(self, row_tap: RowTap, n_signals: int) -> None:
+        if row_tap.width != 1 + n_signals or row_tap.count < 1:
+            raise ValueError(f"a row tap of {row_tap.width} values a row for {n_signals} "
+                             "signals")
+        self.row_tap = row_tap
+        self.tap = Tap(ctypes.addressof(row_tap.block), row_tap.width, row_tap.count, 0)
+        self._row_bytes = row_tap.width * _REAL
+        self._closed = False
+
+    def handover(self, last_k: int) -> None:
+        rows, self.tap.rows = self.tap.rows, 0
+        self.row_tap.filled(rows, last_k)
+
+    def logged(self, k: int) -> None:
+        """Hand over the rows before point k's, then move its row (the last) to the first."""
+        rows = self.tap.rows
+        self.tap.rows = rows - 1
+        self.handover(k - 1)
+        if rows > 1:
+            base = self.tap.block
+            ctypes.memmove(base, base + (rows - 1) * self._row_bytes, self._row_bytes)
+        self.tap.rows = 1
+
+    def after(self, k: int, logged: bool, logs: int) -> int:
+        """After point k was kept with new log messages (which go after the rows before it)
+        or a full block; returns ``logs``, the messages now seen."""
+        if logged:
+            self.logged(k)
+        else:
+            self.handover(k)
+        return logs
+
+    def close(self, last_k: int) -> None:
+        if not self._closed:
+            self._closed = True
+            self.handover(last_k)
+
+
+def handover_for(observers: Sequence[Any], signals: ctypes.Array) -> tuple[Any, Handover | None]:
+    """The first observer offering a RowTap (``row_tap()``), and its Handover."""
+    for obs in observers:
+        offer = getattr(obs, "row_tap", None)
+        row_tap = offer() if offer is not None else None
+        if row_tap is not None:
+            return obs, Handover(row_tap, len(signals))
+    return None, None
 
 
 class _Native:
@@ -104,23 +220,24 @@ class Stepper:
 
     def __init__(self, lib: ctypes.CDLL, signals: ctypes.Array, now: ctypes.c_double,
                  fallback: Callable[[Plan], None]) -> None:
+        self.lib = lib
         self._run = lib.hapticfmu_run
         self._within = lib.hapticfmu_within
         self._now = now
         self._fallback = fallback
         self._status = ctypes.c_int(0)
         self._status_ref = ctypes.byref(self._status)
-        self._native: dict[int, _Native] = {}
-        self._signals = ctypes.addressof(signals), len(signals)
+        self.native: dict[int, _Native] = {}
+        self.signals = ctypes.addressof(signals), len(signals)
 
     def prepare(self, versions: Iterable[Plan]) -> None:
         """Compile each plan of ``versions`` (a ``Plans.by_residue``)."""
         for plan in versions:
-            self._native.setdefault(id(plan), _Native(plan))
+            self.native.setdefault(id(plan), _Native(plan))
 
     def run(self, plan: Plan) -> None:
         """Make the calls of ``plan`` (see ``Loop.run``), raising the failing FMU's error."""
-        native = self._native.get(id(plan))
+        native = self.native.get(id(plan))
         if native is None or native.plan is not plan:
             self._fallback(plan)
             return
@@ -130,9 +247,13 @@ class Stepper:
             call = plan[failed]
             raise call.instance.failure(call.name, self._status.value, now)
 
+    def points(self, bound: float, tap: Tap | None = None) -> Points:
+        """Resolve points from C, with the divergence test at ``bound``, into ``tap``."""
+        return Points(self, bound, tap)
+
     def within(self, bound: float) -> bool:
         """Every output finite and within ``bound`` (NaN fails)."""
-        return bool(self._within(*self._signals, bound))
+        return bool(self._within(*self.signals, bound))
 
 
 def for_plans(versions: Iterable[Plan], signals: ctypes.Array, now: ctypes.c_double,

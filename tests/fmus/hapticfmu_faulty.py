@@ -2,7 +2,8 @@
 
 mode 0: never fails; 1: do_step returns False (fmi2Discard); 2: do_step raises (fmi2Fatal);
 3: y becomes NaN; 4: y becomes 1e12; 5: fmi2GetReal raises; 6: the process is killed (an FMU
-that crashes its host, SIGKILL for no core dump).
+that crashes its host, SIGKILL for no core dump); 7: a warning logged at each of the three
+steps from fail_time on, and the run goes on.
 """
 
 import math
@@ -11,6 +12,7 @@ import signal
 import sys
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
 
 
 class HapticFaulty(Fmi2Slave):
@@ -56,5 +58,7 @@ class HapticFaulty(Fmi2Slave):
                 self._broken_get = True
             if self.mode == 6:
                 os.kill(os.getpid(), signal.SIGKILL)
+            if self.mode == 7 and current_time < self.fail_time + 0.0025:
+                self.log(f"injected warning at t={current_time:.4f}", Fmi2Status.warning)
         self.count += 1
         return True
