@@ -136,3 +136,20 @@ def test_a_resonance_building_up_late_in_the_run_is_not_growth(t0, sigma):
     t = np.arange(5000) * 1e-3
     envelope = np.where(t >= t0, 1.0 - np.exp(-sigma * (t - t0)), 0.0)
     assert not growth(envelope * np.sin(67.5 * t)).growing
+
+
+def test_a_long_run_is_judged_over_its_last_window_and_keeps_a_bounded_trace(fmus):
+    """An open-ended paced run must not keep every velocity: past ``window`` points the
+    watch trims its trace and judges the last ``window`` points, as growth() would."""
+    from orchestrator import prepare, simulate
+    from orchestrator.master import ArrayRecorder
+    from orchestrator.verdict import StabilityWatch
+
+    watch, rec = StabilityWatch(window=1000), ArrayRecorder()
+    result = simulate(prepare("paper-typical", stop_time=4.5), [watch, rec])
+    assert all(1000 <= len(s) <= 2000 for s in watch._samples)
+    v = rec.arrays()["plant.v"]
+    assert len(v) == 4501
+    assert np.array_equal(np.frombuffer(watch._samples[0], dtype=float)[-1000:], v[-1000:])
+    expected = "stable" if not growth(v[-1000:]).growing else "unstable"
+    assert result.verdict.startswith(expected) and result.verdict == watch.verdict("completed")

@@ -4,7 +4,8 @@ The velocities are the plant's (found by role; each of its six axes on a 6-DOF l
 run ends the verdict goes into ``RunResult.verdict``, which the MCAP recorder writes into the
 run's metadata and the command line reports: ``"stable"``, ``"unstable: <what grew>"``,
 ``"not judged: <why>"`` (a run that did not complete, too short, or at rest), or ``""`` for a
-loop without a plant.
+loop without a plant. A run longer than ``WINDOW`` points is judged over its last ``WINDOW``
+(is it growing now?), so an open-ended paced run keeps a bounded trace.
 """
 
 from __future__ import annotations
@@ -21,13 +22,15 @@ from .roles import Role, is_six_dof, roles
 from .system import System
 
 MIN_SAMPLES = 16  # fewer cannot show a trend
+WINDOW = 600_000  # points judged at most: 10 min at 1 kHz, 4.8 MB an axis (twice, before a trim)
 
 
 class StabilityWatch:
     """Keeps the handle velocities of every recorded point; says at the end if one grows.
     Lifecycle: as every observer's (start, record..., finish); put it before the recorder."""
 
-    def __init__(self) -> None:
+    def __init__(self, window: int = WINDOW) -> None:
+        self.window = window
         self.names: list[str] = []
         self._sources: list[tuple[object, int]] = []
         self._samples: list[array] = []
@@ -51,6 +54,9 @@ class StabilityWatch:
     def record(self, k: int, time_ns: int) -> None:
         for (values, j), samples in zip(self._sources, self._samples):
             samples.append(values[j])  # type: ignore[index]
+        if k and not k % self.window:  # keep the last window (and up to as much again)
+            for samples in self._samples:
+                del samples[:max(0, len(samples) - self.window)]
 
     def finish(self, result: RunResult) -> None:
         result.verdict = self.verdict(result.outcome)
@@ -63,7 +69,7 @@ class StabilityWatch:
             return f"unstable: {outcome}"
         if outcome != "completed":
             return "not judged: the run did not complete"
-        records = [np.frombuffer(s, dtype=float) for s in self._samples]
+        records = [np.frombuffer(s, dtype=float)[-self.window:] for s in self._samples]
         if len(records[0]) < MIN_SAMPLES:
             return f"not judged: fewer than {MIN_SAMPLES} steps recorded"
         if not any(np.abs(r).max() > 0.0 for r in records):
