@@ -66,6 +66,8 @@ class ModelSlave(Fmi2Slave):
         self._t0 = 0.0
         self._t = 0.0
         self._model = None
+        self._commit = None
+        self._memo = None
         self._y: tuple = ()
         for row in self._param_rows:
             variability = Fmi2Variability.tunable if row.tunable else Fmi2Variability.fixed
@@ -223,6 +225,10 @@ class ModelSlave(Fmi2Slave):
             if bind is not None:  # _u is pinned: the model may keep views on it
                 bind(self._u)
             self._model = model
+            # evaluate/commit (hapticfmu.models.base): the step reuses what the outputs at
+            # the same inputs and state computed; _valid[0] says they still are.
+            self._commit = getattr(model, "commit", None) if hasattr(model, "evaluate") \
+                else None
             self._valid[0] = 0
         return self._model
 
@@ -231,7 +237,10 @@ class ModelSlave(Fmi2Slave):
             model = self._model
             if model is None:
                 model = self._ensure_model()
-            y = model.outputs(self._t, self._u)
+            if self._commit is None:
+                y = model.outputs(self._t, self._u)
+            else:  # what the step can reuse: valid while _valid[0] is
+                y, self._memo = model.evaluate(self._t, self._u)
             try:  # pack_into checks the count; the message says whose mistake it is
                 self._pack_y(self._pins[1], 0, *y)
             except struct.error:
@@ -275,7 +284,10 @@ class ModelSlave(Fmi2Slave):
         model = self._model
         if model is None:
             model = self._ensure_model()
-        model.advance(current_time, step_size, self._u)
+        if self._valid[0] and self._commit is not None and current_time == self._t:
+            self._commit(current_time, step_size, self._u, self._memo)  # the outputs' work
+        else:
+            model.advance(current_time, step_size, self._u)
         self._t = current_time + step_size
         self._valid[0] = 0
         return True

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 from array import array
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from itertools import chain
 from typing import Any
 
@@ -50,16 +50,6 @@ def _signals(rows: Sequence[Signal]) -> tuple[Signal, ...]:
         row, name=f"{row.name}_{a}", unit=axis_unit(row.unit, a),
         description=f"{row.description}, axis {a}",
         depends_on=tuple(f"{d}_{a}" for d in row.depends_on)) for row in rows for a in AXES)
-
-
-def _bits(u: Sequence[float]) -> bytes | None:
-    """The values of ``u`` as doubles: equal exactly when each value is, zeros' signs included."""
-    if type(u) is array and u.typecode == "d":
-        return u.tobytes()
-    try:
-        return array("d", u).tobytes()
-    except TypeError:
-        return None
 
 
 # Unrolled over the six axes: in CPython 3.11 a comprehension or zip per call costs more than
@@ -118,17 +108,13 @@ def six_axis(model: Any, name: str, description: str,
             self._commit = tuple(c.commit for c in self.channels)
             self._advance = tuple(c.advance for c in self.channels)
             self._bound: object = None
-            self._bound_bits: Callable[[], bytes] = bytes
             self._views: tuple = ()
-            # (inputs' bits, the axes' (outputs, memo)) of the last outputs call since the
-            # state last changed; advance at those inputs commits the memos.
-            self._memo: tuple | None = None
 
         def bind_inputs(self, u: array) -> None:
             """Take ``u``, which the caller passes on every call and never resizes, through
             a strided view per axis instead of a copy per call."""
             view = memoryview(u)
-            self._bound, self._bound_bits = u, u.tobytes
+            self._bound = u
             self._views = tuple(view[k::6] for k in range(6))
 
         def _axes(self, u: Sequence[float]) -> tuple:
@@ -139,38 +125,26 @@ def six_axis(model: Any, name: str, description: str,
             return (u[0::6], u[1::6], u[2::6], u[3::6], u[4::6], u[5::6])
 
         def reset(self, t0: float) -> None:
-            self._memo = None
             for c in self.channels:
                 c.reset(t0)
 
         def retune(self, params) -> None:
-            self._memo = None
             self.p = params
             for a, c in zip(AXES, self.channels):
                 c.retune(axis_params(params, a))
 
         def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
+            return self.evaluate(t, u)[0]
+
+        def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], tuple]:
+            """The outputs, and the axes' memos ``commit`` takes (see :mod:`.base`)."""
             u0, u1, u2, u3, u4, u5 = self._axes(u)
             e0, e1, e2, e3, e4, e5 = self._evaluate
             r = (e0(t, u0), e1(t, u1), e2(t, u2), e3(t, u3), e4(t, u4), e5(t, u5))
-            bits = self._bound_bits() if u is self._bound else _bits(u)
-            self._memo = None if bits is None else (bits, r)
-            return interleave(r)
+            return interleave(r), r
 
         def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
-            memo, self._memo = self._memo, None
             u0, u1, u2, u3, u4, u5 = self._axes(u)
-            if memo is not None and memo[0] == (
-                    self._bound_bits() if u is self._bound else _bits(u)):
-                r = memo[1]
-                c0, c1, c2, c3, c4, c5 = self._commit
-                c0(t, dt, u0, r[0][1])
-                c1(t, dt, u1, r[1][1])
-                c2(t, dt, u2, r[2][1])
-                c3(t, dt, u3, r[3][1])
-                c4(t, dt, u4, r[4][1])
-                c5(t, dt, u5, r[5][1])
-                return
             a0, a1, a2, a3, a4, a5 = self._advance
             a0(t, dt, u0)
             a1(t, dt, u1)
@@ -178,6 +152,17 @@ def six_axis(model: Any, name: str, description: str,
             a3(t, dt, u3)
             a4(t, dt, u4)
             a5(t, dt, u5)
+
+        def commit(self, t: float, dt: float, u: Sequence[float], r: tuple) -> None:
+            """``advance``, with the memos of ``evaluate`` at these inputs and this state."""
+            u0, u1, u2, u3, u4, u5 = self._axes(u)
+            c0, c1, c2, c3, c4, c5 = self._commit
+            c0(t, dt, u0, r[0][1])
+            c1(t, dt, u1, r[1][1])
+            c2(t, dt, u2, r[2][1])
+            c3(t, dt, u3, r[3][1])
+            c4(t, dt, u4, r[4][1])
+            c5(t, dt, u5, r[5][1])
 
     SixAxis.__name__ = SixAxis.__qualname__ = name
     SixAxis.__module__ = __name__
