@@ -299,7 +299,8 @@ def test_divergence_check_names_the_culprit_and_passes_large_but_bounded_values(
                 view.ctypes.data_as(ctypes.c_void_p), len(view), b)))
         return types.SimpleNamespace(_few_signals=path == "sum", _signal_memory=view.data,
                                      _signal_view=view, checked=[("c", port)], bounds=[],
-                                     stepper=native, blame=lambda t, b: Loop.blame(fake, t, b))
+                                     stepper=native, blame=lambda t, b: Loop.blame(fake, t, b),
+                                     check_bounds=lambda t: Loop.check_bounds(fake, t))
 
     for values, culprit in (([0.6e6] * 14, None), ([1.0, float("nan")], "y1"),
                             ([1.0, -2e6, 3.0], "y1"), ([float("inf")], "y0")):

@@ -134,6 +134,10 @@ class Loop:
             ok = np.abs(self._signal_view).max(initial=0.0) <= bound
         if not ok:
             self.blame(t, bound)
+        self.check_bounds(t)
+
+    def check_bounds(self, t: float) -> None:
+        """Raise DivergenceError if an output is beyond its own bound (``System.bounds``)."""
         for comp, var, limit, values, j in self.bounds:
             if abs(values[j]) > limit:
                 raise DivergenceError(

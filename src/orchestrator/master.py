@@ -255,8 +255,8 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
                 code = point(address_all if one_rate else address(plan), t, k)
                 if code != KEPT and code != BLOCK_FULL:
                     _point_failed(loop, points, plan, code, t, bound)
-                if loop.bounds:
-                    check(t, bound)
+                if loop.bounds:  # the divergence bound was tested in C
+                    loop.check_bounds(t)
             for obs in per_point:
                 obs.record(k, time_ns)
             if tap is not None and (len(log) != logs_seen or code == BLOCK_FULL):

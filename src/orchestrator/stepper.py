@@ -99,7 +99,6 @@ class Points:
 
     def __init__(self, stepper: Stepper, bound: float, tap: Tap | None) -> None:
         self.function = stepper.lib.hapticfmu_point
-        self.tap = tap
         self._points = {key: _Point(ctypes.addressof(native.calls), len(native.plan),
                                     ctypes.addressof(native.copies), stepper.signals[0],
                                     stepper.signals[1], bound,
