@@ -14,9 +14,11 @@ from fmpy import read_model_description
 
 from orchestrator import descriptions
 
-# Modules a run of cached FMUs has no use for; lxml and pythonfmu read and build FMUs.
+# Modules a run of cached FMUs has no use for; lxml and pythonfmu read and build FMUs,
+# elftools checks what they were built into (orchestrator.glibc).
 UNUSED_BY_RUN = ("scipy", "control", "matplotlib", "pandas", "dask", "lxml", "pythonfmu",
-                 "mcap", "foxglove", "rich.table", "hapticfmu.analysis", "orchestrator.studies")
+                 "mcap", "foxglove", "rich.table", "hapticfmu.analysis", "orchestrator.studies",
+                 "elftools")
 
 PROBE = """
 import json, sys

@@ -23,7 +23,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 #include "fmi2Functions.h"
 #include "python_embed.h"
 
@@ -356,9 +355,8 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     inst->logging = logging ? 1 : 0;
     Manifest manifest;
     char why[PATH_MAX + 128];
-    struct stat st;
     if (!resources || !resources_path(resources, inst->resources, sizeof inst->resources) ||
-        stat(inst->resources, &st) != 0 || !S_ISDIR(st.st_mode)) {
+        !is_directory(inst->resources)) {
         report(cb, name, "the resource location is not a directory",
                resources ? resources : "(null)");
     } else if (!read_manifest(inst->resources, &manifest, why, sizeof why)) {

@@ -28,7 +28,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #define OLDEST_MINOR 9  /* the oldest CPython 3 our FMUs' Python code runs on */
@@ -90,9 +89,15 @@ static void note(Trail *trail, const char *format, ...) {
                                  ? (size_t)n : sizeof trail->text - trail->len - 1;
 }
 
+int is_directory(const char *path) {
+    char self[PATH_MAX + 2]; /* "path/." resolves only through a directory */
+    return snprintf(self, sizeof self, "%s/.", path) < (int)sizeof self &&
+           access(self, F_OK) == 0;
+}
+
+/* stat() is GLIBC_2.33: access() and is_directory() say as much (errno set when missing). */
 static int is_file(const char *path) {
-    struct stat st;
-    return stat(path, &st) == 0 && S_ISREG(st.st_mode);
+    return access(path, F_OK) == 0 && !is_directory(path);
 }
 
 /* The prefix whose lib/python3.X (or lib64/) holds the standard library, searched upwards from
@@ -186,8 +191,7 @@ static int is_libpython(const char *path, int *minor) {
 
 /* HAPTICFMU_PYTHON names a library, or a prefix with libpython3.X.so* in a lib directory. */
 static int try_override(const char *value, int builder_minor, Library *lib, Trail *trail) {
-    struct stat st;
-    if (stat(value, &st) != 0 || !S_ISDIR(st.st_mode))
+    if (!is_directory(value))
         return try_library(value, 1, lib, trail);
     char pattern[PATH_MAX + 64];
     glob_t found = {0};

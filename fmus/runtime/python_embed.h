@@ -49,4 +49,8 @@ typedef void (*PythonReport)(void *context, int status, const char *message);
 int python_start(const char *builder_libpython, int builder_minor, PythonReport report,
                  void *context);
 
+/* 1 if `path` is a directory. Not stat(): it needs GLIBC_2.33, above our 2.17 baseline
+ * (src/orchestrator/glibc_baseline.h). */
+int is_directory(const char *path);
+
 #endif

@@ -28,7 +28,7 @@ from typing import Any
 
 import hapticfmu
 
-from . import model_description
+from . import glibc, model_description
 from .archive import file_version
 from .errors import BuildError
 
@@ -119,10 +119,11 @@ def _runtime_binary(cache: Path) -> Path | None:
     sources = [fmu_sources_dir() / name for name in (*RUNTIME_SOURCES, *RUNTIME_HEADERS)]
     headers = Path(fmpy.__file__).parent / "c-code"
     # Only the fmi2 functions are exported: the runtime's own names (py, python_start) must
-    # neither bind to a host's symbols nor to another FMU's runtime.
+    # neither bind to a host's symbols nor to another FMU's runtime. Every source is held to
+    # the glibc baseline (2.17) by the flags, not source by source.
     command = [compiler, "-shared", "-fPIC", "-O2", "-pthread", "-fvisibility=hidden", "-I",
-               str(headers)]
-    digest = _hash_sources(" ".join(command), tuple(map(file_version, sources)))
+               str(headers), *glibc.compile_flags()]
+    digest = _hash_sources(" ".join(command), tuple(map(file_version, [*sources, glibc.HEADER])))
     out = cache / "runtime" / f"{digest}.so"
     if out.is_file():
         return out
@@ -131,11 +132,12 @@ def _runtime_binary(cache: Path) -> Path | None:
     os.close(handle)
     partial = Path(partial_name)
     proc = subprocess.run([*command, "-o", str(partial),
-                           *(str(fmu_sources_dir() / s) for s in RUNTIME_SOURCES), "-ldl"],
-                          capture_output=True, text=True)
+                           *(str(fmu_sources_dir() / s) for s in RUNTIME_SOURCES),
+                           *glibc.dl_link_flags()], capture_output=True, text=True)
     if proc.returncode != 0:
         partial.unlink(missing_ok=True)
         raise BuildError(f"compiling {RUNTIME_SOURCES[0]} failed: {proc.stderr.strip()}")
+    glibc.check(partial, "the FMU runtime (binaries/linux64)")
     partial.replace(out)
     return out
 
@@ -146,10 +148,11 @@ def compile_kernel(kernel, out: Path) -> Path | None:
     if compiler is None:
         return None
     # No -ffast-math: the kernel must round like the numpy reference it is tested against.
-    proc = subprocess.run([compiler, "-shared", "-fPIC", "-O2", "-o", str(out),
-                           str(kernel.SOURCE), "-lm"], capture_output=True, text=True)
+    proc = subprocess.run([compiler, "-shared", "-fPIC", "-O2", *glibc.compile_flags(), "-o",
+                           str(out), str(kernel.SOURCE), "-lm"], capture_output=True, text=True)
     if proc.returncode != 0:
         raise BuildError(f"compiling {kernel.SOURCE.name} failed: {proc.stderr.strip()}")
+    glibc.check(out, f"the C kernel {kernel.SOURCE.name}")
     return out
 
 
@@ -199,7 +202,8 @@ def _digest(key: str) -> str:
     script = fmu_sources_dir() / f"{_MODELS[key][0]}.py"
     runtime = (*RUNTIME_SOURCES, *RUNTIME_HEADERS, LOADER)
     parts = [script, fmu_sources_dir() / ADAPTER, *(fmu_sources_dir() / r for r in runtime),
-             Path(__file__), Path(model_description.__file__)]
+             Path(__file__), Path(model_description.__file__), Path(glibc.__file__),
+             glibc.HEADER]
     parts += [f for f, _ in _bundled_sources()]
     header = (f"pythonfmu {version('pythonfmu')}\npython {sys.version_info[:2]} libpython "
               f"{libpython()} cc {_c_compiler()}\n")

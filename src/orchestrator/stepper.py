@@ -46,13 +46,15 @@ def enabled() -> bool:
 @functools.lru_cache(maxsize=1)
 def library() -> ctypes.CDLL | None:
     """The compiled stepper (built into the cache on first use), or None without a compiler."""
+    from . import glibc
     from .build import cache_dir
 
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None or not SOURCE.is_file():
         return None
-    command = [compiler, "-shared", "-fPIC", "-O2", "-fvisibility=hidden"]
-    digest = hashlib.sha256(" ".join(command).encode() + SOURCE.read_bytes()).hexdigest()[:16]
+    command = [compiler, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", *glibc.compile_flags()]
+    digest = hashlib.sha256(" ".join(command).encode() + SOURCE.read_bytes()
+                            + glibc.HEADER.read_bytes()).hexdigest()[:16]
     out = cache_dir() / "stepper" / f"{digest}.so"
     if not out.is_file():
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -63,6 +65,7 @@ def library() -> ctypes.CDLL | None:
         if proc.returncode != 0:
             Path(partial).unlink(missing_ok=True)
             return None
+        glibc.check(Path(partial), "the master's stepper")
         Path(partial).replace(out)  # atomic: parallel sweep workers may build it at once
     lib = ctypes.CDLL(str(out))
     lib.hapticfmu_run.restype = ctypes.c_long
