@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+import subprocess
+import sys
 import zipfile
 
 import numpy as np
@@ -9,7 +12,8 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from orchestrator import prepare, simulate
+from orchestrator import prepare, simulate, stepper
+from orchestrator.fmu import CONTAINER_NOTES
 from orchestrator.master import ArrayRecorder
 
 STOP, STEP = 1.0, 1e-3
@@ -135,3 +139,71 @@ def test_the_inner_fmus_carry_the_scenarios_values(exported, tmp_path):
     with zipfile.ZipFile(path) as archive:
         inner = [n for n in archive.namelist() if n.endswith("resources/hapticfmu_start.json")]
     assert len(inner) >= 4  # plant (load), wall, controller (Bc), dob: the scenario sets them
+
+
+# The docs' fmpy example drops the container runtime's start-up notes with this logger
+# (docs/fmus.md, "A worked example: a Python notebook").
+FMPY_RUN = """
+import sys
+import numpy as np
+from fmpy import simulate_fmu
+
+NOTES = {"FMUContainer 'V2.0'", "Solver configure....",
+         "Container use PARALLEL mode with MONO thread."}
+LEVELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+
+
+def quiet(env, instance, status, category, message):
+    if message.decode() not in NOTES:
+        print(f"[{LEVELS[status]}] {message.decode()}")
+
+
+loop, mode, force, out = sys.argv[1:]
+result = simulate_fmu(loop, stop_time=1.0, output_interval=1e-3, input=np.load(force),
+                      logger=quiet if mode == "quiet" else None)
+np.save(out, result)
+"""
+
+
+def _fmpy_run(loop, mode: str, tmp_path):
+    np.save(tmp_path / "force.npy", force(["F_h"], [AMPLITUDE]))
+    proc = subprocess.run([sys.executable, "-c", FMPY_RUN, str(loop), mode,
+                           str(tmp_path / "force.npy"), str(tmp_path / f"{mode}.npy")],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout + proc.stderr, np.load(tmp_path / f"{mode}.npy")
+
+
+def test_an_fmpy_run_of_the_loop_prints_no_error(exported, tmp_path):
+    """fmpy's own logger shows the toolbox 2.0 runtime's notes as [WARNING] and [ERROR];
+    they are exactly what we filter, and the filtered run prints no [ERROR] and is our
+    Jacobi run."""
+    loud, _ = _fmpy_run(exported("paper-proposed"), "default", tmp_path)
+    flagged = re.findall(r"^\[(?:WARNING|ERROR)\] (.*)$", loud, re.MULTILINE)
+    assert "[ERROR] Solver configure...." in loud  # else the toolbox changed: drop the filter
+    assert set(flagged) == CONTAINER_NOTES
+    printed, theirs = _fmpy_run(exported("paper-proposed"), "quiet", tmp_path)
+    assert "[ERROR]" not in printed and "[WARNING]" not in printed, printed
+    assert_same(theirs, ours("paper-proposed"))
+
+
+def test_our_master_records_the_containers_notes_as_information(exported, tmp_path):
+    scenario = tmp_path / "with-loop.toml"
+    scenario.write_text(f"""name = "with-loop"
+[experiment]
+stop_time = 0.01
+step = 0.001
+[components.operator]
+fmu = "operator"
+[components.loop]
+fmu = "{exported("paper-proposed")}"
+[connections]
+"operator.F" = ["loop.F_h"]
+""")
+    result = simulate(prepare(str(scenario), []), [])
+    notes = [m for m in result.log if m.message in CONTAINER_NOTES]
+    assert {m.message for m in notes} == CONTAINER_NOTES and all(m.status == 0 for m in notes)
+    assert [m.message for m in result.log if m.status >= 1] == []
+    if stepper.library() is not None:  # its logger formats the messages: "%s" no more
+        assert "5 FMUs to be loaded (5 CS, 0 ME)." in {m.message for m in result.log}
+    assert result.final["loop.wall.F"] < 0  # the loop ran, pushed by the operator

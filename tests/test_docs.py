@@ -185,9 +185,10 @@ class PageRunner:
                                   env=self.env, capture_output=True, text=True, timeout=TIMEOUT)
         except subprocess.TimeoutExpired:
             return f"{block.id}: still running after {TIMEOUT:g} s"
-        if done.returncode == 0:
-            return None
-        return (f"{block.id} ({block.lang}) exited with {done.returncode}\n"
+        if done.returncode == 0 and "[ERROR]" not in done.stdout + done.stderr:
+            return None  # a successful example prints no FMU error (as fmpy shows them)
+        said = "" if done.returncode else " but printed [ERROR]"
+        return (f"{block.id} ({block.lang}) exited with {done.returncode}{said}\n"
                 f"--- stdout (end)\n{done.stdout[-3000:]}\n--- stderr (end)\n{done.stderr[-3000:]}")
 
 

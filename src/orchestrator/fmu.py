@@ -29,12 +29,17 @@ from fmpy.fmi2 import (
     fmi2ValueReference,
 )
 
+from . import stepper
 from .archive import file_version, safe_extract
 from .errors import FmuError
 from .system import Component
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 LogSink = Callable[[str, int, str, str], None]  # (component, status, category, message)
+# fmu-manipulation-toolbox 2.0's container runtime (`hapticfmu export-fmu`) logs these notes on
+# every load, the second at error level: recorded as what they are, information.
+CONTAINER_NOTES = frozenset({"FMUContainer 'V2.0'", "Solver configure....",
+                             "Container use PARALLEL mode with MONO thread."})
 
 
 class RealPort:
@@ -83,16 +88,28 @@ class FmuInstance:
         self.pool_key: tuple | None = None  # set by the InstancePool that made it
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
-        def logger(env, instance, status, category, message):
-            # A printf format (FMI); ctypes cannot read its arguments. Ours pass none and
-            # double their '%', as a format must.
-            text = (message or b"").decode(errors="replace").replace("%%", "%")
+        def log(status: int, category: bytes | None, text: str) -> None:
+            if status >= 1 and text in CONTAINER_NOTES:
+                status = 0
             if status >= 1:
                 self.last_problem = " ".join(text.split())
             self._log_sink(self.name, status, (category or b"").decode(errors="replace"), text)
 
+        def unformatted(env, instance, status, category, message):
+            # The printf format as is (ctypes cannot read its arguments). Ours pass none and
+            # double their '%', as a format must.
+            log(status, category, (message or b"").decode(errors="replace").replace("%%", "%"))
+
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        formatter = stepper.log_formatter()  # formats in C, then calls this instance's logger
+        if formatter is None:
+            callbacks.logger = fmi2CallbackLoggerTYPE(unformatted)
+        else:
+            self._text_logger = stepper.TextLogger(
+                lambda instance, status, category, text:
+                log(status, category, (text or b"").decode(errors="replace")))
+            callbacks.logger = fmi2CallbackLoggerTYPE(formatter)
+            callbacks.componentEnvironment = ctypes.cast(self._text_logger, ctypes.c_void_p)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         return callbacks

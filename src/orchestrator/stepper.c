@@ -6,7 +6,10 @@
  * the status check are the Python loop's (Loop.run), which stays the reference and fallback.
  */
 #include <math.h>
+#include <stdarg.h>
 #include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 typedef unsigned int vr_t; /* fmi2ValueReference */
@@ -97,4 +100,25 @@ __attribute__((visibility("default"))) long hapticfmu_point(Point *p, double t, 
 __attribute__((visibility("default"))) int hapticfmu_within(const double *values, size_t n,
                                                             double bound) {
     return within(values, n, bound);
+}
+
+/* The FMI logger the master gives its FMUs (orchestrator.fmu). A message is a printf format
+ * (FMI 2.0, 2.1.5) whose arguments a ctypes callback cannot read: formatted here, the text
+ * goes on to the instance's own Python logger, which componentEnvironment is. */
+typedef void (*text_logger)(const char *instance, int status, const char *category,
+                            const char *text);
+
+__attribute__((visibility("default"))) void hapticfmu_log(void *environment, const char *instance,
+                                                          int status, const char *category,
+                                                          const char *format, ...) {
+    va_list args, again;
+    va_start(args, format);
+    va_copy(again, args);
+    int n = format ? vsnprintf(NULL, 0, format, args) : -1;
+    char *text = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    if (text) vsnprintf(text, (size_t)n + 1, format, again);
+    va_end(again);
+    va_end(args);
+    ((text_logger)environment)(instance, status, category, text ? text : format);
+    free(text);
 }

@@ -79,6 +79,18 @@ def library() -> ctypes.CDLL | None:
     return lib
 
 
+# The instance's logger behind hapticfmu_log: (instance, status, category, formatted text)
+TextLogger = ctypes.CFUNCTYPE(None, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                              ctypes.c_char_p)
+
+
+def log_formatter() -> int | None:
+    """The address of hapticfmu_log, an FMI logger that formats each message and hands it to
+    the ``TextLogger`` given as componentEnvironment; None without the compiled stepper."""
+    lib = library()
+    return None if lib is None else ctypes.cast(lib.hapticfmu_log, ctypes.c_void_p).value
+
+
 class Tap(ctypes.Structure):
     """A recorder's block as the C side fills it (see ``Stepper.points``)."""
 
