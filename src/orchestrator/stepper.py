@@ -46,13 +46,15 @@ def enabled() -> bool:
 @functools.lru_cache(maxsize=1)
 def library() -> ctypes.CDLL | None:
     """The compiled stepper (built into the cache on first use), or None without a compiler."""
+    from . import glibc
     from .build import cache_dir
 
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None or not SOURCE.is_file():
         return None
-    command = [compiler, "-shared", "-fPIC", "-O2", "-fvisibility=hidden"]
-    digest = hashlib.sha256(" ".join(command).encode() + SOURCE.read_bytes()).hexdigest()[:16]
+    command = [compiler, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", *glibc.compile_flags()]
+    digest = hashlib.sha256(" ".join(command).encode() + SOURCE.read_bytes()
+                            + glibc.HEADER.read_bytes()).hexdigest()[:16]
     out = cache_dir() / "stepper" / f"{digest}.so"
     if not out.is_file():
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -63,6 +65,7 @@ def library() -> ctypes.CDLL | None:
         if proc.returncode != 0:
             Path(partial).unlink(missing_ok=True)
             return None
+        glibc.check(Path(partial), "the master's stepper")
         Path(partial).replace(out)  # atomic: parallel sweep workers may build it at once
     lib = ctypes.CDLL(str(out))
     lib.hapticfmu_run.restype = ctypes.c_long
@@ -74,6 +77,18 @@ def library() -> ctypes.CDLL | None:
     lib.hapticfmu_within.restype = ctypes.c_int
     lib.hapticfmu_within.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double]
     return lib
+
+
+# The instance's logger behind hapticfmu_log: (instance, status, category, formatted text)
+TextLogger = ctypes.CFUNCTYPE(None, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                              ctypes.c_char_p)
+
+
+def log_formatter() -> int | None:
+    """The address of hapticfmu_log, an FMI logger that formats each message and hands it to
+    the ``TextLogger`` given as componentEnvironment; None without the compiled stepper."""
+    lib = library()
+    return None if lib is None else ctypes.cast(lib.hapticfmu_log, ctypes.c_void_p).value
 
 
 class Tap(ctypes.Structure):
