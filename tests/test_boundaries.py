@@ -26,7 +26,8 @@ def _imports(path: Path) -> set[str]:
 def test_models_are_pure_numerics(path):
     # Models run inside the FMUs: only the standard library (and numpy) may be imported.
     allowed = {"__future__", "math", "dataclasses", "collections", "typing", "numpy",
-               "importlib", "itertools", "functools", "ctypes", "pathlib", "enum", "array"}
+               "importlib", "itertools", "functools", "ctypes", "pathlib", "enum", "array",
+               "struct", "zlib"}
     assert _imports(path) <= allowed
 
 

@@ -100,6 +100,7 @@ def six_axis(model: Any, name: str, description: str,
         DESCRIPTION = description
         INPUTS = _signals(model.INPUTS)
         OUTPUTS = _signals(model.OUTPUTS)
+        STATE = ("channels",)  # each channel declares its own
 
         def __init__(self, params) -> None:
             self.p = params

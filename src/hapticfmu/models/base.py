@@ -13,6 +13,9 @@ whose ``depends_on`` is empty is a function of the state only (the plant's posit
 are *direct feedthrough*: computed from the inputs at the same instant, as a sampled-data
 controller computes the force for [t_k, t_k+1) from the position sampled at t_k.
 
+Every model declares its state in ``STATE``: the attributes ``reset`` sets and ``outputs`` or
+``advance`` read (see :mod:`.state`, which saves and restores them).
+
 A model may also offer ``evaluate(t, u) -> (outputs, memo)`` and ``commit(t, dt, u, memo)``,
 which is ``advance`` given the memo of an ``evaluate`` at the same inputs and state: a host that
 has computed the outputs need not compute them again to advance (:mod:`.axes` does so).
@@ -43,6 +46,7 @@ def velocity_cutoff_option() -> float:
 
 class Component(Protocol):
     Params: ClassVar[type]
+    STATE: ClassVar[tuple[str, ...]]  # what reset sets and advance reads (see .state)
     INPUTS: ClassVar[tuple[Signal, ...]]
     OUTPUTS: ClassVar[tuple[Signal, ...]]
     DESCRIPTION: ClassVar[str]
@@ -65,6 +69,8 @@ class VelocityEstimate:
     v^_k = a v^_{k-1} + (1 - a) v_k, a = exp(-2 pi cutoff_hz (t_k - t_{k-1})): the pole-matched
     1/(s/(2 pi f_c) + 1). At the first sample the filter starts at its input, v^_0 = v_0.
     """
+
+    STATE = ("_x_prev", "_dt_prev", "_filtered_prev")  # see hapticfmu.models.state
 
     def __init__(self, from_position: bool, cutoff_hz: float = 0.0) -> None:
         self.from_position = from_position

@@ -39,6 +39,8 @@ class Controller:
                depends_on=("x", "v")),
     )
 
+    STATE = ("_velocity",)
+
     def __init__(self, params: ControllerParams) -> None:
         self.p = params
         self._velocity = VelocityEstimate(params.velocity_from_position, params.velocity_cutoff)

@@ -47,10 +47,15 @@ class VirtualCoupling:
         Signal("v_e", "output", "m/s", "Velocity of the virtual tool"),
     )
 
+    # _phi, _gamma: the proxy's exact step for the step size _h
+    STATE = ("_velocity", "x_e", "v_e", "_h", "_phi", "_gamma")
+
     def __init__(self, params: CouplingParams) -> None:
         self.p = params
         self._velocity = VelocityEstimate(params.velocity_from_position)
         self._h = -1.0
+        self._phi: list[list[float]] = []
+        self._gamma: list[list[float]] = []
         self.reset(0.0)
 
     def reset(self, t0: float) -> None:

@@ -61,10 +61,15 @@ class DisturbanceObserver:
                depends_on=("v", "x")),
     )
 
+    # Q's and the inverse model's coefficients are kept with the interval they are for (_T).
+    STATE = ("_velocity", "_q", "_v_prev", "_u_prev", "_dt_prev", "_T", "_a", "_c", "_aq",
+             "_bq")
+
     def __init__(self, params: DobParams) -> None:
         self.p = params
         self._velocity = VelocityEstimate(params.velocity_from_position, params.velocity_cutoff)
         self._T = -1.0
+        self._a = self._c = self._aq = self._bq = 0.0
         self.reset(0.0)
 
     def retune(self, params: DobParams) -> None:

@@ -59,10 +59,15 @@ class Hand:
         Signal("intent", "output", "1", "The intended force F* [N] or position x_d [m]"),
     )
 
+    # _phi, _gamma: the exact step for the step size _h
+    STATE = ("_intent", "_placed", "_x_rest", "x_h", "v_h", "_h", "_phi", "_gamma")
+
     def __init__(self, params: HandParams) -> None:
         self.p = params
         self._intent = Operator(params)
         self._h = -1.0
+        self._phi: list[list[float]] = []
+        self._gamma: list[list[float]] = []
         self.reset(0.0)
 
     def reset(self, t0: float) -> None:

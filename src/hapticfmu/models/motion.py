@@ -34,6 +34,8 @@ class PrescribedMotion:
         Signal("v", "output", "m/s", "Handle velocity A omega cos(omega t)"),
     )
 
+    STATE: tuple[str, ...] = ()  # a function of time and its parameters
+
     def __init__(self, params: MotionParams) -> None:
         self.p = params
 

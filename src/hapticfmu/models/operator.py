@@ -55,6 +55,8 @@ class Operator:
     INPUTS: tuple[Signal, ...] = ()
     OUTPUTS = (Signal("F", "output", "N", "Force the human applies to the handle, +x positive"),)
 
+    STATE: tuple[str, ...] = ()  # a function of time and its parameters
+
     def __init__(self, params: OperatorParams) -> None:
         self.p = params
         if (params.waveform == Waveform.BAND and params.band_lines > 1

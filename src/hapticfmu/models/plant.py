@@ -63,9 +63,13 @@ class Plant1DOF:
         Signal("x_true", "output", "m", "Handle position along the device axis"),
     )
 
+    # The exact step's coefficients are kept with the step they are for (_h).
+    STATE = ("x", "v", "_h", "_e", "_c_vu", "_c_xv", "_c_xu")
+
     def __init__(self, params: Plant1DOFParams) -> None:
         self.p = params
         self._h = -1.0
+        self._e = self._c_vu = self._c_xv = self._c_xu = 0.0
         self.reset(0.0)
 
     def reset(self, t0: float) -> None:

@@ -116,6 +116,7 @@ class Plant6DOF:
     Params = Plant6DOFParams
     KERNEL = plant6_kernel  # compiled into the FMU by the build
     DESCRIPTION = "6-DOF Stewart-Gough haptic device (Eq. 1-4): pose, twist, legs, F_xd"
+    STATE = ("_y", "_engine")  # the outputs at the current state, and the engine's own
     INPUTS = (_axis_signals("F_a", "input", "N", "Actuator wrench after the DAC")
               + _axis_signals("F_h", "input", "N", "Wrench the human applies to the handle"))
     OUTPUTS = (_axis_signals("x", "output", "m", "Handle pose from home")
@@ -173,6 +174,8 @@ class Plant6DOF:
 class _NumpyEngine:
     """The reference: Eq. 2's terms from :class:`.stewart.StewartGough`, RK4 in numpy."""
 
+    STATE = ("q", "qd", "_force")  # _state_terms follows from them (state_restored)
+
     def __init__(self, params: _DeviceParams) -> None:
         import numpy as np
 
@@ -186,6 +189,9 @@ class _NumpyEngine:
         self.q, self.qd = self.np.array(q0, dtype=float), self.np.array(qd0, dtype=float)
         self._force = self.np.zeros(6)
         return self._outputs()
+
+    def state_restored(self) -> None:
+        self._outputs()
 
     def _passive(self, q, qd):
         """Eq. 2's terms at (q, q') and the force-free side V + G + J^T f_legs: q'' needs only
@@ -233,6 +239,11 @@ class _NumpyEngine:
 
 class _CompiledEngine:
     """The same step in C (plant6_kernel.c); holds the kernel's Device and State structs."""
+
+    # The kernel's State (pose, twist, the last force, M and the passive terms at the pose,
+    # the outputs), restored in place: the kernel is handed its address. _force is the
+    # argument buffer, kept so a restored engine is the saved one to the byte.
+    STATE = ("state", "_force")
 
     def __init__(self, params: _DeviceParams, kernel: plant6_kernel.Kernel) -> None:
         geometry, masses = geometry_and_masses(params)

@@ -38,6 +38,8 @@ class VirtualWall:
         Signal("F", "output", "N", "Wall force on the handle", depends_on=("x", "v")),
     )
 
+    STATE = ("_velocity",)
+
     def __init__(self, params: VirtualWallParams) -> None:
         self.p = params
         self._velocity = VelocityEstimate(params.velocity_from_position, params.velocity_cutoff)

@@ -39,6 +39,8 @@ class ZohDac:
         Signal("F", "output", "N", "Held actuator force command", depends_on=("F_in",)),
     )
 
+    STATE = ("_t0", "_n_next", "_held", "_pending")
+
     def __init__(self, params: ZohDacParams) -> None:
         self.p = params
         self._lsb = 2.0 * params.range / 2**params.bits if params.bits > 0 else 0.0

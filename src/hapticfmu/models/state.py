@@ -1,0 +1,323 @@
+"""A model's state, declared once per class; snapshot, restore and bytes are built from it.
+
+A model's state is everything ``outputs`` and ``advance`` read that ``reset`` sets, and the
+coefficients it keeps between steps (a cache keyed by the step size is state too: restoring
+it with its key makes the restored model bit-identical without recomputing anything). Each
+class names those attributes, in order, in ``STATE``; an attribute that is itself a stateful
+object (a velocity estimate, the six channels of a six-axis component, the 6-DOF plant's
+engine) is declared there too and declares its own. Everything else a model holds is made
+from its parameters when it is built or retuned, and is not saved. A class may define
+``state_restored()``, called after its fields are restored, to rebuild what it derives from
+them (the numpy engine's terms at the current pose).
+
+The bytes are typed fields in the declared order, never a pickle: a one-byte tag, then the
+value (little-endian). Scalars: ``d`` float64, ``q`` int64, ``?`` bool, ``n`` None.
+Containers: ``L`` list, ``T`` tuple, ``Q`` deque (u32 count, then the items). ``O`` a stateful
+object: its class name (u8 length + ASCII), the CRC-32 of its declaration (the names in
+``STATE`` joined by commas), the u32 field count, then the fields. ``A`` a float64 numpy array
+(u8 ndim, u32 dims, the data), ``C`` a ctypes structure or array (u32 size, its bytes).
+
+Reading is in two passes, :func:`decode` (the bytes into a tree of ``(tag, value)``, checking
+their structure) and :func:`check` (the tree against the object it will go into: classes,
+declarations, kinds and sizes), before :func:`apply` changes anything, so a bad state leaves
+the model as it was. Runs on CPython 3.9 (inside the FMUs); numpy only for numpy values.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import struct
+import zlib
+from collections import deque
+from typing import Any
+
+_PACK = {"d": struct.Struct("<d"), "q": struct.Struct("<q"), "?": struct.Struct("<?")}
+_U8, _U32 = struct.Struct("<B"), struct.Struct("<I")
+_CONTAINERS: dict[type, str] = {list: "L", tuple: "T", deque: "Q"}
+_MAKE: dict[str, Any] = {"L": list, "T": tuple, "Q": deque}
+_KINDS = {"d": "a float", "q": "an integer", "?": "a boolean", "n": "None", "L": "a list",
+          "T": "a tuple", "Q": "a deque", "O": "an object", "A": "an array", "C": "a C struct"}
+_DECLARATIONS: dict[type, tuple[tuple[str, ...], int]] = {}
+
+
+class StateError(ValueError):
+    """A state that cannot be read, or does not fit the object it is restored into."""
+
+
+def declaration(cls: type) -> tuple[tuple[str, ...], int]:
+    """``cls.STATE`` and its CRC-32; a class that declares none is refused."""
+    known = _DECLARATIONS.get(cls)
+    if known is None:
+        names = cls.__dict__.get("STATE")
+        if names is None:
+            names = getattr(cls, "STATE", None)
+        if names is None or isinstance(names, str):
+            raise StateError(f"{cls.__name__} declares no STATE (a tuple of attribute names)")
+        known = tuple(names), zlib.crc32(",".join(names).encode())
+        _DECLARATIONS[cls] = known
+    return known
+
+
+def _tag(value: Any) -> str:
+    if isinstance(value, bool):
+        return "?"
+    if isinstance(value, float):
+        return "d"
+    if isinstance(value, int):
+        return "q"
+    if value is None:
+        return "n"
+    container = _CONTAINERS.get(type(value))
+    if container is not None:
+        return container
+    if isinstance(value, (ctypes.Structure, ctypes.Array)):
+        return "C"
+    if type(value).__module__ == "numpy" and hasattr(value, "dtype"):
+        return "A"
+    if hasattr(type(value), "STATE"):
+        return "O"
+    raise StateError(f"cannot save a {type(value).__name__} (declare its own STATE)")
+
+
+def encode(value: Any, out: bytearray) -> None:
+    """Append ``value`` (a declared attribute's) to ``out``."""
+    tag = _tag(value)
+    out += tag.encode()
+    if tag in _PACK:
+        out += _PACK[tag].pack(value)
+    elif tag in _MAKE:
+        out += _U32.pack(len(value))
+        for item in value:
+            encode(item, out)
+    elif tag == "O":
+        encode_object(value, out, with_tag=False)
+    elif tag == "C":
+        out += _U32.pack(ctypes.sizeof(value))
+        out += bytes(value)
+    elif tag == "A":
+        if value.dtype.str != "<f8":
+            raise StateError(f"cannot save an array of {value.dtype} (float64 only)")
+        out += _U8.pack(value.ndim)
+        for n in value.shape:
+            out += _U32.pack(n)
+        out += value.tobytes()
+
+
+def encode_object(obj: Any, out: bytearray, with_tag: bool = True) -> None:
+    """Append the declared state of ``obj``."""
+    names, crc = declaration(type(obj))
+    name = type(obj).__name__.encode()
+    if with_tag:
+        out += b"O"
+    out += _U8.pack(len(name)) + name + _U32.pack(crc) + _U32.pack(len(names))
+    for field in names:
+        encode(getattr(obj, field), out)
+
+
+class Reader:
+    """Reads tagged values from ``data`` at ``pos``; every read is bounds-checked."""
+
+    def __init__(self, data: bytes, pos: int = 0, end: int | None = None) -> None:
+        self.data = memoryview(data)
+        self.pos = pos
+        self.end = len(data) if end is None else end
+
+    def take(self, n: int) -> memoryview:
+        if n < 0 or self.pos + n > self.end:
+            raise StateError(f"truncated: {n} bytes wanted at byte {self.pos} of {self.end}")
+        chunk = self.data[self.pos:self.pos + n]
+        self.pos += n
+        return chunk
+
+    def unpack(self, packer: struct.Struct) -> Any:
+        return packer.unpack(self.take(packer.size))[0]
+
+    def text(self, length: struct.Struct) -> str:
+        raw = bytes(self.take(self.unpack(length)))
+        try:
+            return raw.decode()
+        except UnicodeDecodeError:
+            raise StateError(f"malformed text at byte {self.pos - len(raw)}") from None
+
+    def value(self, depth: int = 0) -> tuple[str, Any]:
+        """One tagged value as ``(tag, value)``; containers and objects hold such pairs."""
+        if depth > 16:
+            raise StateError("nested too deep")
+        tag = bytes(self.take(1)).decode(errors="replace")
+        if tag in _PACK:
+            return tag, self.unpack(_PACK[tag])
+        if tag == "n":
+            return tag, None
+        if tag in _MAKE:
+            count = self.unpack(_U32)
+            if count > self.end - self.pos:  # every item takes a byte at least
+                raise StateError(f"a {_KINDS[tag][2:]} of {count} items in "
+                                 f"{self.end - self.pos} bytes")
+            return tag, [self.value(depth + 1) for _ in range(count)]
+        if tag == "O":
+            return tag, self.object_fields(depth)
+        if tag == "C":
+            return tag, bytes(self.take(self.unpack(_U32)))
+        if tag == "A":
+            shape = tuple(self.unpack(_U32) for _ in range(self.unpack(_U8)))
+            size = 8
+            for n in shape:
+                size *= n
+            return tag, (shape, bytes(self.take(size)))
+        raise StateError(f"unknown field type {tag!r} at byte {self.pos - 1}")
+
+    def object_fields(self, depth: int = 0) -> tuple[str, int, list]:
+        name = self.text(_U8)
+        crc, count = self.unpack(_U32), self.unpack(_U32)
+        if count > self.end - self.pos:
+            raise StateError(f"{name}: {count} fields in {self.end - self.pos} bytes")
+        return name, crc, [self.value(depth + 1) for _ in range(count)]
+
+
+def check(target: Any, tree: tuple[str, Any], where: str) -> None:
+    """Raise StateError unless ``tree`` can be restored over ``target`` (an attribute's
+    current value) without a change of kind, class, declaration or size."""
+    tag, value = tree
+    expected = _tag(target)
+    if tag != expected:
+        raise StateError(f"{where}: the state holds {_KINDS.get(tag, tag)}, this model "
+                         f"{_KINDS[expected]}")
+    if tag == "O":
+        check_object(target, value, where)
+    elif tag in _MAKE:
+        objects = [item for item in target if _tag(item) == "O"]
+        if objects and len(objects) != len(value):
+            raise StateError(f"{where}: {len(value)} items, this model has {len(target)}")
+        for i, item in enumerate(value):
+            if objects:
+                check(objects[i], item, f"{where}[{i}]")
+            elif item[0] in ("O", "C"):
+                raise StateError(f"{where}[{i}]: the state holds {_KINDS[item[0]]}")
+    elif tag == "C" and len(value) != ctypes.sizeof(target):
+        raise StateError(f"{where}: {len(value)} bytes, this model's {type(target).__name__} "
+                         f"has {ctypes.sizeof(target)}")
+
+
+def check_object(obj: Any, fields: tuple[str, int, list], where: str) -> None:
+    name, crc, values = fields
+    names, own_crc = declaration(type(obj))
+    if name != type(obj).__name__:
+        raise StateError(f"{where}: a state of {name}, this model has {type(obj).__name__}")
+    if crc != own_crc or len(values) != len(names):
+        raise StateError(f"{where}: {name} declared another STATE when this state was saved")
+    for field, item in zip(names, values):
+        check(getattr(obj, field), item, f"{where}.{field}")
+
+
+def _value(target: Any, tree: tuple[str, Any]) -> Any:
+    """What the attribute becomes; objects, and C structs, are restored in place."""
+    tag, value = tree
+    if tag == "O":
+        apply_object(target, value)
+        return target
+    if tag == "C":
+        ctypes.memmove(ctypes.addressof(target), value, len(value))
+        return target
+    if tag in _MAKE:
+        if any(_tag(item) == "O" for item in target):
+            for item, sub in zip(target, value):
+                _value(item, sub)
+            return target
+        return _MAKE[tag](_plain(item) for item in value)
+    if tag == "A":
+        import numpy as np
+
+        shape, data = value
+        return np.frombuffer(data, dtype="<f8").reshape(shape).copy()
+    return value
+
+
+def _plain(tree: tuple[str, Any]) -> Any:
+    tag, value = tree
+    return _MAKE[tag](_plain(item) for item in value) if tag in _MAKE else value
+
+
+def apply_object(obj: Any, fields: tuple[str, int, list]) -> None:
+    """Restore a checked object tree into ``obj``."""
+    names = declaration(type(obj))[0]
+    for field, item in zip(names, fields[2]):
+        setattr(obj, field, _value(getattr(obj, field), item))
+    restored = getattr(obj, "state_restored", None)
+    if restored is not None:
+        restored()
+
+
+def encode_values(values: Any, out: bytearray) -> None:
+    """Append a flat list of scalars (a parameter record, an input vector) as one ``L``."""
+    out += b"L" + _U32.pack(len(values))
+    for value in values:
+        tag = _tag(value)
+        out += tag.encode() + _PACK[tag].pack(value)
+
+
+def scalars(tree: tuple[str, Any], kinds: Any, where: str) -> list:
+    """The values of a decoded ``L`` of scalars whose tags must be ``kinds``, in order."""
+    tag, items = tree
+    if tag != "L" or len(items) != len(kinds):
+        count = len(items) if tag == "L" else 0
+        raise StateError(f"{where}: {count} values in the state, {len(kinds)} expected")
+    for i, ((item_tag, _), kind) in enumerate(zip(items, kinds)):
+        if item_tag != kind:
+            raise StateError(f"{where}[{i}]: the state holds {_KINDS.get(item_tag, item_tag)}, "
+                             f"{_KINDS[kind]} expected")
+    return [value for _, value in items]
+
+
+def same(a: Any, b: Any) -> bool:
+    """Equal to the bit (0.0 is not -0.0: a restored model must compute what the saved one
+    did)."""
+    if isinstance(a, float) and isinstance(b, float):
+        return _PACK["d"].pack(a) == _PACK["d"].pack(b)
+    return bool(a == b)
+
+
+MAGIC = b"HFMS"  # a model's state saved by save(); an FMU's has a header of its own
+VERSION = 1
+
+
+def save(model: Any) -> bytes:
+    """The state of a component model and its parameters: ``MAGIC``, u16 ``VERSION``, the
+    parameters (an ``L`` of scalars in the Params dataclass's field order), the model's ``O``
+    record, and the CRC-32 of all that."""
+    import dataclasses
+
+    out = bytearray(MAGIC + struct.pack("<H", VERSION))
+    encode_values([getattr(model.p, f.name) for f in dataclasses.fields(model.p)], out)
+    encode_object(model, out)
+    out += _U32.pack(zlib.crc32(out))
+    return bytes(out)
+
+
+def load(model: Any, data: bytes) -> None:
+    """Restore ``save``'s bytes into ``model``, built with the same fixed parameters (a
+    tunable one comes back to its saved value through the model's ``retune``)."""
+    import dataclasses
+
+    data = bytes(data)
+    if len(data) < 10 or data[:4] != MAGIC:
+        raise StateError("not a saved model state")
+    version = struct.unpack_from("<H", data, 4)[0]
+    if version != VERSION:
+        raise StateError(f"layout version {version}; this code reads {VERSION}")
+    if zlib.crc32(data[:-4]) != _U32.unpack_from(data, len(data) - 4)[0]:
+        raise StateError("corrupted (its checksum does not match)")
+    reader = Reader(data, 6, len(data) - 4)
+    fields = dataclasses.fields(model.p)
+    saved = dict(zip((f.name for f in fields), scalars(
+        reader.value(), [_tag(getattr(model.p, f.name)) for f in fields], "parameters")))
+    tree = reader.value()
+    if reader.pos != reader.end:
+        raise StateError(f"{reader.end - reader.pos} bytes after the state")
+    check(model, tree, type(model).__name__)
+    for f in fields:
+        if not f.metadata.get("tunable") and not same(saved[f.name], getattr(model.p, f.name)):
+            raise StateError(f"parameter {f.name} is {saved[f.name]!r} in the state, "
+                             f"{getattr(model.p, f.name)!r} in this model (not tunable)")
+    if not all(same(saved[f.name], getattr(model.p, f.name)) for f in fields):
+        model.retune(type(model.p)(**saved))
+    _value(model, tree)
