@@ -13,6 +13,7 @@ output buffers with the runtime (``_fast_io``).
 from __future__ import annotations
 
 import json
+import re
 import struct
 import sys
 from array import array
@@ -23,6 +24,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 import hapticfmu
+from hapticfmu.models import snapshot, state
 from hapticfmu.signals import parameter_signals
 
 START_VALUES = "hapticfmu_start.json"
@@ -33,6 +35,7 @@ _UNRESOLVED = object()
 
 
 _VALUE_CODES = {"r": "d", "i": "i", "b": "i"}  # fmi2Real, fmi2Integer, fmi2Boolean (int)
+_STATE_KINDS = {"Real": "d", "Integer": "q", "Boolean": "?"}  # hapticfmu.models.state tags
 
 
 class ModelSlave(Fmi2Slave):
@@ -218,19 +221,24 @@ class ModelSlave(Fmi2Slave):
 
     def _ensure_model(self):
         if self._model is None:
-            model = self.model_class(self.model_class.Params(**self._params),
-                                     **self._model_options())
-            model.reset(self._t0)
-            bind = getattr(model, "bind_inputs", None)
-            if bind is not None:  # _u is pinned: the model may keep views on it
-                bind(self._u)
-            self._model = model
-            # evaluate/commit (hapticfmu.models.base): the step reuses what the outputs at
-            # the same inputs and state computed; _valid[0] says they still are.
-            self._commit = getattr(model, "commit", None) if hasattr(model, "evaluate") \
-                else None
-            self._valid[0] = 0
+            self._install(self._new_model(self._params, self._t0))
         return self._model
+
+    def _new_model(self, params, t0):
+        model = self.model_class(self.model_class.Params(**params), **self._model_options())
+        model.reset(t0)
+        bind = getattr(model, "bind_inputs", None)
+        if bind is not None:  # _u is pinned: the model may keep views on it
+            bind(self._u)
+        return model
+
+    def _install(self, model):
+        self._model = model
+        # evaluate/commit (hapticfmu.models.base): the step reuses what the outputs at the
+        # same inputs and state computed; _valid[0] says they still are.
+        self._commit = getattr(model, "commit", None) if hasattr(model, "evaluate") else None
+        self._memo = None
+        self._valid[0] = 0
 
     def _outputs(self) -> tuple:
         if not self._valid[0]:
@@ -291,3 +299,82 @@ class ModelSlave(Fmi2Slave):
         self._t = current_time + step_size
         self._valid[0] = 0
         return True
+
+    # --- FMU state: fmi2GetFMUstate & co. (our runtime) and pythonfmu's hooks ---------------
+    # The state is the bytes of hapticfmu.models.snapshot.save_host: this FMU's identity, its
+    # start time and time, every parameter, the inputs last set and the model's declared
+    # state. Get/Set and Serialize/DeSerialize are the same bytes.
+    def _get_state(self) -> bytes:
+        return snapshot.save_host(self._identity(), (self._t0, self._t),
+                                  [self._params[row.name] for row in self._param_rows],
+                                  self._u, self._model)
+
+    def _set_state(self, data) -> None:
+        """Restore ``_get_state``'s bytes, checked whole before anything changes; the
+        shared buffers are written in place, and the outputs are computed afresh."""
+        saved, params, model = self._read_state(data)
+        if model is not None and model is self._model and not all(
+                state.same(params[name], value) for name, value in self._params.items()):
+            model.retune(self.model_class.Params(**params))  # tunables only (_read_state)
+        self._params = params
+        self._t0, self._t = saved.host
+        self._pins[0][:] = array("d", saved.inputs)
+        self._install(model)
+        if model is not None:
+            state.restore(model, saved.model)
+
+    def _check_state(self, data) -> None:
+        """Raise StateError unless ``_set_state`` would take ``data`` (fmi2DeSerializeFMUstate
+        refuses bad bytes at once)."""
+        self._read_state(data)
+
+    def _read_state(self, data):
+        """(the saved state, its parameters, the model to restore into: this one if it has
+        the same fixed parameters, else a new one), everything checked."""
+        rows = self._param_rows
+        saved = snapshot.read_host(data, self._identity(), "dd",
+                                   [_STATE_KINDS[row.type] for row in rows], len(self._u))
+        params = {row.name: value for row, value in zip(rows, saved.params)}
+        if saved.model is None:
+            return saved, params, None
+        model = self._model
+        if model is None or any(not row.tunable and not state.same(params[row.name],
+                                                                   self._params[row.name])
+                                for row in rows):
+            model = self._new_model(params, saved.host[0])
+        state.check(model, saved.model, type(self).__name__)
+        return saved, params, model
+
+    def _identity(self):
+        """(model identifier, GUID, build) that a state must carry; the GUID is the
+        manifest's (our runtime), else the model description's, else unknown ("")."""
+        if getattr(self, "_identity_known", None) is None:
+            guid = ""
+            if self.resources is not None:
+                manifest = Path(self.resources) / "hapticfmu_runtime.txt"
+                description = Path(self.resources).parent / "modelDescription.xml"
+                if manifest.is_file():
+                    found = re.search(r"^guid (\S+)", manifest.read_text(), re.M)
+                elif description.is_file():
+                    found = re.search(r'\sguid="([^"]+)"', description.read_text())
+                else:
+                    found = None
+                guid = found.group(1) if found else ""
+            self._identity_known = (type(self).__name__, guid, f"hapticfmu {self.version}")
+        return self._identity_known
+
+    # pythonfmu's runtime (the Windows binary) keeps what _get_fmu_state returns as the
+    # FMUstate and serializes it with _fmu_state_to_bytes: here, the same bytes.
+    def _get_fmu_state(self):
+        return self._get_state()
+
+    def _set_fmu_state(self, saved):
+        self._set_state(saved)
+
+    @staticmethod
+    def _fmu_state_to_bytes(saved):
+        return bytes(saved)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        return bytes(data)

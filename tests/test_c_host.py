@@ -256,6 +256,23 @@ def test_threads_that_instantiate_at_once_all_get_their_instance(fmus, threads_h
         assert proc.stdout.count(": ok ") == 5
 
 
+def test_threads_save_and_restore_their_states_at_once(fmus, threads_host, tmp_path):
+    """FMU state from four threads of a host that is not Python: each call takes the GIL."""
+    args = [*_extract(fmus["dob"], tmp_path / "a"), *_extract(fmus["plant6"], tmp_path / "b")]
+    proc = subprocess.run([str(threads_host), "4", "200", *args], capture_output=True,
+                          text=True, env={"HOST_STATE": "1"}, timeout=120)
+    assert proc.returncode == 0, (proc.stdout, proc.stderr)
+    assert proc.stdout.count(": ok ") == 5
+
+
+@pytest.mark.parametrize("key", ["dob", "zoh6", "plant6"])
+def test_a_c_host_restores_a_serialized_state_and_repeats_to_the_bit(fmus, c_host, key,
+                                                                     tmp_path):
+    proc = run_c_host(c_host, fmus[key], tmp_path / "fresh", {"C_HOST_STATE": "1"})
+    _matches_fmpy(proc, fmus[key], tmp_path)
+    assert re.search(r"state: \d+ bytes, repeated", proc.stderr), proc.stderr
+
+
 def test_the_binary_exports_only_the_fmi_functions(fmus, tmp_path):
     binary = _extract(fmus["wall"], tmp_path)[0]
     out = subprocess.run(["nm", "-D", "--defined-only", binary], capture_output=True,

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from hapticfmu import models
-from hapticfmu.models import plant6_kernel, state
+from hapticfmu.models import plant6_kernel, snapshot, state
 from orchestrator.build import BUILTIN_FMUS, compile_kernel
 
 H = 1e-3
@@ -192,13 +192,13 @@ def test_a_restored_model_is_the_saved_one_to_the_bit(case, bound, kernel):
         model.bind_inputs(buffers[0])
     model.reset(0.25)
     _drive(model, rng, 250, 300, buffers[0] if bound else None)
-    saved = state.save(model)
+    saved = snapshot.save(model)
 
     restored = fresh()  # built from the first parameters: retunes come back through load
     restored.reset(0.0)
     if bound:
         restored.bind_inputs(buffers[1])
-    state.load(restored, saved)
+    snapshot.load(restored, saved)
     memoryview(buffers[1])[:] = buffers[0]  # the inputs are the host's (an FMU saves them itself)
     assert differences(model, restored) == []
 
@@ -207,7 +207,7 @@ def test_a_restored_model_is_the_saved_one_to_the_bit(case, bound, kernel):
     rng.setstate(after)
     assert _drive(restored, rng, 550, 200, buffers[1] if bound else None) == first
 
-    state.load(model, saved)  # over its own later state (and other tunings)
+    snapshot.load(model, saved)  # over its own later state (and other tunings)
     rng.setstate(after)
     assert _drive(model, rng, 550, 200, buffers[0] if bound else None) == first
     assert differences(model, restored) == []
@@ -217,7 +217,7 @@ def test_an_undeclared_memory_fails_the_comparison():
     model = models.Plant1DOF(models.Plant1DOF.Params())
     _drive(model, random.Random(1), 0, 10)
     restored = models.Plant1DOF(models.Plant1DOF.Params())
-    state.load(restored, state.save(model))
+    snapshot.load(restored, snapshot.save(model))
     assert differences(model, restored) == []
     model._memory = 1.0  # what a model that forgot to declare a memory would hold
     restored._memory = 2.0
@@ -235,9 +235,9 @@ def test_a_class_without_a_declaration_cannot_be_saved():
 def test_bad_bytes_are_refused_and_leave_the_model_as_it_was():
     model = models.DisturbanceObserver(models.DisturbanceObserver.Params())
     _drive(model, random.Random(2), 0, 20)
-    before = state.save(model)
-    good = state.save(models.DisturbanceObserver(models.DisturbanceObserver.Params()))
-    wall = state.save(models.VirtualWall(models.VirtualWall.Params()))
+    before = snapshot.save(model)
+    good = snapshot.save(models.DisturbanceObserver(models.DisturbanceObserver.Params()))
+    wall = snapshot.save(models.VirtualWall(models.VirtualWall.Params()))
     flipped = bytearray(good)
     flipped[20] ^= 0x10
     bad = {"another model's": (wall, "parameters: 6 values in the state, 7 expected"),
@@ -247,11 +247,11 @@ def test_bad_bytes_are_refused_and_leave_the_model_as_it_was():
            "not a state": (b"PK\x03\x04" + good[4:], "not a saved model state")}
     for what, (data, message) in bad.items():
         with pytest.raises(state.StateError, match=message):
-            state.load(model, data)
-        assert state.save(model) == before, what
+            snapshot.load(model, data)
+        assert snapshot.save(model) == before, what
 
 
 def test_a_fixed_parameter_must_match():
-    saved = state.save(models.ZohDac(models.ZohDac.Params(bits=8)))
+    saved = snapshot.save(models.ZohDac(models.ZohDac.Params(bits=8)))
     with pytest.raises(state.StateError, match="parameter bits is 8 in the state, 0 in this"):
-        state.load(models.ZohDac(models.ZohDac.Params()), saved)
+        snapshot.load(models.ZohDac(models.ZohDac.Params()), saved)

@@ -637,38 +637,181 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     return status;
 }
 
-/* canGetAndSetFMUstate, canSerializeFMUstate, providesDirectionalDerivative and
- * canInterpolateInputs are false in every model description; asynchronous steps are unused. */
+/* ---- FMU state ------------------------------------------------------------------------
+ * An FMUstate holds the bytes of ModelSlave._get_state: a declared, versioned layout (magic,
+ * layout version, the FMU's identity, typed fields, a checksum; see docs/fmus.md), so
+ * Get/Set and Serialize/DeSerialize are one code path, and a blob can hold no code. The slave
+ * checks a state whole before it changes anything (fmi2DeSerializeFMUstate already), and
+ * restores in place: the buffers this runtime points into stay where they are; the outputs
+ * are computed afresh after a restore (valid[0] = 0). The core functions below serve every
+ * FMI version's entry points: an Instance, a plain status (0 ok .. 4 fatal, as fmi2Status
+ * and fmi3Status), the GIL taken in each. */
+#define STATE_MAGIC 0x68667374u /* "hfst": a live SavedState */
+enum { STATUS_OK = 0, STATUS_ERROR = 3 };
+
+typedef struct {
+    unsigned magic;
+    size_t size;
+    char bytes[];
+} SavedState;
+
+static SavedState *state_new(const char *bytes, size_t size) {
+    SavedState *s = malloc(sizeof *s + size);
+    if (!s) return NULL;
+    s->magic = STATE_MAGIC;
+    s->size = size;
+    memcpy(s->bytes, bytes, size);
+    return s;
+}
+
+static int state_is_ours(const Instance *inst, const char *call, const void *s) {
+    if (!s || ((const SavedState *)s)->magic != STATE_MAGIC) {
+        fail(inst, call, s ? "not an FMU state of this FMU (or one already freed)"
+                           : "a null FMU state");
+        return 0;
+    }
+    return 1;
+}
+
+/* Call slave.method(bytes) with the GIL; its result (a new reference) or NULL, logged. */
+static PyObject *state_call(Instance *inst, const char *call, const char *method,
+                            const char *bytes, size_t size) {
+    PyObject *arg = bytes ? py.Bytes_FromStringAndSize(bytes, (long)size) : NULL;
+    PyObject *result = bytes ? (arg ? py.Object_CallMethod(inst->slave, method, "O", arg) : NULL)
+                             : py.Object_CallMethod(inst->slave, method, NULL);
+    if (!result) log_python_error(inst, call);
+    if (arg) py.DecRef(arg);
+    return result;
+}
+
+static int state_get(Instance *inst, const char *call, SavedState **s) {
+    if (!s) {
+        fail(inst, call, "a null pointer for the FMU state");
+        return STATUS_ERROR;
+    }
+    if (*s && !state_is_ours(inst, call, *s)) return STATUS_ERROR;
+    int gil = gil_ensure();
+    PyObject *bytes = state_call(inst, call, "_get_state", NULL, 0);
+    char *data;
+    long size;
+    SavedState *made = NULL;
+    if (bytes && py.Bytes_AsStringAndSize(bytes, &data, &size) == 0) {
+        made = state_new(data, (size_t)size);
+        if (!made) fail(inst, call, "out of memory");
+    } else if (bytes) {
+        log_python_error(inst, call);
+    }
+    if (bytes) py.DecRef(bytes);
+    forward_log(inst);
+    py.GILState_Release(gil);
+    if (!made) return STATUS_ERROR;
+    if (*s) { /* a state given back to be overwritten (FMI 2.0, 2.1.8) */
+        (*s)->magic = 0;
+        free(*s);
+    }
+    *s = made;
+    return STATUS_OK;
+}
+
+static int state_set(Instance *inst, const char *call, const SavedState *s) {
+    if (!state_is_ours(inst, call, s)) return STATUS_ERROR;
+    int gil = gil_ensure();
+    PyObject *done = state_call(inst, call, "_set_state", s->bytes, s->size);
+    inst->valid[0] = 0; /* whatever the outcome: the outputs are computed afresh */
+    if (done) py.DecRef(done);
+    forward_log(inst);
+    py.GILState_Release(gil);
+    return done ? STATUS_OK : STATUS_ERROR;
+}
+
+static int state_free(Instance *inst, const char *call, SavedState **s) {
+    if (!s || !*s) return STATUS_OK;
+    if (!state_is_ours(inst, call, *s)) return STATUS_ERROR;
+    (*s)->magic = 0;
+    free(*s);
+    *s = NULL;
+    return STATUS_OK;
+}
+
+static int state_size(Instance *inst, const char *call, const SavedState *s, size_t *n) {
+    if (!state_is_ours(inst, call, s)) return STATUS_ERROR;
+    if (!n) {
+        fail(inst, call, "a null pointer for the size");
+        return STATUS_ERROR;
+    }
+    *n = s->size;
+    return STATUS_OK;
+}
+
+static int state_serialize(Instance *inst, const char *call, const SavedState *s, char *out,
+                           size_t n) {
+    if (!state_is_ours(inst, call, s)) return STATUS_ERROR;
+    if (!out || n < s->size) {
+        char why[128];
+        snprintf(why, sizeof why, "a buffer of %zu bytes for a state of %zu", out ? n : 0,
+                 s->size);
+        fail(inst, call, why);
+        return STATUS_ERROR;
+    }
+    memcpy(out, s->bytes, s->size);
+    return STATUS_OK;
+}
+
+static int state_deserialize(Instance *inst, const char *call, const char *in, size_t n,
+                             SavedState **s) {
+    if (!s || (n && !in)) {
+        fail(inst, call, "a null pointer");
+        return STATUS_ERROR;
+    }
+    if (n > (size_t)1 << 30) {
+        fail(inst, call, "more bytes than any state of this FMU");
+        return STATUS_ERROR;
+    }
+    int gil = gil_ensure();
+    PyObject *done = state_call(inst, call, "_check_state", in ? in : "", n);
+    if (done) py.DecRef(done);
+    forward_log(inst);
+    py.GILState_Release(gil);
+    if (!done) return STATUS_ERROR;
+    SavedState *made = state_new(in ? in : "", n);
+    if (!made) {
+        fail(inst, call, "out of memory");
+        return STATUS_ERROR;
+    }
+    *s = made;
+    return STATUS_OK;
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
-    (void)s;
-    return unsupported(c, "fmi2GetFMUstate");
+    LIVE(inst, c, "fmi2GetFMUstate");
+    return (fmi2Status)state_get(inst, "fmi2GetFMUstate", (SavedState **)s);
 }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
-    (void)s;
-    return unsupported(c, "fmi2SetFMUstate");
+    LIVE(inst, c, "fmi2SetFMUstate");
+    return (fmi2Status)state_set(inst, "fmi2SetFMUstate", s);
 }
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
-    (void)s;
-    return unsupported(c, "fmi2FreeFMUstate");
+    LIVE(inst, c, "fmi2FreeFMUstate");
+    return (fmi2Status)state_free(inst, "fmi2FreeFMUstate", (SavedState **)s);
 }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
-    (void)s;
-    (void)n;
-    return unsupported(c, "fmi2SerializedFMUstateSize");
+    LIVE(inst, c, "fmi2SerializedFMUstateSize");
+    return (fmi2Status)state_size(inst, "fmi2SerializedFMUstateSize", s, n);
 }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
-    (void)s;
-    (void)b;
-    (void)n;
-    return unsupported(c, "fmi2SerializeFMUstate");
+    LIVE(inst, c, "fmi2SerializeFMUstate");
+    return (fmi2Status)state_serialize(inst, "fmi2SerializeFMUstate", s, b, n);
 }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n,
                                    fmi2FMUstate *s) {
-    (void)b;
-    (void)n;
-    (void)s;
-    return unsupported(c, "fmi2DeSerializeFMUstate");
+    LIVE(inst, c, "fmi2DeSerializeFMUstate");
+    return (fmi2Status)state_deserialize(inst, "fmi2DeSerializeFMUstate", b, n,
+                                         (SavedState **)s);
 }
+/* ---- end of FMU state ------------------------------------------------------------------ */
+
+/* providesDirectionalDerivative and canInterpolateInputs are false in every model
+ * description; asynchronous steps are unused. */
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
                                         size_t nu, const fmi2ValueReference z[], size_t nz,
                                         const fmi2Real dz[], fmi2Real du[]) {

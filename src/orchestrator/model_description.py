@@ -3,7 +3,8 @@
 pythonfmu writes no units, ranges or output dependencies. This adds UnitDefinitions, ``unit`` and
 ``min``/``max`` on Real variables, and a ModelStructure whose Outputs list the inputs each output
 depends on *directly*: the plant's position depends on none, so importers see the feedback loop
-as free of algebraic loops, which it is.
+as free of algebraic loops, which it is. It also declares the FMU state our slaves save
+(``canGetAndSetFMUstate``, ``canSerializeFMUstate``).
 """
 
 from __future__ import annotations
@@ -82,6 +83,10 @@ def decorate(xml_bytes: bytes, model_class: type[Component], generation_tool: st
     rows = signal_table(model_class)
     root.set("generationTool", generation_tool)
     root.set("description", model_class.DESCRIPTION)
+    cosimulation = root.find("CoSimulation")
+    if cosimulation is not None:  # the slave saves its whole state (fmus/hapticfmu_slave.py)
+        cosimulation.set("canGetAndSetFMUstate", "true")
+        cosimulation.set("canSerializeFMUstate", "true")
     listed = root.find("ModelVariables")
     if listed is None:
         raise ValueError("the model description lists no ModelVariables")

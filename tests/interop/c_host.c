@@ -3,11 +3,15 @@
  * given outputs, one %.17g per line; it exits 0 only if every call succeeded. What the FMU logs
  * goes to stderr as "[instance] message".
  * usage: c_host BINARY UNZIPDIR GUID N H IN_VRS IN_VALUES OUT_VRS [log]
- *        (comma lists, may be "-"; "log" instantiates with logging on) */
+ *        (comma lists, may be "-"; "log" instantiates with logging on)
+ * With C_HOST_STATE=1 it also saves the FMU state at step N/2, serializes it, restores it
+ * from the bytes and takes the second half again: the outputs must repeat to the bit (else
+ * exit 6), and the bytes one short must be refused (else exit 7). */
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <stdint.h>
 #include <string.h>
 #include "fmi2Functions.h"
 
@@ -61,12 +65,42 @@ int main(int argc, char **argv) {
     CHECK(ExitInitializationMode(c))
     long n = atol(argv[4]);
     double h = strtod(argv[5], NULL);
+    const char *state = getenv("C_HOST_STATE");
+    int with_state = state && strcmp(state, "1") == 0;
+    fmi2FMUstate saved = NULL;
     for (long k = 0; k < n; k++) {
+        if (with_state && k == n / 2) {
+            LOAD(GetFMUstate)
+            CHECK(GetFMUstate(c, &saved))
+        }
         if (n_in) CHECK(SetReal(c, ivr, n_in, in_val))
         CHECK(DoStep(c, k * h, h, fmi2True))
     }
     double y[64];
     CHECK(GetReal(c, ovr, n_out, y))
+    if (with_state) {
+        LOAD(SetFMUstate) LOAD(FreeFMUstate) LOAD(SerializedFMUstateSize)
+        LOAD(SerializeFMUstate) LOAD(DeSerializeFMUstate)
+        size_t size = 0;
+        CHECK(SerializedFMUstateSize(c, saved, &size))
+        fmi2Byte *bytes = malloc(size);
+        CHECK(SerializeFMUstate(c, saved, bytes, size))
+        CHECK(FreeFMUstate(c, &saved))
+        fmi2FMUstate bad = NULL;
+        if (DeSerializeFMUstate(c, bytes, size - 1, &bad) != fmi2Error || bad) return 7;
+        CHECK(DeSerializeFMUstate(c, bytes, size, &saved))
+        CHECK(SetFMUstate(c, saved))
+        CHECK(FreeFMUstate(c, &saved))
+        free(bytes);
+        for (long k = n / 2; k < n; k++) {
+            if (n_in) CHECK(SetReal(c, ivr, n_in, in_val))
+            CHECK(DoStep(c, k * h, h, fmi2True))
+        }
+        double again[64];
+        CHECK(GetReal(c, ovr, n_out, again))
+        if (memcmp(y, again, n_out * sizeof *y)) { fprintf(stderr, "state: differs\n"); return 6; }
+        fprintf(stderr, "state: %zu bytes, repeated\n", size);
+    }
     for (size_t i = 0; i < n_out; i++) printf("%.17g\n", y[i]);
     CHECK(Terminate(c))
     FreeInstance(c);

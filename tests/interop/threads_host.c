@@ -3,7 +3,9 @@
  * Thread i loads FMU i % count (each FMU's binary once), instantiates it under a name of its
  * own at the same moment as the others (a barrier), takes STEPS steps of 1 ms, terminates and
  * frees. Then the main thread does the same alone, for comparison. Prints "thread I: ok US"
- * (microseconds per step) or "thread I: failed at CALL"; exits 0 only if every thread did. */
+ * (microseconds per step) or "thread I: failed at CALL"; exits 0 only if every thread did.
+ * With HOST_STATE=1 each thread also saves the FMU state half way, serializes and
+ * deserializes it, restores it at the end and takes the second half again. */
 #include <dlfcn.h>
 #include <pthread.h>
 #include <stdarg.h>
@@ -21,6 +23,12 @@ typedef struct {
     fmi2DoStepTYPE *step;
     fmi2TerminateTYPE *terminate;
     fmi2FreeInstanceTYPE *free_instance;
+    fmi2GetFMUstateTYPE *get_state;
+    fmi2SetFMUstateTYPE *set_state;
+    fmi2FreeFMUstateTYPE *free_state;
+    fmi2SerializedFMUstateSizeTYPE *state_size;
+    fmi2SerializeFMUstateTYPE *serialize;
+    fmi2DeSerializeFMUstateTYPE *deserialize;
     const char *dir, *guid;
 } Fmu;
 
@@ -47,6 +55,23 @@ static double now(void) {
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
+/* The state saved half way, through its bytes, and the second half again; NULL or what failed. */
+static const char *restore_and_repeat(Fmu *f, fmi2Component c, fmi2FMUstate saved, int steps) {
+    size_t size = 0;
+    if (f->state_size(c, saved, &size) > fmi2Warning) return "fmi2SerializedFMUstateSize";
+    fmi2Byte *bytes = malloc(size);
+    fmi2FMUstate copy = NULL;
+    if (f->serialize(c, saved, bytes, size) > fmi2Warning) return "fmi2SerializeFMUstate";
+    if (f->deserialize(c, bytes, size, &copy) > fmi2Warning) return "fmi2DeSerializeFMUstate";
+    free(bytes);
+    if (f->set_state(c, copy) > fmi2Warning) return "fmi2SetFMUstate";
+    if (f->free_state(c, &copy) > fmi2Warning || f->free_state(c, &saved) > fmi2Warning)
+        return "fmi2FreeFMUstate";
+    for (int k = steps / 2; k < steps; k++)
+        if (f->step(c, k * 1e-3, 1e-3, fmi2True) > fmi2Warning) return "fmi2DoStep";
+    return NULL;
+}
+
 static void *run(void *arg) {
     Job *job = arg;
     Fmu *f = job->fmu;
@@ -67,13 +92,20 @@ static void *run(void *arg) {
         return NULL;
     }
     double t0 = now();
+    const char *with_state = getenv("HOST_STATE");
+    fmi2FMUstate saved = NULL;
     for (int k = 0; k < job->steps; k++) {
+        if (with_state && k == job->steps / 2 && f->get_state(c, &saved) > fmi2Warning) {
+            job->failed = "fmi2GetFMUstate";
+            return NULL;
+        }
         if (f->step(c, k * 1e-3, 1e-3, fmi2True) > fmi2Warning) {
             job->failed = "fmi2DoStep";
             return NULL;
         }
     }
     job->us_per_step = (now() - t0) / job->steps * 1e6;
+    if (with_state && (job->failed = restore_and_repeat(f, c, saved, job->steps))) return NULL;
     if (f->terminate(c) > fmi2Warning) job->failed = "fmi2Terminate";
     f->free_instance(c);
     return NULL;
@@ -102,7 +134,10 @@ int main(int argc, char **argv) {
         LOAD(instantiate, "fmi2Instantiate") LOAD(setup, "fmi2SetupExperiment")
         LOAD(enter, "fmi2EnterInitializationMode") LOAD(exit_init, "fmi2ExitInitializationMode")
         LOAD(step, "fmi2DoStep") LOAD(terminate, "fmi2Terminate")
-        LOAD(free_instance, "fmi2FreeInstance")
+        LOAD(free_instance, "fmi2FreeInstance") LOAD(get_state, "fmi2GetFMUstate")
+        LOAD(set_state, "fmi2SetFMUstate") LOAD(free_state, "fmi2FreeFMUstate")
+        LOAD(state_size, "fmi2SerializedFMUstateSize") LOAD(serialize, "fmi2SerializeFMUstate")
+        LOAD(deserialize, "fmi2DeSerializeFMUstate")
         f->dir = argv[4 + 3 * i];
         f->guid = argv[5 + 3 * i];
     }

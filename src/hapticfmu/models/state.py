@@ -17,7 +17,7 @@ object: its class name (u8 length + ASCII), the CRC-32 of its declaration (the n
 ``STATE`` joined by commas), the u32 field count, then the fields. ``A`` a float64 numpy array
 (u8 ndim, u32 dims, the data), ``C`` a ctypes structure or array (u32 size, its bytes).
 
-Reading is in two passes, :func:`decode` (the bytes into a tree of ``(tag, value)``, checking
+Reading is in two passes, :class:`Reader` (the bytes into a tree of ``(tag, value)``, checking
 their structure) and :func:`check` (the tree against the object it will go into: classes,
 declarations, kinds and sizes), before :func:`apply` changes anything, so a bad state leaves
 the model as it was. Runs on CPython 3.9 (inside the FMUs); numpy only for numpy values.
@@ -31,11 +31,11 @@ import zlib
 from collections import deque
 from typing import Any
 
-_PACK = {"d": struct.Struct("<d"), "q": struct.Struct("<q"), "?": struct.Struct("<?")}
-_U8, _U32 = struct.Struct("<B"), struct.Struct("<I")
+SCALARS = {"d": struct.Struct("<d"), "q": struct.Struct("<q"), "?": struct.Struct("<?")}
+U8, U32 = struct.Struct("<B"), struct.Struct("<I")
 _CONTAINERS: dict[type, str] = {list: "L", tuple: "T", deque: "Q"}
 _MAKE: dict[str, Any] = {"L": list, "T": tuple, "Q": deque}
-_KINDS = {"d": "a float", "q": "an integer", "?": "a boolean", "n": "None", "L": "a list",
+KINDS = {"d": "a float", "q": "an integer", "?": "a boolean", "n": "None", "L": "a list",
           "T": "a tuple", "Q": "a deque", "O": "an object", "A": "an array", "C": "a C struct"}
 _DECLARATIONS: dict[type, tuple[tuple[str, ...], int]] = {}
 
@@ -58,7 +58,7 @@ def declaration(cls: type) -> tuple[tuple[str, ...], int]:
     return known
 
 
-def _tag(value: Any) -> str:
+def tag_of(value: Any) -> str:
     if isinstance(value, bool):
         return "?"
     if isinstance(value, float):
@@ -81,25 +81,25 @@ def _tag(value: Any) -> str:
 
 def encode(value: Any, out: bytearray) -> None:
     """Append ``value`` (a declared attribute's) to ``out``."""
-    tag = _tag(value)
+    tag = tag_of(value)
     out += tag.encode()
-    if tag in _PACK:
-        out += _PACK[tag].pack(value)
+    if tag in SCALARS:
+        out += SCALARS[tag].pack(value)
     elif tag in _MAKE:
-        out += _U32.pack(len(value))
+        out += U32.pack(len(value))
         for item in value:
             encode(item, out)
     elif tag == "O":
         encode_object(value, out, with_tag=False)
     elif tag == "C":
-        out += _U32.pack(ctypes.sizeof(value))
+        out += U32.pack(ctypes.sizeof(value))
         out += bytes(value)
     elif tag == "A":
         if value.dtype.str != "<f8":
             raise StateError(f"cannot save an array of {value.dtype} (float64 only)")
-        out += _U8.pack(value.ndim)
+        out += U8.pack(value.ndim)
         for n in value.shape:
-            out += _U32.pack(n)
+            out += U32.pack(n)
         out += value.tobytes()
 
 
@@ -109,7 +109,7 @@ def encode_object(obj: Any, out: bytearray, with_tag: bool = True) -> None:
     name = type(obj).__name__.encode()
     if with_tag:
         out += b"O"
-    out += _U8.pack(len(name)) + name + _U32.pack(crc) + _U32.pack(len(names))
+    out += U8.pack(len(name)) + name + U32.pack(crc) + U32.pack(len(names))
     for field in names:
         encode(getattr(obj, field), out)
 
@@ -144,22 +144,22 @@ class Reader:
         if depth > 16:
             raise StateError("nested too deep")
         tag = bytes(self.take(1)).decode(errors="replace")
-        if tag in _PACK:
-            return tag, self.unpack(_PACK[tag])
+        if tag in SCALARS:
+            return tag, self.unpack(SCALARS[tag])
         if tag == "n":
             return tag, None
         if tag in _MAKE:
-            count = self.unpack(_U32)
+            count = self.unpack(U32)
             if count > self.end - self.pos:  # every item takes a byte at least
-                raise StateError(f"a {_KINDS[tag][2:]} of {count} items in "
+                raise StateError(f"a {KINDS[tag][2:]} of {count} items in "
                                  f"{self.end - self.pos} bytes")
             return tag, [self.value(depth + 1) for _ in range(count)]
         if tag == "O":
             return tag, self.object_fields(depth)
         if tag == "C":
-            return tag, bytes(self.take(self.unpack(_U32)))
+            return tag, bytes(self.take(self.unpack(U32)))
         if tag == "A":
-            shape = tuple(self.unpack(_U32) for _ in range(self.unpack(_U8)))
+            shape = tuple(self.unpack(U32) for _ in range(self.unpack(U8)))
             size = 8
             for n in shape:
                 size *= n
@@ -167,8 +167,8 @@ class Reader:
         raise StateError(f"unknown field type {tag!r} at byte {self.pos - 1}")
 
     def object_fields(self, depth: int = 0) -> tuple[str, int, list]:
-        name = self.text(_U8)
-        crc, count = self.unpack(_U32), self.unpack(_U32)
+        name = self.text(U8)
+        crc, count = self.unpack(U32), self.unpack(U32)
         if count > self.end - self.pos:
             raise StateError(f"{name}: {count} fields in {self.end - self.pos} bytes")
         return name, crc, [self.value(depth + 1) for _ in range(count)]
@@ -178,21 +178,21 @@ def check(target: Any, tree: tuple[str, Any], where: str) -> None:
     """Raise StateError unless ``tree`` can be restored over ``target`` (an attribute's
     current value) without a change of kind, class, declaration or size."""
     tag, value = tree
-    expected = _tag(target)
+    expected = tag_of(target)
     if tag != expected:
-        raise StateError(f"{where}: the state holds {_KINDS.get(tag, tag)}, this model "
-                         f"{_KINDS[expected]}")
+        raise StateError(f"{where}: the state holds {KINDS.get(tag, tag)}, this model "
+                         f"{KINDS[expected]}")
     if tag == "O":
         check_object(target, value, where)
     elif tag in _MAKE:
-        objects = [item for item in target if _tag(item) == "O"]
+        objects = [item for item in target if tag_of(item) == "O"]
         if objects and len(objects) != len(value):
             raise StateError(f"{where}: {len(value)} items, this model has {len(target)}")
         for i, item in enumerate(value):
             if objects:
                 check(objects[i], item, f"{where}[{i}]")
             elif item[0] in ("O", "C"):
-                raise StateError(f"{where}[{i}]: the state holds {_KINDS[item[0]]}")
+                raise StateError(f"{where}[{i}]: the state holds {KINDS[item[0]]}")
     elif tag == "C" and len(value) != ctypes.sizeof(target):
         raise StateError(f"{where}: {len(value)} bytes, this model's {type(target).__name__} "
                          f"has {ctypes.sizeof(target)}")
@@ -209,7 +209,7 @@ def check_object(obj: Any, fields: tuple[str, int, list], where: str) -> None:
         check(getattr(obj, field), item, f"{where}.{field}")
 
 
-def _value(target: Any, tree: tuple[str, Any]) -> Any:
+def restore(target: Any, tree: tuple[str, Any]) -> Any:
     """What the attribute becomes; objects, and C structs, are restored in place."""
     tag, value = tree
     if tag == "O":
@@ -219,9 +219,9 @@ def _value(target: Any, tree: tuple[str, Any]) -> Any:
         ctypes.memmove(ctypes.addressof(target), value, len(value))
         return target
     if tag in _MAKE:
-        if any(_tag(item) == "O" for item in target):
+        if any(tag_of(item) == "O" for item in target):
             for item, sub in zip(target, value):
-                _value(item, sub)
+                restore(item, sub)
             return target
         return _MAKE[tag](_plain(item) for item in value)
     if tag == "A":
@@ -241,7 +241,7 @@ def apply_object(obj: Any, fields: tuple[str, int, list]) -> None:
     """Restore a checked object tree into ``obj``."""
     names = declaration(type(obj))[0]
     for field, item in zip(names, fields[2]):
-        setattr(obj, field, _value(getattr(obj, field), item))
+        setattr(obj, field, restore(getattr(obj, field), item))
     restored = getattr(obj, "state_restored", None)
     if restored is not None:
         restored()
@@ -249,10 +249,10 @@ def apply_object(obj: Any, fields: tuple[str, int, list]) -> None:
 
 def encode_values(values: Any, out: bytearray) -> None:
     """Append a flat list of scalars (a parameter record, an input vector) as one ``L``."""
-    out += b"L" + _U32.pack(len(values))
+    out += b"L" + U32.pack(len(values))
     for value in values:
-        tag = _tag(value)
-        out += tag.encode() + _PACK[tag].pack(value)
+        tag = tag_of(value)
+        out += tag.encode() + SCALARS[tag].pack(value)
 
 
 def scalars(tree: tuple[str, Any], kinds: Any, where: str) -> list:
@@ -263,61 +263,16 @@ def scalars(tree: tuple[str, Any], kinds: Any, where: str) -> list:
         raise StateError(f"{where}: {count} values in the state, {len(kinds)} expected")
     for i, ((item_tag, _), kind) in enumerate(zip(items, kinds)):
         if item_tag != kind:
-            raise StateError(f"{where}[{i}]: the state holds {_KINDS.get(item_tag, item_tag)}, "
-                             f"{_KINDS[kind]} expected")
+            raise StateError(f"{where}[{i}]: the state holds {KINDS.get(item_tag, item_tag)}, "
+                             f"{KINDS[kind]} expected")
     return [value for _, value in items]
+
 
 
 def same(a: Any, b: Any) -> bool:
     """Equal to the bit (0.0 is not -0.0: a restored model must compute what the saved one
     did)."""
     if isinstance(a, float) and isinstance(b, float):
-        return _PACK["d"].pack(a) == _PACK["d"].pack(b)
+        return SCALARS["d"].pack(a) == SCALARS["d"].pack(b)
     return bool(a == b)
 
-
-MAGIC = b"HFMS"  # a model's state saved by save(); an FMU's has a header of its own
-VERSION = 1
-
-
-def save(model: Any) -> bytes:
-    """The state of a component model and its parameters: ``MAGIC``, u16 ``VERSION``, the
-    parameters (an ``L`` of scalars in the Params dataclass's field order), the model's ``O``
-    record, and the CRC-32 of all that."""
-    import dataclasses
-
-    out = bytearray(MAGIC + struct.pack("<H", VERSION))
-    encode_values([getattr(model.p, f.name) for f in dataclasses.fields(model.p)], out)
-    encode_object(model, out)
-    out += _U32.pack(zlib.crc32(out))
-    return bytes(out)
-
-
-def load(model: Any, data: bytes) -> None:
-    """Restore ``save``'s bytes into ``model``, built with the same fixed parameters (a
-    tunable one comes back to its saved value through the model's ``retune``)."""
-    import dataclasses
-
-    data = bytes(data)
-    if len(data) < 10 or data[:4] != MAGIC:
-        raise StateError("not a saved model state")
-    version = struct.unpack_from("<H", data, 4)[0]
-    if version != VERSION:
-        raise StateError(f"layout version {version}; this code reads {VERSION}")
-    if zlib.crc32(data[:-4]) != _U32.unpack_from(data, len(data) - 4)[0]:
-        raise StateError("corrupted (its checksum does not match)")
-    reader = Reader(data, 6, len(data) - 4)
-    fields = dataclasses.fields(model.p)
-    saved = dict(zip((f.name for f in fields), scalars(
-        reader.value(), [_tag(getattr(model.p, f.name)) for f in fields], "parameters")))
-    tree = reader.value()
-    if reader.pos != reader.end:
-        raise StateError(f"{reader.end - reader.pos} bytes after the state")
-    check(model, tree, type(model).__name__)
-    for f in fields:
-        if not f.metadata.get("tunable") and not same(saved[f.name], getattr(model.p, f.name)):
-            raise StateError(f"parameter {f.name} is {saved[f.name]!r} in the state, "
-                             f"{getattr(model.p, f.name)!r} in this model (not tunable)")
-    if not all(same(saved[f.name], getattr(model.p, f.name)) for f in fields):
-        model.retune(type(model.p)(**saved))
-    _value(model, tree)
