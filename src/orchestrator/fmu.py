@@ -163,6 +163,39 @@ class FmuInstance:
         in step mode); an error status raises the FMU's error."""
         self._apply(values)
 
+    def get_state(self) -> bytes:
+        """The instance's whole state, serialized (fmi2GetFMUstate, fmi2SerializeFMUstate)."""
+        self._can_save_state()
+        state = self._guarded("fmi2GetFMUstate", self.fmu.getFMUstate)
+        try:
+            return bytes(self._guarded("fmi2SerializeFMUstate",
+                                       lambda: self.fmu.serializeFMUstate(state)))
+        finally:
+            self._guard("fmi2FreeFMUstate", lambda: self.fmu.freeFMUstate(state))
+
+    def set_state(self, data: bytes) -> None:
+        """Restore ``get_state``'s bytes (fmi2DeSerializeFMUstate, fmi2SetFMUstate); bytes the
+        FMU refuses raise its error, which names what is wrong with them."""
+        self._can_save_state()
+        state = self._guarded("fmi2DeSerializeFMUstate",
+                              lambda: self.fmu.deSerializeFMUstate(data))
+        try:
+            self._guard("fmi2SetFMUstate", lambda: self.fmu.setFMUstate(state))
+        finally:
+            self._guard("fmi2FreeFMUstate", lambda: self.fmu.freeFMUstate(state))
+
+    def _can_save_state(self) -> None:
+        cs = self.component.model_description.coSimulation
+        if not (cs is not None and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate):
+            raise FmuError(f"component '{self.name}': its FMU {self.component.fmu_path} cannot "
+                           "save its state (its model description does not declare "
+                           "canGetAndSetFMUstate and canSerializeFMUstate)")
+
+    def _guarded(self, call: str, fn: Callable[[], object]):
+        result: list = []
+        self._guard(call, lambda: result.append(fn()))
+        return result[0]
+
     def real_port(self, names: Sequence[str], buffer=None, offset: int = 0) -> RealPort:
         vrs = [self.component.variables[n].valueReference for n in names]
         return RealPort(names, vrs, buffer, offset)

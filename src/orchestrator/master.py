@@ -30,6 +30,7 @@ from typing import Protocol
 
 import numpy as np
 
+from . import checkpoint
 from .errors import outcome_of
 from .fmu import FmuInstance, InstancePool, RealPort
 from .loop import Loop
@@ -56,6 +57,7 @@ class RunResult:
     final: dict[str, float] = field(default_factory=dict)
     log: list[LogMessage] = field(default_factory=list)
     verdict: str = ""  # "stable" or "unstable: ..." (orchestrator.verdict), "" if not judged
+    start_step: int = 0  # the point the run started from: 0, or the saved one it continued
 
 
 @dataclass(frozen=True)
@@ -122,6 +124,8 @@ def simulate(
     pool: InstancePool | None = None,
     pace: Pace | None = None,
     tune: Tune | None = None,
+    save: checkpoint.SavePoint | None = None,
+    resume: checkpoint.Resume | None = None,
 ) -> RunResult:
     """Run ``system`` to its stop time; observers see every point, and ``finish`` always runs.
 
@@ -138,9 +142,11 @@ def simulate(
         Makes the error a stopped run raises (default: KeyboardInterrupt).
     pool : InstancePool, optional
         The FMU instances come from it and go back to it (reset by the next run).
-    pace, tune : optional
+    pace, tune, save, resume : optional
         ``orchestrator.pacing.Pacer`` releases each point on its wall-clock deadline (default:
-        as fast as possible); ``orchestrator.tuning.Tuner`` changes parameters between steps.
+        as fast as possible); ``orchestrator.tuning.Tuner`` changes parameters between steps;
+        ``checkpoint.SavePoint`` takes the run's state at a point (``run_state.save_at``);
+        ``checkpoint.Resume`` continues a saved run after its point (``run_state.continued``).
 
     Returns
     -------
@@ -156,16 +162,12 @@ def simulate(
                        outcome="completed")
     wall_start = time.perf_counter()
     started: list[Observer] = []
+    checkpoint.check(system, save, resume)
     try:
         with _instances(system, pool, result) as (loop, current_ns):
-            signals = Signals(loop.signals, _channels(loop), result.log,
-                              round(system.experiment.start_time * 1e9),
-                              round(system.experiment.step * 1e9))
-            for obs in observers:
-                obs.start(system, signals)
-                started.append(obs)
-            _run_points(system, loop, started, result, current_ns, stop=stop,
-                        stop_reason=stop_reason or KeyboardInterrupt, pace=pace, tune=tune)
+            _observed_run(system, loop, current_ns, observers, started, result, stop=stop,
+                          stop_reason=stop_reason or KeyboardInterrupt, pace=pace, tune=tune,
+                          save=save, resume=resume)
     except BaseException as exc:
         result.outcome = outcome_of(exc)
         result.wall_seconds = time.perf_counter() - wall_start
@@ -174,6 +176,30 @@ def simulate(
     result.wall_seconds = time.perf_counter() - wall_start
     _finish(started, result, raise_errors=True)
     return result
+
+
+def _observed_run(system: System, loop: Loop, current_ns: list[int],
+                  observers: Sequence[Observer], started: list[Observer], result: RunResult, *,
+                  stop: StopRequest | None, stop_reason: Callable[[], BaseException],
+                  pace: Pace | None, tune: Tune | None, save: checkpoint.SavePoint | None,
+                  resume: checkpoint.Resume | None) -> None:
+    """The run over initialized instances: restored first if it continues, its state
+    taken on the way if asked, the observers started (into ``started``) and fed."""
+    signals = Signals(loop.signals, _channels(loop), result.log,
+                      round(system.experiment.start_time * 1e9),
+                      round(system.experiment.step * 1e9))
+    first = 0 if resume is None else _resumed(system, loop, resume, result, current_ns)
+    saving = None
+    if save is not None:
+        tune = saving = checkpoint.SavingTune(tune, save, loop, current_ns, signals.start_ns,
+                                              signals.step_ns)
+    for obs in observers:
+        obs.start(system, signals)
+        started.append(obs)
+    _run_points(system, loop, started, result, current_ns, stop=stop, stop_reason=stop_reason,
+                pace=pace, tune=tune, first=first)
+    if saving is not None:
+        saving.at_end(result.steps)
 
 
 @contextlib.contextmanager
@@ -219,8 +245,8 @@ def _channels(loop: Loop) -> tuple[Channel, ...]:
 def _run_points(system: System, loop: Loop, observers: Sequence[Observer], result: RunResult,
                 current_ns: list[int], *, stop: StopRequest | None,
                 stop_reason: Callable[[], BaseException], pace: Pace | None,
-                tune: Tune | None) -> None:
-    """Resolve, check, record and step every point t_0 .. t_N (time: the integer step k)."""
+                tune: Tune | None, first: int) -> None:
+    """Resolve, check, record and step every point t_first .. t_N (time: the step k)."""
     exp = system.experiment
     step_ns, start_ns = round(exp.step * 1e9), round(exp.start_time * 1e9)
     n_steps = math.floor((exp.stop_time - exp.start_time) / exp.step + 1e-9)
@@ -239,11 +265,11 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
     if pace is not None:
         pace.begin(step_ns)
     loop_start = time.perf_counter()
-    k = 0
+    k = first
     try:
         while True:
             if wait is not None:
-                wait(k)
+                wait(k - first)
             t = exp.start_time + k * h
             now.value = t
             current_ns[0] = time_ns = start_ns + k * step_ns
@@ -275,6 +301,27 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
             tap.close(result.steps)
     result.loop_seconds = time.perf_counter() - loop_start
     result.final = _final_outputs(loop)
+
+
+def _resumed(system: System, loop: Loop, resume: checkpoint.Resume, result: RunResult,
+             current_ns: list[int]) -> int:
+    """Restore a saved run, apply the tunings asked for with it, and take the step from its
+    point, as the uninterrupted run did; the next point."""
+    exp, k = system.experiment, resume.state.k
+    step_ns = round(exp.step * 1e9)
+    current_ns[0] = round(exp.start_time * 1e9) + k * step_ns
+    checkpoint.put(loop, resume.state)
+    for target, value in resume.tunings.items():
+        component, _, parameter = target.partition(".")
+        loop.instances[component].tune({parameter: value})
+        result.log.append(LogMessage(component, 0, "tuning", f"{target} = {value!r} from t = "
+                                     f"{(current_ns[0] + step_ns) * 1e-9:.9g} s (the saved "
+                                     "run continued)", current_ns[0] + step_ns))
+    loop.now.value = exp.start_time + k * exp.step
+    loop.fast_run(loop.steps.at(k))
+    result.start_step = result.steps = k
+    result.end_time_ns = current_ns[0]
+    return k + 1
 
 
 def _final_outputs(loop: Loop) -> dict[str, float]:

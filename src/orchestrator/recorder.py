@@ -61,12 +61,14 @@ class McapRecorder:
     def __init__(self, path: str | Path, command_line: Sequence[str] | None = None,
                  keep_partial: bool = True, record: Sequence[str] | None = None,
                  every: int = 1, timing: Pacer | None = None,
-                 live: LiveOptions | None = None) -> None:
+                 live: LiveOptions | None = None,
+                 continues_from: str | Path | None = None) -> None:
         """``keep_partial``: a run that fails still replaces ``path`` with the finalized file of
         the points it completed; else a failed run leaves ``path`` as it was. ``timing``: the
         run's pacer, recorded on ``/timing`` at every recorded point and summarized in the
         metadata record ``hapticfmu.timing``. ``live``: also serve every channel to Foxglove
-        over WebSocket while the run goes on (see ``orchestrator.live``)."""
+        over WebSocket while the run goes on (see ``orchestrator.live``). ``continues_from``:
+        the state file a continued run started from, named in the metadata."""
         if every < 1:
             raise ScenarioError(f"--record-every must be at least 1, got {every}")
         self.path = Path(path)
@@ -77,6 +79,7 @@ class McapRecorder:
         self.every = every
         self.timing = timing
         self.live = live
+        self.continues_from = continues_from
         self.requests: Requests | None = None  # what live clients ask to change
         self._tuner: Tuner | None = None
         # Started now, so that its start-up (~0.15 s: Python, numpy, the SDK) overlaps the
@@ -279,20 +282,10 @@ class McapRecorder:
         if rows + 1 == self._rows_per_block:
             self._flush()
 
-    def finish(self, result: RunResult) -> None:
-        if self._proc is None:
-            return
+    def _metadata(self, result: RunResult) -> dict[str, str]:
+        """The ``hapticfmu.run`` record: what ran, how it ended, with what."""
         system = self._system
         exp = system.experiment
-        completed = result.outcome == "completed"
-        if completed and self._last_k != result.steps:
-            self.every, every = 1, self.every
-            self.record(result.steps, result.end_time_ns)  # the final point, always
-            self.every = every
-        self._flush()
-        self._send_logs()
-        if not self._ready:
-            self._wait_ready()
         values = system.parameter_values()
         metadata = {
             "scenario": system.scenario.name,
@@ -324,6 +317,26 @@ class McapRecorder:
             "fmu_guids": " ".join(f"{n}={c.model_description.guid}"
                                   for n, c in system.components.items()),
         }
+        if self.continues_from is not None:  # its points are those after the saved one
+            metadata["continues_from"] = str(self.continues_from)
+            metadata["continues_from_step"] = str(result.start_step)
+            metadata["continues_from_time_ns"] = str(
+                self._signals.start_ns + result.start_step * self._signals.step_ns)
+        return metadata
+
+    def finish(self, result: RunResult) -> None:
+        if self._proc is None:
+            return
+        completed = result.outcome == "completed"
+        if completed and self._last_k != result.steps:
+            self.every, every = 1, self.every
+            self.record(result.steps, result.end_time_ns)  # the final point, always
+            self.every = every
+        self._flush()
+        self._send_logs()
+        if not self._ready:
+            self._wait_ready()
+        metadata = self._metadata(result)
         keep = self.keep_partial or completed
         records = {}
         if self.timing is not None:

@@ -91,7 +91,7 @@ METAVARS = {
     "reading": "wall|paper", "weight_hz": "HZ", "stiffness": "GRID", "damping": "VALUES",
     "axis": "x|y|z|rx|ry|rz", "omega_min": "RAD/S", "omega_max": "RAD/S",
     "duration": "SECONDS", "time_window": "START END", "show": "NAME", "realtime": "[FACTOR]",
-    "live": "[HOST:PORT]",
+    "live": "[HOST:PORT]", "save_state": "FILE", "from_state": "FILE", "at": "SECONDS",
 }
 
 

@@ -44,6 +44,17 @@ def run(
         "the run goes on, at HOST:PORT (default when given alone: 127.0.0.1:8765; port 0 "
         "picks a free one); its parameters panel tunes the wall's K and B, the controller's "
         "Bc and the DOB's cut-off.")] = None,
+    save_state: Annotated[Optional[Path], typer.Option(
+        "--save-state", help="Save the run's whole state (every FMU's and the master's) to "
+        "FILE at the time --at gives; the run goes on to its stop time.")] = None,
+    at: Annotated[Optional[float], typer.Option(
+        "--at", help="When --save-state saves [s]: a point of the slowest component's grid "
+        "(its step times a whole number, from the start time).")] = None,
+    from_state: Annotated[Optional[Path], typer.Option(
+        "--from-state", help="Continue the run saved in FILE by --save-state, to the stop time "
+        "(the saved run's, or --stop-time); --set then takes tunable parameters only. The "
+        "recording holds the points after the saved time (default output: "
+        "SCENARIO-NAME-continued.mcap).")] = None,
 ) -> None:
     """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
     from ..errors import Interrupted
@@ -57,19 +68,32 @@ def run(
         pacer = Pacer(realtime) if realtime is not None else None
         streaming = parse_address(live, _announce) if live is not None else None
         open_ended = pacer is not None and stop_time is None
-        system = prepare(scenario, assignments or [],
-                         stop_time=OPEN_ENDED_S if open_ended else stop_time,
-                         master=master.value if master else None)
+        if (save_state is None) != (at is None):
+            raise ScenarioError("--save-state FILE and --at SECONDS go together")
+        stop_s = OPEN_ENDED_S if open_ended else stop_time
+        saved, resume = None, None
+        if from_state is not None:
+            from ..run_state import continued, read
+
+            saved = read(from_state)
+            system, resume = continued(saved, scenario, assignments or [], stop_time=stop_s,
+                                       master=master.value if master else None)
+        else:
+            system = prepare(scenario, assignments or [], stop_time=stop_s,
+                             master=master.value if master else None)
         warn(system)
-        path = output or Path(f"{system.scenario.name}.mcap")
+        path = output or Path(f"{system.scenario.name}{'-continued' if saved else ''}.mcap")
         try:
             with stop_on_signals() as (stop, reason):
                 recorder = McapRecorder(path, keep_partial=keep_partial, record=record,
-                                        every=record_every, timing=pacer, live=streaming)
+                                        every=record_every, timing=pacer, live=streaming,
+                                        continues_from=from_state)
                 tuner = recorder.make_tuner(system) if streaming else None
+                save = _save_point(system, save_state, at, tuner, saved, resume)
                 with realtime_priority(pacer) if pacer else contextlib.nullcontext():
                     result = run_system(system, [StabilityWatch(), recorder], stop=stop,
-                                        stop_reason=reason, pace=pacer, tune=tuner)
+                                        stop_reason=reason, pace=pacer, tune=tuner,
+                                        save=save, resume=resume)
         except Interrupted as exc:
             if not open_ended:
                 raise
@@ -79,6 +103,19 @@ def run(
             if pacer is not None and pacer.stats().steps:
                 out.print(pacer.stats().line())
         _report_run(system, result, path)
+        if save is not None and result.steps >= save.k:
+            out.print(f"state: {save_state} (t = {at:g} s)")
+
+
+def _save_point(system, path, at, tuner, saved, resume):
+    """The run's save point (None without --save-state); a live tuner of a continued run
+    starts from the values in effect when it was saved."""
+    from ..run_state import save_at
+
+    if tuner is not None and saved is not None:
+        tuner.values.update({k: float(v) for k, v in saved.manifest["tunables"].items()})
+        tuner.values.update(resume.tunings)
+    return save_at(system, at, path, tuner) if path is not None else None
 
 
 def _announce(url: str) -> None:
@@ -94,9 +131,12 @@ def _report_run(system, result, path: Path) -> None:
     from ..roles import Role, signal
 
     exp = system.experiment
-    rate = (result.end_time_ns * 1e-9 - exp.start_time) / max(result.loop_seconds, 1e-12)
+    began = exp.start_time + result.start_step * exp.step
+    rate = (result.end_time_ns * 1e-9 - began) / max(result.loop_seconds, 1e-12)
+    steps = result.steps - result.start_step
+    since = f" from t = {began:g} s" if result.start_step else ""
     out.print(
-        f"{system.scenario.name}: {result.steps} steps of {exp.step * 1e3:g} ms "
+        f"{system.scenario.name}: {steps} steps{since} of {exp.step * 1e3:g} ms "
         f"({exp.master}) in {result.wall_seconds:.2f} s; closed loop "
         f"{result.loop_seconds:.2f} s = {rate:.1f}x real time"
     )

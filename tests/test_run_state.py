@@ -1,0 +1,178 @@
+"""hapticfmu run --save-state/--at and --from-state: a run saved at 1 s and continued to 3 s
+equals the uninterrupted 3 s run to the bit (every recorded signal over (1, 3] s and the final
+values), for the paper's 1-DOF and 6-DOF schemes, a multi-rate loop and a Jacobi run; what a
+continued run may change, and what it refuses."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from hapticfmu.results import read
+
+MULTI_RATE = ('extends = "paper-proposed"\nname = "multi-rate"\n'
+              + "".join(f"[components.{c}]\nstep = 0.004\n" for c in ("wall", "controller",
+                                                                     "dob", "zoh"))
+              + "[components.operator]\nstep = 0.002\n")
+
+
+def _ok(proc):
+    assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def _same_after(full: Path, continued: Path, t_ns: int) -> None:
+    a, b = read(full), read(continued)
+    assert b.time_ns[0] > t_ns and list(a.time_ns[a.time_ns > t_ns]) == list(b.time_ns)
+    assert set(a) == set(b) and len(b) >= 10
+    for key in a:
+        assert a[key][a.time_ns > t_ns].tobytes() == b[key].tobytes(), key
+
+
+CASES = {  # scenario, extra options, whether the saved run stops at 1 s or goes on to 3 s
+    "paper-proposed": ("paper-proposed", (), "goes on"),
+    "paper6-proposed": ("paper6-proposed", (), "stops"),
+    "multi-rate": (None, (), "stops"),
+    "jacobi": ("paper-proposed", ("--master", "jacobi"), "goes on"),
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_a_run_saved_at_1s_and_continued_to_3s_is_the_3s_run(run_cli, tmp_path, case):
+    scenario, options, saved_run = CASES[case]
+    if scenario is None:
+        (tmp_path / "multi-rate.toml").write_text(MULTI_RATE)
+        scenario = str(tmp_path / "multi-rate.toml")
+    full = tmp_path / "full.mcap"
+    state = tmp_path / "at1.hfstate"
+    _ok(run_cli("run", scenario, *options, "--stop-time", "3", "-o", str(full),
+                *(("--save-state", str(state), "--at", "1") if saved_run == "goes on" else ())))
+    if saved_run == "stops":  # saved at its last point: continued later, further
+        _ok(run_cli("run", scenario, *options, "--stop-time", "1", "-o",
+                    str(tmp_path / "first.mcap"), "--save-state", str(state), "--at", "1"))
+    proc = _ok(run_cli("run", "--from-state", str(state), "--stop-time", "3", "-o",
+                       str(tmp_path / "continued.mcap"), cwd=tmp_path))
+    assert "2000 steps from t = 1 s" in proc.stdout
+    _same_after(full, tmp_path / "continued.mcap", 1_000_000_000)
+    meta = read(tmp_path / "continued.mcap").metadata["hapticfmu.run"]
+    assert (meta["continues_from"], meta["continues_from_time_ns"]) == (str(state),
+                                                                         "1000000000")
+    finals = [line for line in proc.stdout.splitlines() if line.startswith("final:")]
+    assert finals and finals[0] in _ok(run_cli("run", scenario, *options, "--stop-time", "3",
+                                               "-o", str(tmp_path / "again.mcap"))).stdout
+
+
+def test_a_continued_run_takes_tunables_and_refuses_anything_else(run_cli, tmp_path):
+    state = tmp_path / "s.hfstate"
+    _ok(run_cli("run", "--stop-time", "1", "--save-state", str(state), "--at", "1", "-o",
+                str(tmp_path / "a.mcap")))
+    tuned = _ok(run_cli("run", "--from-state", str(state), "--stop-time", "1.5",
+                        "--set", "wall.K=500", "-o", str(tmp_path / "k.mcap")))
+    assert "results:" in tuned.stdout
+    assert read(tmp_path / "k.mcap").metadata["hapticfmu.parameters"]["wall.K"] == "500.0"
+    refused = {
+        ("--set", "wall.x_w=0.1"): "--set wall.x_w: not a tunable parameter",
+        ("--set", "wall.nope=1"): "component 'wall' has no parameter 'nope'",
+        ("--set", "arm.K=1"): "unknown component 'arm'",
+        ("paper-typical",): "scenario paper-typical is not the one the state was saved from",
+        ("--master", "jacobi"): "--master jacobi: the state was saved from a gauss-seidel run",
+        ("--stop-time", "1"): "the stop time 1 s is not after the saved point (t = 1 s)",
+    }
+    for args, message in refused.items():
+        proc = run_cli("run", *args, "--from-state", str(state), "-o", str(tmp_path / "x.mcap"))
+        assert proc.returncode == 2 and message in proc.stderr, (args, proc.stderr)
+        assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def _rewritten(state: Path, out: Path, edit) -> Path:
+    with zipfile.ZipFile(state) as src, zipfile.ZipFile(out, "w") as dst:
+        for item in src.infolist():
+            dst.writestr(item, edit(item.filename, src.read(item)))
+    return out
+
+
+def test_a_state_of_another_fmu_or_corrupted_is_refused(run_cli, tmp_path):
+    state = tmp_path / "s.hfstate"
+    _ok(run_cli("run", "--stop-time", "0.5", "--save-state", str(state), "--at", "0.5", "-o",
+                str(tmp_path / "a.mcap")))
+
+    def other_guid(name, data):
+        if name != "manifest.json":
+            return data
+        manifest = json.loads(data)
+        manifest["components"]["plant"]["guid"] = "another-build"
+        return json.dumps(manifest).encode()
+
+    def flipped(name, data):
+        return data[:-1] + bytes([data[-1] ^ 1]) if name == "fmus/plant.state" else data
+
+    def newer(name, data):
+        return data.replace(b'"version": 1', b'"version": 2') if name == "manifest.json" \
+            else data
+
+    bad = {_rewritten(state, tmp_path / "guid.hfstate", other_guid):
+           "component 'plant': its FMU", _rewritten(state, tmp_path / "flip.hfstate", flipped):
+           "fmus/plant.state is corrupted", _rewritten(state, tmp_path / "v2.hfstate", newer):
+           "a run state of layout version 2; this hapticfmu reads version 1",
+           tmp_path / "a.mcap": "not a hapticfmu run state",
+           tmp_path / "missing.hfstate": "no such state file"}
+    for path, message in bad.items():
+        proc = run_cli("run", "--from-state", str(path), "-o", str(tmp_path / "x.mcap"))
+        assert proc.returncode == 2 and message in proc.stderr, (path, proc.stderr)
+
+
+def test_the_save_time_must_lie_on_the_slowest_grid(run_cli, tmp_path):
+    (tmp_path / "multi-rate.toml").write_text(MULTI_RATE)
+    proc = run_cli("run", str(tmp_path / "multi-rate.toml"), "--stop-time", "2",
+                   "--save-state", str(tmp_path / "s"), "--at", "1.002")
+    assert proc.returncode == 2
+    assert "--at 1.002: not on the slowest component's grid (every 0.004 s from 0 s; the " \
+           "nearest are 1 and 1.004 s)" in proc.stderr
+    assert not (tmp_path / "s").exists()
+    for args in (["--at", "1"], ["--save-state", "s"]):
+        proc = run_cli("run", *args, "--stop-time", "2")
+        assert proc.returncode == 2 and "go together" in proc.stderr
+
+
+class _AskAtPoint:
+    """A live client that asks for ``values`` while point k is resolved (the Tuner asks its
+    source once a point, from point 0 on)."""
+
+    def __init__(self, k: int, values: dict[str, float]) -> None:
+        self.k, self.values, self.asked = k, values, -1
+
+    def __bool__(self) -> bool:
+        self.asked += 1
+        return self.asked == self.k
+
+    def take(self) -> dict[str, float]:
+        return self.values
+
+
+def test_a_tuning_on_continuing_equals_a_live_tuning_at_the_saved_point(fmus, tmp_path):
+    from orchestrator import prepare, simulate
+    from orchestrator.master import ArrayRecorder
+    from orchestrator.run_state import continued, read, save_at
+    from orchestrator.tuning import Tuner
+
+    system = prepare("paper-proposed", stop_time=2.0)
+    live, source = ArrayRecorder(), _AskAtPoint(1000, {"wall.K": 500.0, "controller.Bc": 1.0})
+    tuner = Tuner(system, lambda: source)
+    simulate(system, [live], tune=tuner, save=save_at(system, 1.0, tmp_path / "s", tuner))
+    saved = read(tmp_path / "s")
+    assert saved.manifest["tunables"]["wall.K"] == 500.0  # the tuning at t1 is in the state
+    assert [e["name"] for e in saved.manifest["tunings"]] == ["wall.K", "controller.Bc"]
+
+    simulate(prepare("paper-proposed", stop_time=1.0),
+             save=save_at(prepare("paper-proposed", stop_time=1.0), 1.0, tmp_path / "t"))
+    system2, resume = continued(read(tmp_path / "t"), tunings=["wall.K=500", "controller.Bc=1"],
+                                stop_time=2.0)
+    tuned = ArrayRecorder()
+    result = simulate(system2, [tuned], resume=resume)
+    assert result.start_step == 1000 and tuned.time_ns[0] == 1_001_000_000
+    a, b = live.arrays(), tuned.arrays()
+    assert all(a[key][1001:].tobytes() == b[key].tobytes() for key in a)
+    assert any(m.category == "tuning" and "wall.K = 500.0" in m.message for m in result.log)
