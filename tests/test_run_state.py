@@ -176,3 +176,19 @@ def test_a_tuning_on_continuing_equals_a_live_tuning_at_the_saved_point(fmus, tm
     a, b = live.arrays(), tuned.arrays()
     assert all(a[key][1001:].tobytes() == b[key].tobytes() for key in a)
     assert any(m.category == "tuning" and "wall.K = 500.0" in m.message for m in result.log)
+
+
+def test_a_sweep_from_a_state_continues_it_at_every_point(run_cli, tmp_path):
+    state = tmp_path / "s.hfstate"
+    _ok(run_cli("run", "--stop-time", "1", "--save-state", str(state), "--at", "1", "-o",
+                str(tmp_path / "a.mcap")))
+    _ok(run_cli("sweep", "--from-state", str(state), "--set-grid", "wall.K=200,800",
+                "--set", "controller.Bc=2", "--stop-time", "1.5", "-j", "2",
+                "--mcap-dir", str(tmp_path / "points")))
+    _ok(run_cli("run", "--from-state", str(state), "--set", "wall.K=800", "--set",
+                "controller.Bc=2", "--stop-time", "1.5", "-o", str(tmp_path / "k800.mcap")))
+    _same_after(tmp_path / "k800.mcap", tmp_path / "points" / "wall.K_800.0.mcap",
+                1_000_000_000)
+    proc = run_cli("sweep", "--from-state", str(state), "--set-grid", "wall.x_w=0,0.1")
+    assert proc.returncode == 2
+    assert "--set-grid wall.x_w: not a tunable parameter" in proc.stderr

@@ -244,8 +244,8 @@ def _checked(archive: zipfile.ZipFile, name: str, info: Mapping[str, Any],
 
 def continued(saved: SavedRun, scenario: str | Path | None = None,
               tunings: Sequence[str] | Mapping[str, Value] = (),
-              stop_time: float | None = None, master: str | None = None
-              ) -> tuple[System, Resume]:
+              stop_time: float | None = None, master: str | None = None,
+              origin: str = "--set") -> tuple[System, Resume]:
     """The system of a saved run, and how to continue it (pass both to ``simulate``).
 
     Parameters
@@ -260,6 +260,8 @@ def continued(saved: SavedRun, scenario: str | Path | None = None,
         Where the continued run stops [s] (default: the saved run's stop time).
     master : str, optional
         Must be the saved run's master, if given.
+    origin : str
+        Who asks for ``tunings``, named in errors.
 
     Raises
     ------
@@ -280,9 +282,8 @@ def continued(saved: SavedRun, scenario: str | Path | None = None,
                 if name in loaded.spec.components and loaded.spec.components[name].fmu != fmu}
     scen = with_changes(loaded, Changes(m["changes"]["parameters"], replaced, origin=where,
                                         master=m["experiment"]["master"]))
-    asked = tunings if isinstance(tunings, Changes) else (
-        Changes(dict(tunings)) if isinstance(tunings, Mapping)
-        else Changes.from_assignments(list(tunings)))
+    asked = Changes(dict(tunings), origin=origin) if isinstance(tunings, Mapping) \
+        else Changes.from_assignments(list(tunings), origin=origin)
     scen = with_changes(scen, Changes(asked.parameters, origin=asked.origin,
                                       stop_time=stop_time or m["experiment"]["stop_time"]))
     system = build_system(scen)

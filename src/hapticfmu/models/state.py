@@ -118,22 +118,27 @@ class Reader:
     """Reads tagged values from ``data`` at ``pos``; every read is bounds-checked."""
 
     def __init__(self, data: bytes, pos: int = 0, end: int | None = None) -> None:
-        self.data = memoryview(data)
+        self.data = bytes(data)
         self.pos = pos
-        self.end = len(data) if end is None else end
+        self.end = len(self.data) if end is None else end
 
-    def take(self, n: int) -> memoryview:
-        if n < 0 or self.pos + n > self.end:
-            raise StateError(f"truncated: {n} bytes wanted at byte {self.pos} of {self.end}")
-        chunk = self.data[self.pos:self.pos + n]
-        self.pos += n
-        return chunk
+    def take(self, n: int) -> bytes:
+        pos = self.pos
+        if n < 0 or pos + n > self.end:
+            raise StateError(f"truncated: {n} bytes wanted at byte {pos} of {self.end}")
+        self.pos = pos + n
+        return self.data[pos:pos + n]
 
     def unpack(self, packer: struct.Struct) -> Any:
-        return packer.unpack(self.take(packer.size))[0]
+        pos = self.pos
+        if pos + packer.size > self.end:
+            raise StateError(f"truncated: {packer.size} bytes wanted at byte {pos} of "
+                             f"{self.end}")
+        self.pos = pos + packer.size
+        return packer.unpack_from(self.data, pos)[0]
 
     def text(self, length: struct.Struct) -> str:
-        raw = bytes(self.take(self.unpack(length)))
+        raw = self.take(self.unpack(length))
         try:
             return raw.decode()
         except UnicodeDecodeError:
@@ -143,7 +148,7 @@ class Reader:
         """One tagged value as ``(tag, value)``; containers and objects hold such pairs."""
         if depth > 16:
             raise StateError("nested too deep")
-        tag = bytes(self.take(1)).decode(errors="replace")
+        tag = chr(self.take(1)[0])
         if tag in SCALARS:
             return tag, self.unpack(SCALARS[tag])
         if tag == "n":
@@ -157,13 +162,13 @@ class Reader:
         if tag == "O":
             return tag, self.object_fields(depth)
         if tag == "C":
-            return tag, bytes(self.take(self.unpack(U32)))
+            return tag, self.take(self.unpack(U32))
         if tag == "A":
             shape = tuple(self.unpack(U32) for _ in range(self.unpack(U8)))
             size = 8
             for n in shape:
                 size *= n
-            return tag, (shape, bytes(self.take(size)))
+            return tag, (shape, self.take(size))
         raise StateError(f"unknown field type {tag!r} at byte {self.pos - 1}")
 
     def object_fields(self, depth: int = 0) -> tuple[str, int, list]:

@@ -36,6 +36,11 @@ def sweep(
         "--scheduler", help="Dask scheduler tcp://HOST:PORT (default: a LocalCluster).")] = None,
     mcap_dir: Annotated[Optional[Path], typer.Option(
         "--mcap-dir", help="Also record every point to DIR/<its assignments>.mcap.")] = None,
+    from_state: Annotated[Optional[Path], typer.Option(
+        "--from-state", help="Every point continues the run saved in FILE (hapticfmu run "
+        "--save-state) instead of running its transient again; the grid and --set may then "
+        "set tunable parameters only, and the metrics are of the points after the save.")] =
+        None,
 ) -> None:
     """Run a grid of co-simulations in parallel and tabulate their metrics.
 
@@ -59,8 +64,16 @@ def sweep(
 
     with reported():
         points = grid_points(grid)
-        metric_signals(prepare(scenario, [*(assignments or []), *points[0].assignments],
-                               stop_time=stop_time))
+        first = [*(assignments or []), *points[0].assignments]
+        if from_state is not None:
+            from ..run_state import continued, read
+
+            saved = read(from_state)
+            metric_signals(continued(saved, scenario, first, stop_time=stop_time,
+                                     origin="--set-grid")[0])
+            scenario = scenario or saved.manifest["scenario"]["reference"]
+        else:
+            metric_signals(prepare(scenario, first, stop_time=stop_time))
         workers = jobs or os.cpu_count() or 1
         done: dict = {}
         csv_table = SweepTable(points, output)
@@ -76,7 +89,8 @@ def sweep(
                     progress.advance(task)
 
                 job = SweepJob(scenario or "paper-proposed", tuple(assignments or ()),
-                               stop_time, str(mcap_dir) if mcap_dir is not None else None)
+                               stop_time, str(mcap_dir) if mcap_dir is not None else None,
+                               str(from_state) if from_state is not None else None)
                 run_sweep(job, points, jobs=min(workers, len(points)), on_done=finished,
                           executor=executor, scheduler=scheduler, stop=stop,
                           stop_reason=reason)

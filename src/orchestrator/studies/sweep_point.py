@@ -8,6 +8,7 @@ is the paper's linear 1-DOF loop, the point's parameters are also analysed
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import sys
@@ -78,17 +79,37 @@ class SweepJob:
         Stop time [s] of every point.
     mcap_dir : str, optional
         Record each point there too, as ``point_file_name(point)``.
+    from_state : str, optional
+        A state file (``hapticfmu run --save-state``): every point continues that saved run
+        to the stop time instead of running its transient again; ``base`` and the grid may
+        then set tunable parameters only, and the metrics are of the points after the save.
     """
 
     scenario: str
     base: tuple[str, ...] = ()
     stop_time: float | None = None
     mcap_dir: str | None = None
+    from_state: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "base", tuple(self.base))
-        if self.mcap_dir is not None:
-            object.__setattr__(self, "mcap_dir", str(self.mcap_dir))
+        for name in ("mcap_dir", "from_state"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, str(getattr(self, name)))
+
+    def system(self, point: Point):
+        """The point's system, and how it continues the saved run (None: from the start)."""
+        from ..runner import prepare
+
+        if self.from_state is None:
+            grid = Changes.from_assignments(point.assignments, origin="--set-grid")
+            return prepare(self.scenario, self.base, stop_time=self.stop_time,
+                           changes=grid), None
+        from ..run_state import continued
+
+        return continued(_saved(self.from_state), self.scenario,
+                         [*self.base, *point.assignments], stop_time=self.stop_time,
+                         origin="--set-grid")
 
     def __call__(self, point: Point, analyse: bool | None = True,
                  stop: StopRequest | None = None,
@@ -98,12 +119,10 @@ class SweepJob:
         this process has imported the analysis already. ``stop``: as in
         ``orchestrator.simulate`` (the point's run raises ``stop_reason()``)."""
         from ..master import ArrayRecorder, simulate
-        from ..runner import prepare
 
         result = PointResult(point)
         try:
-            grid = Changes.from_assignments(point.assignments, origin="--set-grid")
-            system = prepare(self.scenario, self.base, stop_time=self.stop_time, changes=grid)
+            system, resume = self.system(point)
             x_name, v_name, wall_name, operator_name = metric_signals(system)
             analysable = analysis_refusal(system) is None
         except ScenarioError as exc:
@@ -117,7 +136,7 @@ class SweepJob:
             observers.append(McapRecorder(Path(self.mcap_dir) / point_file_name(point)))
         try:
             simulate(system, observers, pool=process_pool(), stop=stop,
-                     stop_reason=stop_reason)
+                     stop_reason=stop_reason, resume=resume)
             diverged = False
         except DivergenceError:
             diverged = True
@@ -144,6 +163,25 @@ class SweepJob:
         if analyse or (analyse is None and ANALYSIS_MODULE in sys.modules):
             analyse_point(result)
         return result
+
+
+def _saved(path: str):
+    """The state file, read once per version of it in this process."""
+    from ..archive import file_version
+    from ..run_state import read
+
+    try:
+        version = file_version(Path(path))
+    except OSError:
+        return read(path)  # which names the problem
+    return _read_saved(*version)
+
+
+@functools.lru_cache(maxsize=4)
+def _read_saved(path: str, *version: int):
+    from ..run_state import read
+
+    return read(path)
 
 
 def metric_signals(system) -> tuple[str, str, str, str]:
