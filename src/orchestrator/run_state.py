@@ -113,6 +113,16 @@ def save_at(system: System, time_s: float, path: str | Path, tuner: Tuner | None
         The run's live tuner: the values it has applied, and its tunings, are saved.
     option : str
         What gave ``time_s``, named in errors.
+
+    Returns
+    -------
+    SavePoint
+        For ``simulate(..., save=...)``.
+
+    Raises
+    ------
+    StateFileError
+        ``time_s`` is not on the grid, or outside the run.
     """
     k = point_of(system, time_s, option)
     return SavePoint(k, lambda state: write(Path(path), system, state, tuner))
@@ -179,7 +189,23 @@ def write(path: Path, system: System, state: MasterState, tuner: Tuner | None = 
 
 
 def read(path: str | Path) -> SavedRun:
-    """A state file read and checked whole: format, version, members and their checksums."""
+    """A state file read and checked whole: format, version, members and their checksums.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file ``hapticfmu run --save-state`` (or ``save_at``) wrote.
+
+    Returns
+    -------
+    SavedRun
+        Its manifest and the master's state, for :func:`continued`.
+
+    Raises
+    ------
+    StateFileError
+        Not such a file, another layout version, a member missing or corrupted.
+    """
     path = Path(path)
     where = str(path)
     try:
@@ -262,6 +288,11 @@ def continued(saved: SavedRun, scenario: str | Path | None = None,
         Must be the saved run's master, if given.
     origin : str
         Who asks for ``tunings``, named in errors.
+
+    Returns
+    -------
+    tuple of System and Resume
+        The system to run, and ``simulate(..., resume=...)``'s argument.
 
     Raises
     ------
