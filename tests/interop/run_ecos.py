@@ -14,9 +14,11 @@ import sys
 import tempfile
 import zipfile
 
-# ecospy's library links libtbb.so.12 and ships none; pip's tbb puts it in <prefix>/lib.
-for library in glob.glob(os.path.join(sys.prefix, "lib", "libtbb.so.12")):
-    ctypes.CDLL(library, mode=ctypes.RTLD_GLOBAL)
+# ecospy's library links libtbb.so.12 and ships none; pip's tbb puts it in <prefix>/lib (the
+# base interpreter's, when tbb came from a venv's system site-packages).
+for prefix in dict.fromkeys((sys.prefix, sys.base_prefix)):
+    for library in glob.glob(os.path.join(prefix, "lib", "libtbb.so.12")):
+        ctypes.CDLL(library, mode=ctypes.RTLD_GLOBAL)
 
 from ecospy import EcosLib, EcosSimulation  # noqa: E402
 from fmpy import read_model_description  # noqa: E402
