@@ -207,3 +207,32 @@ fmu = "{exported("paper-proposed")}"
     if stepper.library() is not None:  # its logger formats the messages: "%s" no more
         assert "5 FMUs to be loaded (5 CS, 0 ME)." in {m.message for m in result.log}
     assert result.final["loop.wall.F"] < 0  # the loop ran, pushed by the operator
+
+
+def test_a_recording_of_the_loop_fmu_reads_back_under_its_dotted_names(exported, tmp_path):
+    """The loop FMU's outputs are named ``plant.x``...: no ROS 1 field name, so the schema
+    writes ``plant_x`` and keeps the name, and the reader gives ``loop.plant.x`` back."""
+    from hapticfmu.results import read
+    from orchestrator import McapRecorder
+
+    scenario = tmp_path / "with-loop.toml"
+    scenario.write_text(f"""name = "with-loop"
+[experiment]
+stop_time = 0.2
+step = 0.001
+[components.operator]
+fmu = "operator"
+[components.loop]
+fmu = "{exported("paper-proposed")}"
+[connections]
+"operator.F" = ["loop.F_h"]
+""")
+    recorder = ArrayRecorder()
+    result = simulate(prepare(str(scenario), []), [recorder, McapRecorder(tmp_path / "r.mcap")])
+    recording = read(tmp_path / "r.mcap")
+    expected = recorder.arrays()
+    assert set(expected) <= set(recording) and "loop.plant.x" in expected
+    for name, values in expected.items():
+        assert np.array_equal(recording[name], values), name
+    assert recording.units["loop.plant.x"] == "m" and recording.units["loop.wall.F"] == "N"
+    assert result.final["loop.plant.x"] > 0

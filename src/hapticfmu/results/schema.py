@@ -27,12 +27,31 @@ TIMING_METADATA = "hapticfmu.timing"
 
 def output_schema(fields: Sequence[tuple[str, str, str]]) -> bytes:
     """A ros1msg definition of float64 fields from (name, unit, description) rows; the unit
-    ends each field's comment, ``[unit]``, where the reader finds it."""
-    return "".join(f"float64 {name}  # {description} [{unit or '1'}]\n"
-                   for name, unit, description in fields).encode()
+    ends each field's comment, ``[unit]``, where the reader finds it. A name that is not a
+    ROS 1 field name (``plant.x``, an output of a loop exported as one FMU) is written as one
+    (``plant_x``, what Foxglove shows), its own name first in the comment (``name=plant.x;``)."""
+    lines, taken = [], set()
+    for name, unit, description in fields:
+        field = _field_name(name, taken)
+        own = "" if field == name else f"name={name}; "
+        lines.append(f"float64 {field}  # {own}{description} [{unit or '1'}]\n")
+    return "".join(lines).encode()
+
+
+def _field_name(name: str, taken: set[str]) -> str:
+    field = re.sub(r"\W", "_", name, flags=re.ASCII)
+    if not re.match(r"[A-Za-z]", field):
+        field = f"f_{field}"
+    unique, n = field, 1
+    while unique in taken:
+        n += 1
+        unique = f"{field}_{n}"
+    taken.add(unique)
+    return unique
 
 
 _FIELD = re.compile(r"^\s*float64\s+(\w+)\s*(?:#(.*))?$")
+_OWN_NAME = re.compile(r"^\s*name=([^;]+);")
 _UNIT = re.compile(r"\[([^\]]*)\]\s*$")
 
 
@@ -42,8 +61,11 @@ def schema_fields(schema_data: bytes) -> list[tuple[str, str | None]]:
     for line in schema_data.decode(errors="replace").splitlines():
         match = _FIELD.match(line)
         if match:
-            unit = _UNIT.search(match.group(2) or "")
-            fields.append((match.group(1), unit.group(1) if unit else None))
+            comment = match.group(2) or ""
+            unit = _UNIT.search(comment)
+            own = _OWN_NAME.match(comment)
+            fields.append((own.group(1) if own else match.group(1),
+                           unit.group(1) if unit else None))
     return fields
 
 
