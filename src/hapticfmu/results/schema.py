@@ -30,7 +30,8 @@ def output_schema(fields: Sequence[tuple[str, str, str]]) -> bytes:
     ends each field's comment, ``[unit]``, where the reader finds it. A name that is not a
     ROS 1 field name (``plant.x``, an output of a loop exported as one FMU) is written as one
     (``plant_x``, what Foxglove shows), its own name first in the comment (``name=plant.x;``)."""
-    lines, taken = [], set()
+    lines: list[str] = []
+    taken: set[str] = set()
     for name, unit, description in fields:
         field = _field_name(name, taken)
         own = "" if field == name else f"name={name}; "
