@@ -1,5 +1,7 @@
-/* The FMI 2.0 co-simulation binary of every hapticfmu FMU on Linux: it runs the FMU's Python
- * slave (a ModelSlave of resources/hapticfmu_slave.py) in place of pythonfmu's C++ runtime.
+/* The core of the co-simulation binary of every hapticfmu FMU on Linux, FMI 2.0 and FMI 3.0: it
+ * runs the FMU's Python slave (a ModelSlave of resources/hapticfmu_slave.py) in place of
+ * pythonfmu's C++ runtime. A version is an entry layer over this core (fmi2_entry.c,
+ * fmi3_entry.c; hapticfmu_runtime.h is what they see): one binary per version, from one core.
  *
  * Why our own: pythonfmu 0.7.0's runtime needs libpython's symbols already global (a C host
  * fails with "undefined symbol: _Py_NoneStruct"), crashes when it re-imports a module it has
@@ -14,43 +16,21 @@
  *
  * Every contract with the slave is checked where it is crossed: the shared input, output and
  * "outputs valid" buffers (ModelSlave._fast_io) are validated before use and pinned by the
- * slave so they never move; fmi2SetReal of inputs is then a memory write and fmi2GetReal of
- * outputs calls Python only when the outputs are stale. Values that go through Python come back
- * checked in size. A failure is fmi2Error with the reason logged, never a crash. */
+ * slave so they never move; setting inputs is then a memory write and getting outputs calls
+ * Python only when the outputs are stale. Values that go through Python come back checked in
+ * size. A failure is an fmi Error with the reason logged, never a crash. */
 #define _GNU_SOURCE
 #include <limits.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include "fmi2Functions.h"
-#include "python_embed.h"
+#include "hapticfmu_runtime.h"
 
 #define MANIFEST "hapticfmu_runtime.txt"
 #define MAGIC 0x68666d75u /* "hfmu": a live Instance */
+#define MAGIC_NEW 0x68666d6eu /* "hfmn": made, not (yet) live */
 #define PY_FILE_INPUT 257 /* Py_file_input */
-
-typedef struct {
-    unsigned magic;
-    char name[256];
-    char resources[PATH_MAX];
-    char guid[256];
-    const fmi2CallbackFunctions *cb;
-    int logging;
-    PyObject *slave;
-    PyObject *step;     /* bound do_step */
-    PyObject *refresh;  /* bound _refresh */
-    double *u, *y;      /* the slave's input and output buffers */
-    signed char *valid; /* [0] nonzero: y holds the current outputs; [1]: log pending */
-    long n_map;         /* in_slot/out_slot are indexed by value reference */
-    long *in_slot, *out_slot;
-} Instance;
-
-typedef struct {
-    char guid[256];
-    char libpython[PATH_MAX];
-    int minor;
-} Manifest;
 
 /* The GIL for this thread. A thread Python has never seen gets a thread state that it keeps
  * (released, not deleted, after each call): made per call, it would cost ~17 us a call. A
@@ -69,35 +49,24 @@ static int gil_ensure(void) {
     return py.GILState_Ensure();
 }
 
-static void log_text(const fmi2CallbackFunctions *cb, fmi2String instance, fmi2Status status,
-                     const char *category, const char *text) {
-    /* The message is the format itself, its '%' doubled: hosts that cannot read variadic
-     * arguments (ctypes callbacks, e.g. fmpy's) still see the text. */
-    char format[16384];
-    size_t j = 0;
-    for (size_t i = 0; text[i] && j + 2 < sizeof format; i++) {
-        if (text[i] == '%') format[j++] = '%';
-        format[j++] = text[i];
-    }
-    format[j] = '\0';
-    if (cb && cb->logger)
-        cb->logger(cb->componentEnvironment, instance, status, category, format);
+static void log_text(const Instance *inst, int status, const char *category, const char *text) {
+    if (inst && inst->host_log)
+        inst->host_log(inst, status, category, text);
     else
         fprintf(stderr, "%s\n", text);
 }
 
-static void report(const fmi2CallbackFunctions *cb, fmi2String instance, const char *what,
-                   const char *detail) {
+void instance_report(const Instance *inst, const char *what, const char *detail) {
     char message[8192];
     snprintf(message, sizeof message, "hapticfmu: %s%s%s", what, detail ? ": " : "",
              detail ? detail : "");
-    log_text(cb, instance, fmi2Error, "logStatusError", message);
+    log_text(inst, STATUS_ERROR, "logStatusError", message);
 }
 
-static void fail(const Instance *inst, const char *call, const char *why) {
+void instance_fail(const Instance *inst, const char *call, const char *why) {
     char line[2048];
     snprintf(line, sizeof line, "%s: %s", call, why);
-    log_text(inst->cb, inst->name, fmi2Error, "logStatusError", line);
+    log_text(inst, STATUS_ERROR, "logStatusError", line);
 }
 
 /* Log the pending Python exception as "call: Type: message" (the caller holds the GIL). */
@@ -112,7 +81,7 @@ static void log_python_error(const Instance *inst, const char *call) {
     snprintf(line, sizeof line, "%s%s%s", type_name ? type_name : "error",
              message && *message ? ": " : "", message ? message : "");
     py.Err_Clear();
-    fail(inst, call, line);
+    instance_fail(inst, call, line);
     PyObject *held[] = {name, text, type, value, trace};
     for (int i = 0; i < 5; i++) if (held[i]) py.DecRef(held[i]);
 }
@@ -138,8 +107,8 @@ static void forward_log(const Instance *inst) {
             *category++ = '\0';
             *text++ = '\0';
             int status = atoi(record);
-            status = status < fmi2OK || status > fmi2Fatal ? fmi2Error : status;
-            log_text(inst->cb, inst->name, (fmi2Status)status, category, text);
+            status = status < STATUS_OK || status > STATUS_FATAL ? STATUS_ERROR : status;
+            log_text(inst, status, category, text);
         }
         record = end + 1;
     }
@@ -147,7 +116,7 @@ static void forward_log(const Instance *inst) {
 }
 
 /* "file:///a/b%20c" -> "/a/b c"; 0 if empty or too long. */
-static int resources_path(const char *uri, char *out, size_t size) {
+int resources_path(const char *uri, char *out, size_t size) {
     const char *p = uri;
     if (strncmp(p, "file://", 7) == 0) p += 7;
     else if (strncmp(p, "file:", 5) == 0) p += 5;
@@ -168,7 +137,18 @@ static int resources_path(const char *uri, char *out, size_t size) {
     return j > 0;
 }
 
-/* resources/hapticfmu_runtime.txt: "key value" lines (guid, python 3.X, libpython PATH). */
+/* "123" -> 123; -1 unless all digits and a 32-bit value reference. */
+static long value_reference(const char *text) {
+    long value = 0;
+    for (const char *p = text; *p; p++) {
+        if (*p < '0' || *p > '9' || value > 429496729L) return -1;
+        value = value * 10 + (*p - '0');
+    }
+    return *text && value <= 4294967295L ? value : -1;
+}
+
+/* resources/hapticfmu_runtime.txt: "key value" lines (guid, python 3.X, libpython PATH, and
+ * for FMI 3 time VR: the independent variable's value reference). */
 static int read_manifest(const char *resources, Manifest *m, char *why, size_t size) {
     char path[PATH_MAX + 64], line[PATH_MAX + 64];
     snprintf(path, sizeof path, "%s/" MANIFEST, resources);
@@ -179,6 +159,7 @@ static int read_manifest(const char *resources, Manifest *m, char *why, size_t s
     }
     memset(m, 0, sizeof *m);
     m->minor = -1;
+    m->time_vr = -1;
     while (fgets(line, sizeof line, file)) {
         line[strcspn(line, "\r\n")] = '\0';
         char *value = strchr(line, ' ');
@@ -189,6 +170,8 @@ static int read_manifest(const char *resources, Manifest *m, char *why, size_t s
             snprintf(m->libpython, sizeof m->libpython, "%s", value);
         else if (strcmp(line, "python") == 0 && sscanf(value, "3.%d", &m->minor) != 1)
             m->minor = -1;
+        else if (strcmp(line, "time") == 0)
+            m->time_vr = value_reference(value);
     }
     fclose(file);
     if (!m->guid[0]) {
@@ -244,7 +227,9 @@ static int attach_fast_io(Instance *inst) {
     char *data;
     long size;
     if (!bytes || py.Bytes_AsStringAndSize(bytes, &data, &size) != 0) {
-        log_python_error(inst, "fmi2Instantiate: ModelSlave._fast_io");
+        char call[128];
+        snprintf(call, sizeof call, "%s: ModelSlave._fast_io", inst->made_by);
+        log_python_error(inst, call);
         if (bytes) py.DecRef(bytes);
         return 0;
     }
@@ -288,7 +273,7 @@ static int attach_fast_io(Instance *inst) {
     if (why) {
         char line[256];
         snprintf(line, sizeof line, "the slave's shared buffers are malformed (%s)", why);
-        fail(inst, "fmi2Instantiate", line);
+        instance_fail(inst, inst->made_by, line);
     }
     return why == NULL;
 }
@@ -305,7 +290,7 @@ static void release_slave(Instance *inst) {
 }
 
 /* Construct the slave through the FMU's loader; the caller holds the GIL. */
-static int create_slave(Instance *inst, fmi2Boolean visible) {
+static int create_slave(Instance *inst, int visible) {
     PyObject *load = boot();
     PyObject *loader = load ? py.Object_CallFunction(load, "ss", inst->guid, inst->resources)
                             : NULL;
@@ -315,13 +300,13 @@ static int create_slave(Instance *inst, fmi2Boolean visible) {
         py.DecRef(loader);
     }
     if (!inst->slave) {
-        log_python_error(inst, "fmi2Instantiate");
+        log_python_error(inst, inst->made_by);
         return 0;
     }
     inst->step = py.Object_GetAttrString(inst->slave, "do_step");
     inst->refresh = inst->step ? py.Object_GetAttrString(inst->slave, "_refresh") : NULL;
     if (!inst->refresh) {
-        log_python_error(inst, "fmi2Instantiate");
+        log_python_error(inst, inst->made_by);
         return 0;
     }
     if (!attach_fast_io(inst)) return 0;
@@ -329,80 +314,77 @@ static int create_slave(Instance *inst, fmi2Boolean visible) {
     return 1;
 }
 
+
 static void python_report(void *context, int status, const char *message) {
     const Instance *inst = context;
-    if (status == fmi2OK && !inst->logging) return;
+    if (status == STATUS_OK && !inst->logging) return;
     char line[8192];
     snprintf(line, sizeof line, "hapticfmu: %s", message);
-    log_text(inst->cb, inst->name, (fmi2Status)status,
-             status == fmi2OK ? "logAll" : "logStatusError", line);
+    log_text(inst, status, status == STATUS_OK ? "logAll" : "logStatusError", line);
 }
 
-const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char *fmi2GetVersion(void) { return fmi2Version; }
-
-fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
-                              fmi2String resources, const fmi2CallbackFunctions *cb,
-                              fmi2Boolean visible, fmi2Boolean logging) {
-    if (type != fmi2CoSimulation) {
-        report(cb, name, "this FMU supports co-simulation only", NULL);
-        return NULL;
-    }
-    Instance *inst = calloc(1, sizeof *inst);
+Instance *instance_new(size_t size, const char *made_by, const char *name, int logging,
+                       HostLog host_log, const void *host) {
+    Instance *inst = size >= sizeof *inst ? calloc(1, size) : NULL;
     if (!inst) return NULL;
     snprintf(inst->name, sizeof inst->name, "%s", name ? name : "");
-    inst->cb = cb;
+    inst->made_by = made_by;
+    inst->host_log = host_log;
+    inst->host = host;
     inst->logging = logging ? 1 : 0;
-    Manifest manifest;
+    inst->magic = MAGIC_NEW;
+    return inst;
+}
+
+int instance_start(Instance *inst, const char *resources, const char *given, const char *token,
+                   int visible, Manifest *manifest) {
     char why[PATH_MAX + 128];
-    if (!resources || !resources_path(resources, inst->resources, sizeof inst->resources) ||
+    if (!resources || snprintf(inst->resources, sizeof inst->resources, "%s", resources) >=
+                          (int)sizeof inst->resources ||
         !is_directory(inst->resources)) {
-        report(cb, name, "the resource location is not a directory",
-               resources ? resources : "(null)");
-    } else if (!read_manifest(inst->resources, &manifest, why, sizeof why)) {
-        report(cb, name, why, NULL);
-    } else if (!guid || strcmp(guid, manifest.guid) != 0) {
+        instance_report(inst, "the resource location is not a directory",
+                        given ? given : "(null)");
+    } else if (!read_manifest(inst->resources, manifest, why, sizeof why)) {
+        instance_report(inst, why, NULL);
+    } else if (!token || strcmp(token, manifest->guid) != 0) {
         snprintf(why, sizeof why, "GUID mismatch: this FMU is %s; the host passed %s",
-                 manifest.guid, guid ? guid : "(null)");
-        report(cb, name, why, NULL);
-    } else if (python_start(manifest.libpython, manifest.minor, python_report, inst)) {
-        snprintf(inst->guid, sizeof inst->guid, "%s", manifest.guid);
+                 manifest->guid, token ? token : "(null)");
+        instance_report(inst, why, NULL);
+    } else if (python_start(manifest->libpython, manifest->minor, python_report, inst)) {
+        snprintf(inst->guid, sizeof inst->guid, "%s", manifest->guid);
         int gil = gil_ensure();
         int ok = create_slave(inst, visible);
         if (!ok) release_slave(inst);
         py.GILState_Release(gil);
         if (ok) {
             inst->magic = MAGIC;
-            return inst;
+            return 1;
         }
     }
-    free(inst);
-    return NULL;
+    return 0;
 }
 
-/* The instance behind a handle, or NULL (and fmi2Error) for a handle that is not one. */
-static Instance *live(fmi2Component c, const char *call) {
-    Instance *inst = c;
+Instance *instance_live(void *handle, const char *call) {
+    Instance *inst = handle;
     if (!inst || inst->magic != MAGIC) {
         fprintf(stderr, "hapticfmu: %s: not an instance of this FMU\n", call);
         return NULL;
     }
     if (!inst->slave) {
-        fail(inst, call, "the instance has no slave (its fmi2Reset failed)");
+        instance_fail(inst, call, "the instance has no slave (its reset failed)");
         return NULL;
     }
     return inst;
 }
-#define LIVE(inst, c, call)          \
-    Instance *inst = live(c, call);  \
-    if (!inst) return fmi2Error
 
-void fmi2FreeInstance(fmi2Component c) {
-    Instance *inst = c;
-    if (!inst || inst->magic != MAGIC) return;
-    int gil = gil_ensure();
-    release_slave(inst);
-    py.GILState_Release(gil);
+void instance_free(void *handle) {
+    Instance *inst = handle;
+    if (!inst || (inst->magic != MAGIC && inst->magic != MAGIC_NEW)) return;
+    if (inst->magic == MAGIC) {
+        int gil = gil_ensure();
+        release_slave(inst);
+        py.GILState_Release(gil);
+    }
     inst->magic = 0;
     free(inst);
 }
@@ -410,12 +392,12 @@ void fmi2FreeInstance(fmi2Component c) {
 /* A slave method call with the GIL held, its log forwarded; its result tells the status. */
 #define CALL(inst, call, ...)                                                            \
     do {                                                                                 \
-        int gil_ = gil_ensure();                                                 \
+        int gil_ = gil_ensure();                                                         \
         PyObject *result_ = py.Object_CallMethod((inst)->slave, __VA_ARGS__);            \
-        fmi2Status status_ = fmi2OK;                                                     \
+        int status_ = STATUS_OK;                                                         \
         if (!result_) {                                                                  \
             log_python_error((inst), call);                                              \
-            status_ = fmi2Error;                                                         \
+            status_ = STATUS_ERROR;                                                      \
         } else {                                                                         \
             py.DecRef(result_);                                                          \
         }                                                                                \
@@ -424,61 +406,47 @@ void fmi2FreeInstance(fmi2Component c) {
         return status_;                                                                  \
     } while (0)
 
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String k[]) {
-    (void)n;
-    (void)k;
-    LIVE(inst, c, "fmi2SetDebugLogging");
-    inst->logging = on ? 1 : 0;
-    return fmi2OK;
+int instance_setup(Instance *inst, const char *call, double start, int stop_defined,
+                   double stop) {
+    if (stop_defined) CALL(inst, call, "setup_experiment", "dd", start, stop);
+    CALL(inst, call, "setup_experiment", "d", start);
+}
+int instance_enter_initialization(Instance *inst, const char *call) {
+    CALL(inst, call, "enter_initialization_mode", NULL);
+}
+int instance_exit_initialization(Instance *inst, const char *call) {
+    CALL(inst, call, "exit_initialization_mode", NULL);
+}
+int instance_terminate(Instance *inst, const char *call) {
+    CALL(inst, call, "terminate", NULL);
 }
 
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean td, fmi2Real tol, fmi2Real t0,
-                               fmi2Boolean sd, fmi2Real t1) {
-    (void)td;
-    (void)tol;
-    LIVE(inst, c, "fmi2SetupExperiment");
-    if (sd) CALL(inst, "fmi2SetupExperiment", "setup_experiment", "dd", t0, t1);
-    CALL(inst, "fmi2SetupExperiment", "setup_experiment", "d", t0);
-}
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    LIVE(inst, c, "fmi2EnterInitializationMode");
-    CALL(inst, "fmi2EnterInitializationMode", "enter_initialization_mode", NULL);
-}
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    LIVE(inst, c, "fmi2ExitInitializationMode");
-    CALL(inst, "fmi2ExitInitializationMode", "exit_initialization_mode", NULL);
-}
-fmi2Status fmi2Terminate(fmi2Component c) {
-    LIVE(inst, c, "fmi2Terminate");
-    CALL(inst, "fmi2Terminate", "terminate", NULL);
-}
-
-fmi2Status fmi2Reset(fmi2Component c) {
-    Instance *inst = c;
-    if (!inst || inst->magic != MAGIC) return fmi2Error;
+int instance_reset(void *handle) {
+    Instance *inst = handle;
+    if (!inst || inst->magic != MAGIC) return STATUS_ERROR;
     int gil = gil_ensure();
     release_slave(inst);
-    int ok = create_slave(inst, fmi2False);
+    int ok = create_slave(inst, 0);
     if (!ok) release_slave(inst);
     py.GILState_Release(gil);
-    return ok ? fmi2OK : fmi2Error;
+    return ok ? STATUS_OK : STATUS_ERROR;
 }
 
-static int all_mapped(const Instance *inst, const long *slot, const fmi2ValueReference r[],
+static int all_mapped(const Instance *inst, const long *slot, const ValueReference r[],
                       size_t n) {
     for (size_t i = 0; i < n; i++)
         if ((long)r[i] >= inst->n_map || slot[r[i]] < 0) return 0;
     return 1;
 }
 
-static int arrays_given(const Instance *inst, const char *call, size_t n, const void *r,
-                        const void *v) {
+int instance_arrays_given(const Instance *inst, const char *call, size_t n, const void *r,
+                          const void *v) {
     if (n && (!r || !v)) {
-        fail(inst, call, "a null array");
+        instance_fail(inst, call, "a null array");
         return 0;
     }
     if (n > (size_t)1 << 24) { /* more values than any FMU has variables */
-        fail(inst, call, "too many values");
+        instance_fail(inst, call, "too many values");
         return 0;
     }
     return 1;
@@ -486,13 +454,13 @@ static int arrays_given(const Instance *inst, const char *call, size_t n, const 
 
 /* Any other get or set: value references and values as bytes through ModelSlave._get_values
  * and _set_values ("r" Real, "i" Integer, "b" Boolean). */
-static fmi2Status get_values(Instance *inst, const char *call, const char *kind,
-                             const fmi2ValueReference r[], size_t n, void *out, size_t width) {
+static int get_values(Instance *inst, const char *call, const char *kind,
+                      const ValueReference r[], size_t n, void *out, size_t width) {
     int gil = gil_ensure();
     PyObject *refs = py.Bytes_FromStringAndSize((const char *)r, (long)(n * sizeof *r));
     PyObject *result = refs ? py.Object_CallMethod(inst->slave, "_get_values", "sO", kind,
                                                    refs) : NULL;
-    fmi2Status status = fmi2Error;
+    int status = STATUS_ERROR;
     char *data;
     long size;
     if (!result || py.Bytes_AsStringAndSize(result, &data, &size) != 0) {
@@ -500,10 +468,10 @@ static fmi2Status get_values(Instance *inst, const char *call, const char *kind,
     } else if ((size_t)size != n * width) {
         char why[128];
         snprintf(why, sizeof why, "the slave returned %ld bytes for %zu values", size, n);
-        fail(inst, call, why);
+        instance_fail(inst, call, why);
     } else {
         memcpy(out, data, n * width);
-        status = fmi2OK;
+        status = STATUS_OK;
     }
     PyObject *held[] = {result, refs};
     for (int i = 0; i < 2; i++) if (held[i]) py.DecRef(held[i]);
@@ -512,19 +480,18 @@ static fmi2Status get_values(Instance *inst, const char *call, const char *kind,
     return status;
 }
 
-static fmi2Status set_values(Instance *inst, const char *call, const char *kind,
-                             const fmi2ValueReference r[], size_t n, const void *in,
-                             size_t width) {
+static int set_values(Instance *inst, const char *call, const char *kind,
+                      const ValueReference r[], size_t n, const void *in, size_t width) {
     int gil = gil_ensure();
     PyObject *refs = py.Bytes_FromStringAndSize((const char *)r, (long)(n * sizeof *r));
     PyObject *values = refs ? py.Bytes_FromStringAndSize((const char *)in, (long)(n * width))
                             : NULL;
     PyObject *result = values ? py.Object_CallMethod(inst->slave, "_set_values", "sOO", kind,
                                                      refs, values) : NULL;
-    fmi2Status status = fmi2OK;
+    int status = STATUS_OK;
     if (!result) {
         log_python_error(inst, call);
-        status = fmi2Error;
+        status = STATUS_ERROR;
     }
     PyObject *held[] = {result, values, refs};
     for (int i = 0; i < 3; i++) if (held[i]) py.DecRef(held[i]);
@@ -533,99 +500,77 @@ static fmi2Status set_values(Instance *inst, const char *call, const char *kind,
     return status;
 }
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference r[], size_t n, fmi2Real v[]) {
-    LIVE(inst, c, "fmi2GetReal");
-    if (!arrays_given(inst, "fmi2GetReal", n, r, v)) return fmi2Error;
+int instance_get_reals(Instance *inst, const char *call, const ValueReference r[], size_t n,
+                       double v[]) {
+    if (!instance_arrays_given(inst, call, n, r, v)) return STATUS_ERROR;
     if (!all_mapped(inst, inst->out_slot, r, n))
-        return get_values(inst, "fmi2GetReal", "r", r, n, v, sizeof *v);
+        return get_values(inst, call, "r", r, n, v, sizeof *v);
     if (!inst->valid[0]) {
         int gil = gil_ensure();
         PyObject *done = py.Object_CallObject(inst->refresh, NULL);
-        if (!done) log_python_error(inst, "fmi2GetReal");
+        if (!done) log_python_error(inst, call);
         else py.DecRef(done);
         forward_log(inst);
         py.GILState_Release(gil);
-        if (!done) return fmi2Error;
+        if (!done) return STATUS_ERROR;
     }
     for (size_t i = 0; i < n; i++) v[i] = inst->y[inst->out_slot[r[i]]];
-    return fmi2OK;
+    return STATUS_OK;
 }
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                       const fmi2Real v[]) {
-    LIVE(inst, c, "fmi2SetReal");
-    if (!arrays_given(inst, "fmi2SetReal", n, r, v)) return fmi2Error;
+int instance_set_reals(Instance *inst, const char *call, const ValueReference r[], size_t n,
+                       const double v[]) {
+    if (!instance_arrays_given(inst, call, n, r, v)) return STATUS_ERROR;
     if (!all_mapped(inst, inst->in_slot, r, n))
-        return set_values(inst, "fmi2SetReal", "r", r, n, v, sizeof *v);
+        return set_values(inst, call, "r", r, n, v, sizeof *v);
     for (size_t i = 0; i < n; i++) inst->u[inst->in_slot[r[i]]] = v[i];
     inst->valid[0] = 0;
-    return fmi2OK;
+    return STATUS_OK;
 }
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                          fmi2Integer v[]) {
-    LIVE(inst, c, "fmi2GetInteger");
-    if (!arrays_given(inst, "fmi2GetInteger", n, r, v)) return fmi2Error;
-    return get_values(inst, "fmi2GetInteger", "i", r, n, v, sizeof *v);
+int instance_get_integers(Instance *inst, const char *call, const ValueReference r[], size_t n,
+                          int v[]) {
+    if (!instance_arrays_given(inst, call, n, r, v)) return STATUS_ERROR;
+    return get_values(inst, call, "i", r, n, v, sizeof *v);
 }
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                          fmi2Boolean v[]) {
-    LIVE(inst, c, "fmi2GetBoolean");
-    if (!arrays_given(inst, "fmi2GetBoolean", n, r, v)) return fmi2Error;
-    return get_values(inst, "fmi2GetBoolean", "b", r, n, v, sizeof *v);
+int instance_set_integers(Instance *inst, const char *call, const ValueReference r[], size_t n,
+                          const int v[]) {
+    if (!instance_arrays_given(inst, call, n, r, v)) return STATUS_ERROR;
+    return set_values(inst, call, "i", r, n, v, sizeof *v);
 }
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                          const fmi2Integer v[]) {
-    LIVE(inst, c, "fmi2SetInteger");
-    if (!arrays_given(inst, "fmi2SetInteger", n, r, v)) return fmi2Error;
-    return set_values(inst, "fmi2SetInteger", "i", r, n, v, sizeof *v);
+int instance_get_booleans(Instance *inst, const char *call, const ValueReference r[], size_t n,
+                          int v[]) {
+    if (!instance_arrays_given(inst, call, n, r, v)) return STATUS_ERROR;
+    return get_values(inst, call, "b", r, n, v, sizeof *v);
 }
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                          const fmi2Boolean v[]) {
-    LIVE(inst, c, "fmi2SetBoolean");
-    if (!arrays_given(inst, "fmi2SetBoolean", n, r, v)) return fmi2Error;
-    return set_values(inst, "fmi2SetBoolean", "b", r, n, v, sizeof *v);
+int instance_set_booleans(Instance *inst, const char *call, const ValueReference r[], size_t n,
+                          const int v[]) {
+    if (!instance_arrays_given(inst, call, n, r, v)) return STATUS_ERROR;
+    return set_values(inst, call, "b", r, n, v, sizeof *v);
 }
 
-static fmi2Status unsupported(fmi2Component c, const char *call) {
-    Instance *inst = c;
+int instance_unsupported(void *handle, const char *call) {
+    Instance *inst = handle;
     char line[256];
     snprintf(line, sizeof line, "%s: not supported by this FMU", call);
-    int ok = inst && inst->magic == MAGIC;
-    log_text(ok ? inst->cb : NULL, ok ? inst->name : "", fmi2Error, "logStatusError", line);
-    return fmi2Error;
+    log_text(inst && inst->magic == MAGIC ? inst : NULL, STATUS_ERROR, "logStatusError", line);
+    return STATUS_ERROR;
 }
 
-/* No String variables. */
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                         fmi2String v[]) {
-    (void)r;
-    (void)v;
-    return n ? unsupported(c, "fmi2GetString") : fmi2OK;
-}
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                         const fmi2String v[]) {
-    (void)r;
-    (void)v;
-    return n ? unsupported(c, "fmi2SetString") : fmi2OK;
-}
-
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet) {
-    (void)noSet;
-    LIVE(inst, c, "fmi2DoStep");
+int instance_step(Instance *inst, const char *call, double t, double h) {
     int gil = gil_ensure();
     PyObject *tt = py.Float_FromDouble(t), *hh = py.Float_FromDouble(h);
     PyObject *args = (tt && hh) ? py.Tuple_Pack(2, tt, hh) : NULL;
     PyObject *done = args ? py.Object_Call(inst->step, args, NULL) : NULL;
-    fmi2Status status = fmi2OK;
+    int status = STATUS_OK;
     if (!done) {
-        log_python_error(inst, "fmi2DoStep");
-        status = fmi2Error;
+        log_python_error(inst, call);
+        status = STATUS_ERROR;
     } else {
         int stepped = py.Object_IsTrue(done);
         if (stepped < 0) {
-            log_python_error(inst, "fmi2DoStep");
-            status = fmi2Error;
+            log_python_error(inst, call);
+            status = STATUS_ERROR;
         } else if (!stepped) {
-            status = fmi2Discard; /* do_step returned False */
+            status = STATUS_DISCARD; /* do_step returned False */
         }
     }
     PyObject *held[] = {done, args, hh, tt};
@@ -643,15 +588,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
  * restores in place: the buffers this runtime points into stay where they are; the outputs
  * are computed afresh after a restore (valid[0] = 0). The core functions below serve every
  * FMI version's entry points: an Instance, a plain status (0 ok .. 4 fatal, as fmi2Status
- * and fmi3Status), the GIL taken in each. */
+ * and fmi3Status), the GIL taken in each (hapticfmu_runtime.h). */
 #define STATE_MAGIC 0x68667374u /* "hfst": a live SavedState */
-enum { STATUS_OK = 0, STATUS_ERROR = 3 };
 
-typedef struct {
+struct SavedState {
     unsigned magic;
     size_t size;
     char bytes[];
-} SavedState;
+};
 
 static SavedState *state_new(const char *bytes, size_t size) {
     SavedState *s = malloc(sizeof *s + size);
@@ -664,7 +608,7 @@ static SavedState *state_new(const char *bytes, size_t size) {
 
 static int state_is_ours(const Instance *inst, const char *call, const void *s) {
     if (!s || ((const SavedState *)s)->magic != STATE_MAGIC) {
-        fail(inst, call, s ? "not an FMU state of this FMU (or one already freed)"
+        instance_fail(inst, call, s ? "not an FMU state of this FMU (or one already freed)"
                            : "a null FMU state");
         return 0;
     }
@@ -682,9 +626,9 @@ static PyObject *state_call(Instance *inst, const char *call, const char *method
     return result;
 }
 
-static int state_get(Instance *inst, const char *call, SavedState **s) {
+int instance_state_get(Instance *inst, const char *call, SavedState **s) {
     if (!s) {
-        fail(inst, call, "a null pointer for the FMU state");
+        instance_fail(inst, call, "a null pointer for the FMU state");
         return STATUS_ERROR;
     }
     if (*s && !state_is_ours(inst, call, *s)) return STATUS_ERROR;
@@ -695,7 +639,7 @@ static int state_get(Instance *inst, const char *call, SavedState **s) {
     SavedState *made = NULL;
     if (bytes && py.Bytes_AsStringAndSize(bytes, &data, &size) == 0) {
         made = state_new(data, (size_t)size);
-        if (!made) fail(inst, call, "out of memory");
+        if (!made) instance_fail(inst, call, "out of memory");
     } else if (bytes) {
         log_python_error(inst, call);
     }
@@ -711,7 +655,7 @@ static int state_get(Instance *inst, const char *call, SavedState **s) {
     return STATUS_OK;
 }
 
-static int state_set(Instance *inst, const char *call, const SavedState *s) {
+int instance_state_set(Instance *inst, const char *call, const SavedState *s) {
     if (!state_is_ours(inst, call, s)) return STATUS_ERROR;
     int gil = gil_ensure();
     PyObject *done = state_call(inst, call, "_set_state", s->bytes, s->size);
@@ -722,7 +666,7 @@ static int state_set(Instance *inst, const char *call, const SavedState *s) {
     return done ? STATUS_OK : STATUS_ERROR;
 }
 
-static int state_free(Instance *inst, const char *call, SavedState **s) {
+int instance_state_free(Instance *inst, const char *call, SavedState **s) {
     if (!s || !*s) return STATUS_OK;
     if (!state_is_ours(inst, call, *s)) return STATUS_ERROR;
     (*s)->magic = 0;
@@ -731,38 +675,38 @@ static int state_free(Instance *inst, const char *call, SavedState **s) {
     return STATUS_OK;
 }
 
-static int state_size(Instance *inst, const char *call, const SavedState *s, size_t *n) {
+int instance_state_size(Instance *inst, const char *call, const SavedState *s, size_t *n) {
     if (!state_is_ours(inst, call, s)) return STATUS_ERROR;
     if (!n) {
-        fail(inst, call, "a null pointer for the size");
+        instance_fail(inst, call, "a null pointer for the size");
         return STATUS_ERROR;
     }
     *n = s->size;
     return STATUS_OK;
 }
 
-static int state_serialize(Instance *inst, const char *call, const SavedState *s, char *out,
-                           size_t n) {
+int instance_state_serialize(Instance *inst, const char *call, const SavedState *s, char *out,
+                             size_t n) {
     if (!state_is_ours(inst, call, s)) return STATUS_ERROR;
     if (!out || n < s->size) {
         char why[128];
         snprintf(why, sizeof why, "a buffer of %zu bytes for a state of %zu", out ? n : 0,
                  s->size);
-        fail(inst, call, why);
+        instance_fail(inst, call, why);
         return STATUS_ERROR;
     }
     memcpy(out, s->bytes, s->size);
     return STATUS_OK;
 }
 
-static int state_deserialize(Instance *inst, const char *call, const char *in, size_t n,
-                             SavedState **s) {
+int instance_state_deserialize(Instance *inst, const char *call, const char *in, size_t n,
+                               SavedState **s) {
     if (!s || (n && !in)) {
-        fail(inst, call, "a null pointer");
+        instance_fail(inst, call, "a null pointer");
         return STATUS_ERROR;
     }
     if (n > (size_t)1 << 30) {
-        fail(inst, call, "more bytes than any state of this FMU");
+        instance_fail(inst, call, "more bytes than any state of this FMU");
         return STATUS_ERROR;
     }
     int gil = gil_ensure();
@@ -773,98 +717,10 @@ static int state_deserialize(Instance *inst, const char *call, const char *in, s
     if (!done) return STATUS_ERROR;
     SavedState *made = state_new(in ? in : "", n);
     if (!made) {
-        fail(inst, call, "out of memory");
+        instance_fail(inst, call, "out of memory");
         return STATUS_ERROR;
     }
     *s = made;
     return STATUS_OK;
 }
-
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
-    LIVE(inst, c, "fmi2GetFMUstate");
-    return (fmi2Status)state_get(inst, "fmi2GetFMUstate", (SavedState **)s);
-}
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
-    LIVE(inst, c, "fmi2SetFMUstate");
-    return (fmi2Status)state_set(inst, "fmi2SetFMUstate", s);
-}
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
-    LIVE(inst, c, "fmi2FreeFMUstate");
-    return (fmi2Status)state_free(inst, "fmi2FreeFMUstate", (SavedState **)s);
-}
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
-    LIVE(inst, c, "fmi2SerializedFMUstateSize");
-    return (fmi2Status)state_size(inst, "fmi2SerializedFMUstateSize", s, n);
-}
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
-    LIVE(inst, c, "fmi2SerializeFMUstate");
-    return (fmi2Status)state_serialize(inst, "fmi2SerializeFMUstate", s, b, n);
-}
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n,
-                                   fmi2FMUstate *s) {
-    LIVE(inst, c, "fmi2DeSerializeFMUstate");
-    return (fmi2Status)state_deserialize(inst, "fmi2DeSerializeFMUstate", b, n,
-                                         (SavedState **)s);
-}
 /* ---- end of FMU state ------------------------------------------------------------------ */
-
-/* providesDirectionalDerivative and canInterpolateInputs are false in every model
- * description; asynchronous steps are unused. */
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
-                                        size_t nu, const fmi2ValueReference z[], size_t nz,
-                                        const fmi2Real dz[], fmi2Real du[]) {
-    (void)u;
-    (void)nu;
-    (void)z;
-    (void)nz;
-    (void)dz;
-    (void)du;
-    return unsupported(c, "fmi2GetDirectionalDerivative");
-}
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                                       const fmi2Integer o[], const fmi2Real v[]) {
-    (void)r;
-    (void)n;
-    (void)o;
-    (void)v;
-    return unsupported(c, "fmi2SetRealInputDerivatives");
-}
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference r[],
-                                        size_t n, const fmi2Integer o[], fmi2Real v[]) {
-    (void)r;
-    (void)n;
-    (void)o;
-    (void)v;
-    return unsupported(c, "fmi2GetRealOutputDerivatives");
-}
-fmi2Status fmi2CancelStep(fmi2Component c) { return unsupported(c, "fmi2CancelStep"); }
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
-    (void)c;
-    (void)k;
-    (void)v;
-    return fmi2Discard; /* only defined after fmi2DoStep returned fmi2Pending: never */
-}
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
-    (void)c;
-    (void)k;
-    (void)v;
-    return fmi2Discard;
-}
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
-    (void)c;
-    (void)k;
-    (void)v;
-    return fmi2Discard;
-}
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
-    (void)c;
-    (void)k;
-    (void)v;
-    return fmi2Discard;
-}
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
-    (void)c;
-    (void)k;
-    (void)v;
-    return fmi2Discard;
-}

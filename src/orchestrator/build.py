@@ -28,7 +28,7 @@ from typing import Any
 
 import hapticfmu
 
-from . import glibc, model_description
+from . import fmi3, glibc, model_description
 from .archive import file_version
 from .errors import BuildError
 
@@ -75,10 +75,12 @@ class _BuiltinFmus(Mapping[str, tuple[str, Any]]):
 
 BUILTIN_FMUS: Mapping[str, tuple[str, Any]] = _BuiltinFmus()
 ADAPTER = "hapticfmu_slave.py"
-# Our Linux FMU binary, in place of pythonfmu's: one library for every FMU, and what each FMU
-# tells it (its GUID, the Python it was built with) in a manifest in its resources.
+# Our Linux FMU binary, in place of pythonfmu's: one library for every FMU of an FMI version
+# (the core, and that version's entry layer), and what each FMU tells it (its GUID, the Python
+# it was built with) in a manifest in its resources.
 RUNTIME_SOURCES = ("runtime/hapticfmu_runtime.c", "runtime/python_embed.c")
-RUNTIME_HEADERS = ("runtime/python_embed.h",)
+RUNTIME_HEADERS = ("runtime/hapticfmu_runtime.h", "runtime/python_embed.h")
+ENTRY_LAYERS = {2: "runtime/fmi2_entry.c", 3: "runtime/fmi3_entry.c"}  # FMI version -> layer
 LOADER = "runtime/hapticfmu_loader.py"  # resources/hapticfmu_loader.py: the FMU's private imports
 MANIFEST = "hapticfmu_runtime.txt"
 
@@ -92,9 +94,10 @@ def libpython() -> str | None:
     return str(path) if path.is_file() else None
 
 
-def runtime_manifest(guid: str) -> str:
-    """resources/hapticfmu_runtime.txt: the FMU's GUID and the Python it was built with."""
-    lines = ["# Read by hapticfmu's FMU runtime (binaries/linux64): see docs/fmus.md, "
+def runtime_manifest(guid: str, platform: str = "linux64") -> str:
+    """resources/hapticfmu_runtime.txt: the FMU's GUID (FMI 3: instantiation token) and the
+    Python it was built with."""
+    lines = [f"# Read by hapticfmu's FMU runtime (binaries/{platform}): see docs/fmus.md, "
              "'Using the FMUs in another tool'.", f"guid {guid}",
              f"python {sys.version_info.major}.{sys.version_info.minor}"]
     if libpython():
@@ -106,9 +109,9 @@ def _c_compiler() -> str | None:
     return shutil.which("cc") or shutil.which("gcc")
 
 
-def _runtime_binary(cache: Path) -> Path | None:
-    """Our FMU binary for Linux, compiled once per version of its sources, or None (with a
-    warning) where it cannot be built."""
+def _runtime_binary(cache: Path, fmi: int = 2) -> Path | None:
+    """Our FMU binary for Linux of FMI version ``fmi``, compiled once per version of its
+    sources, or None (with a warning) where it cannot be built."""
     import fmpy
 
     compiler = _c_compiler()
@@ -116,9 +119,10 @@ def _runtime_binary(cache: Path) -> Path | None:
         print("hapticfmu: warning: FMUs built with pythonfmu's runtime, not ours (ours needs "
               "Linux and a C compiler): they load in Python hosts only", file=sys.stderr)
         return None
-    sources = [fmu_sources_dir() / name for name in (*RUNTIME_SOURCES, *RUNTIME_HEADERS)]
+    compiled = (*RUNTIME_SOURCES, ENTRY_LAYERS[fmi])
+    sources = [fmu_sources_dir() / name for name in (*compiled, *RUNTIME_HEADERS)]
     headers = Path(fmpy.__file__).parent / "c-code"
-    # Only the fmi2 functions are exported: the runtime's own names (py, python_start) must
+    # Only the FMI functions are exported: the runtime's own names (py, python_start) must
     # neither bind to a host's symbols nor to another FMU's runtime. Every source is held to
     # the glibc baseline (2.17) by the flags, not source by source.
     command = [compiler, "-shared", "-fPIC", "-O2", "-pthread", "-fvisibility=hidden", "-I",
@@ -132,12 +136,13 @@ def _runtime_binary(cache: Path) -> Path | None:
     os.close(handle)
     partial = Path(partial_name)
     proc = subprocess.run([*command, "-o", str(partial),
-                           *(str(fmu_sources_dir() / s) for s in RUNTIME_SOURCES),
+                           *(str(fmu_sources_dir() / s) for s in compiled),
                            *glibc.dl_link_flags()], capture_output=True, text=True)
     if proc.returncode != 0:
         partial.unlink(missing_ok=True)
         raise BuildError(f"compiling {RUNTIME_SOURCES[0]} failed: {proc.stderr.strip()}")
-    glibc.check(partial, "the FMU runtime (binaries/linux64)")
+    platform = "linux64" if fmi == 2 else fmi3.PLATFORM
+    glibc.check(partial, f"the FMU runtime (binaries/{platform})")
     partial.replace(out)
     return out
 
@@ -200,7 +205,7 @@ def _digest(key: str) -> str:
     from importlib.metadata import version
 
     script = fmu_sources_dir() / f"{_MODELS[key][0]}.py"
-    runtime = (*RUNTIME_SOURCES, *RUNTIME_HEADERS, LOADER)
+    runtime = (*RUNTIME_SOURCES, ENTRY_LAYERS[2], *RUNTIME_HEADERS, LOADER)
     parts = [script, fmu_sources_dir() / ADAPTER, *(fmu_sources_dir() / r for r in runtime),
              Path(__file__), Path(model_description.__file__), Path(glibc.__file__),
              glibc.HEADER]
@@ -301,19 +306,45 @@ def _write_source(archive: zipfile.ZipFile, name: str, data: bytes) -> None:
                      + importlib.util.source_hash(data) + marshal.dumps(code))
 
 
-def ensure_fmu(key: str, cache: Path | None = None) -> Path:
-    """The path of the built FMU for ``key``, building it first if the cache lacks it."""
+def _digest3(key: str) -> str:
+    """An FMI 3 FMU is made from its FMI 2 twin (see orchestrator.fmi3), and its layer."""
+    parts = (Path(fmi3.__file__), fmu_sources_dir() / ENTRY_LAYERS[3])
+    return _hash_sources(f"fmi3 of {_digest(key)}\n", tuple(map(file_version, parts)))
+
+
+def _build_fmi3(key: str, dest: Path, cache: Path) -> Path:
+    fmi2 = ensure_fmu(key, cache)
+    binary = _runtime_binary(cache, fmi=3)
+    if binary is None:
+        raise BuildError("FMI 3 FMUs run on our runtime only (Linux and a C compiler)")
+    tool = f"hapticfmu {hapticfmu.__version__}"
+    return fmi3.write_fmu(fmi2, dest / fmi2.name, BUILTIN_FMUS[key][1], tool, binary,
+                          lambda token: runtime_manifest(token, fmi3.PLATFORM))
+
+
+FMI_VERSIONS = (2, 3)
+
+
+def ensure_fmu(key: str, cache: Path | None = None, fmi: int = 2) -> Path:
+    """The path of the built FMU for ``key`` in FMI version ``fmi`` (2 or 3), building it
+    first if the cache lacks it."""
     if key not in _MODELS:
         raise BuildError(f"unknown built-in FMU '{key}' (known: {', '.join(BUILTIN_FMUS)})")
+    if fmi not in FMI_VERSIONS:
+        raise BuildError(f"FMI version {fmi!r}: the FMUs are built in FMI 2 or 3")
     cache = cache or cache_dir()
-    final_dir = cache / "fmus" / f"{key}-{_digest(key)}"
+    name = f"{key}-{_digest(key)}" if fmi == 2 else f"{key}-fmi3-{_digest3(key)}"
+    final_dir = cache / "fmus" / name
     path = final_dir / f"{model_identifier(key)}.fmu"
     if path.is_file():
         return path
     cache.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{key}-", dir=cache))
     try:
-        _build_one(key, staging, cache)
+        if fmi == 2:
+            _build_one(key, staging, cache)
+        else:
+            _build_fmi3(key, staging, cache)
         final_dir.parent.mkdir(parents=True, exist_ok=True)
         try:
             staging.rename(final_dir)  # atomic; loses only to a concurrent build of the same
@@ -327,9 +358,11 @@ def ensure_fmu(key: str, cache: Path | None = None) -> Path:
     return path
 
 
-def build_all(keys: Iterable[str] | None = None, out_dir: Path | None = None) -> dict[str, Path]:
-    """Ensure every FMU is built; with ``out_dir``, also copy them there."""
-    paths = {key: ensure_fmu(key) for key in (keys or BUILTIN_FMUS)}
+def build_all(keys: Iterable[str] | None = None, out_dir: Path | None = None,
+              fmi: int = 2) -> dict[str, Path]:
+    """Ensure every FMU is built in FMI version ``fmi``; with ``out_dir``, also copy them
+    there."""
+    paths = {key: ensure_fmu(key, fmi=fmi) for key in (keys or BUILTIN_FMUS)}
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         paths = {key: Path(shutil.copy2(p, out_dir / p.name)) for key, p in paths.items()}
