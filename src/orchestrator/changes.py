@@ -54,6 +54,8 @@ class Changes:
         Stop time [s], in place of the scenario's.
     master : {"gauss-seidel", "jacobi"}, optional
         Master algorithm, in place of the scenario's.
+    fmi : {2, 3}, optional
+        FMI version of the built-in FMUs, in place of the scenario's.
     origin : str
         Who asks for the changes, named in errors (``"--set"``, or a study's name).
     """
@@ -62,6 +64,7 @@ class Changes:
     replace: Mapping[str, str] = field(default_factory=dict)
     stop_time: float | None = None
     master: str | None = None
+    fmi: int | None = None
     origin: str = "--set"
 
     @classmethod

@@ -14,6 +14,9 @@ input nothing drives (``component.input``). Its outputs are every Real output of
 component, ``component.output`` as in our recordings, with their units. An input set at t_k
 acts over [t_k, t_k+1); an output read at t_k is the value exchanged at t_k, so no output
 depends directly on an input and an importer sees no algebraic loop in closing the loop.
+
+FMI 2.0 or FMI 3.0, as the scenario's built-in FMUs are (``--fmi 3``): the container's own
+interface and the inner FMUs are then both FMI 3 (the toolbox's container.so has both).
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from pathlib import Path
 from . import model_description
 from .build import model_identifier
 from .errors import ScenarioError
-from .system import Component, System
+from .system import Component, System, kind
 from .variants import is_ours, starts_of, with_start_values
 
 OPERATORS = frozenset(model_identifier(key) for key in ("operator", "operator6"))
@@ -91,8 +94,11 @@ def _units(xml: bytes, system: System, inputs: dict[str, list[tuple[str, str]]],
     """The container's model description with every exposed variable's unit, from the inner
     FMUs', and no direct dependency of an output on an input (see the module docstring)."""
     root = ET.fromstring(xml)
+    fmi3 = root.get("fmiVersion", "").startswith("3")
     used = set()
-    for var in root.iter("ScalarVariable"):
+    listed = root.find("ModelVariables")
+    variables = [] if listed is None else list(listed) if fmi3 else listed.findall("ScalarVariable")
+    for var in variables:
         name, causality = var.get("name", ""), var.get("causality")
         if causality == "input":
             comp, inner = inputs[name][0]
@@ -101,12 +107,16 @@ def _units(xml: bytes, system: System, inputs: dict[str, list[tuple[str, str]]],
         else:
             continue
         unit = system.components[comp].variables[inner].unit
-        real = var.find("Real")
+        real = (var if var.tag == "Float64" else None) if fmi3 else var.find("Real")
         if real is not None and unit:
             real.set("unit", unit)
             used.add(unit)
-    for unknown in root.findall("ModelStructure/Outputs/Unknown"):
+    for unknown in root.findall("ModelStructure/Output" if fmi3 else
+                                "ModelStructure/Outputs/Unknown"):
         unknown.set("dependencies", "")
+    cosimulation = root.find("CoSimulation")
+    if fmi3 and cosimulation is not None:  # an FMI 2 attribute the toolbox writes in FMI 3 too
+        cosimulation.attrib.pop("canNotUseMemoryManagementFunctions", None)
     if used:
         known = [u for u in used if u in model_description.UNITS]
         position = [child.tag for child in root].index("CoSimulation") + 1
@@ -117,7 +127,8 @@ def _units(xml: bytes, system: System, inputs: dict[str, list[tuple[str, str]]],
 
 
 def export_fmu(system: System, out: Path, *, with_operator: bool = False) -> Path:
-    """Write ``system`` as one co-simulation FMU at ``out``; returns ``out``."""
+    """Write ``system`` as one co-simulation FMU at ``out``, of the FMI version of its
+    built-in FMUs (``[experiment] fmi``); returns ``out``."""
     from fmu_manipulation_toolbox.assembly import AssemblyNode
 
     outside = set() if with_operator else set(operators(system))
@@ -152,7 +163,7 @@ def export_fmu(system: System, out: Path, *, with_operator: bool = False) -> Pat
         level = quiet.level
         quiet.setLevel(logging.ERROR)
         try:
-            node.make_fmu(built)
+            node.make_fmu(built, fmi_version=system.experiment.fmi)
         except Exception as exc:  # noqa: BLE001 - the toolbox raises plain exceptions
             raise ScenarioError(f"{out}: the FMU container could not be built: {exc}") from None
         finally:
@@ -162,7 +173,7 @@ def export_fmu(system: System, out: Path, *, with_operator: bool = False) -> Pat
 
 
 def _real_outputs(comp: Component) -> list[str]:
-    return [name for name in comp.outputs if comp.variables[name].type == "Real"]
+    return [name for name in comp.outputs if kind(comp.variables[name]) == "Real"]
 
 
 def _units_for(system: System, inputs, inside: list[str]):

@@ -2,10 +2,12 @@
 
 Lifecycle: ``FmuInstance(component, workdir)`` extracts and loads the binary;
 ``initialize(start, stop)`` instantiates, applies parameters and start values and leaves
-initialization mode; then the master's hot path calls the raw ``fmi2SetReal``,
-``fmi2GetReal`` and ``fmi2DoStep`` on ``real_port`` buffers (see :mod:`orchestrator.loop`),
+initialization mode; then the master's hot path makes the raw calls of ``hot`` (FMI 2:
+``fmi2SetReal``, ``fmi2GetReal``, ``fmi2DoStep``; FMI 3: ``fmi3SetFloat64``,
+``fmi3GetFloat64``, ``fmi3DoStep``) on ``real_port`` buffers (see :mod:`orchestrator.loop`),
 turning a bad status into ``failure(...)``; ``close()`` terminates and frees, whatever state
 it is in. Every error names the component, the call, the status and the simulation time.
+FMI 2.0 and FMI 3.0 co-simulation FMUs both; the version is the model description's.
 """
 
 from __future__ import annotations
@@ -16,8 +18,9 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any, NamedTuple
 
-from fmpy import calloc, free
+from fmpy import calloc, free, platform_tuple
 from fmpy import platform as host_platform
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -28,6 +31,7 @@ from fmpy.fmi2 import (
     fmi2Real,
     fmi2ValueReference,
 )
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3LogMessageCallback
 
 from . import stepper
 from .archive import file_version, safe_extract
@@ -56,18 +60,32 @@ class RealPort:
             self.values = (fmi2Real * self.n).from_buffer(buffer, offset * ctypes.sizeof(fmi2Real))
 
 
+class HotCalls(NamedTuple):
+    """The raw ctypes functions of the hot path, each returning an FMI status, and their
+    names for errors. FMI 2: (handle, vr array, n, value array) and (handle, t, h,
+    noSetFMUStatePriorToCurrentPoint); FMI 3 adds nValues to the first and the step's four
+    output pointers to the second (:meth:`FmuInstance.value_args`, ``step_args``)."""
+
+    get_reals: Any
+    set_reals: Any
+    do_step: Any
+    names: tuple[str, str, str]  # get, set, step
+
+
 class FmuInstance:
     def __init__(self, component: Component, workdir: Path, log_sink: LogSink) -> None:
         self.component = component
         self.name = component.name
         md = component.model_description
+        self.fmi = 3 if md.fmiVersion.startswith("3") else 2
         unzipdir = workdir / component.name
-        safe_extract(component.fmu_path, unzipdir, host_platform)
+        safe_extract(component.fmu_path, unzipdir, platform_tuple if self.fmi == 3
+                     else host_platform)
         self._log_sink = log_sink
         self.last_problem = ""  # the last warning or error the FMU logged, on one line
-        self._callbacks = self._make_callbacks()
+        self._callbacks = self._make_callbacks() if self.fmi == 2 else self._make_logger()
         try:
-            self.fmu = FMU2Slave(
+            self.fmu = (FMU2Slave if self.fmi == 2 else FMU3Slave)(
                 guid=md.guid,
                 unzipDirectory=str(unzipdir),
                 modelIdentifier=md.coSimulation.modelIdentifier,
@@ -78,27 +96,43 @@ class FmuInstance:
                 from None
         self._instantiated = False
         self._worst_status = 0
-        # The raw ctypes functions, for the hot path: (handle, vr array, n, value array) and
-        # (handle, t, h, noSetFMUStatePriorToCurrentPoint); they return the fmi2Status.
         dll = self.fmu.dll
-        self.fmi2SetReal = dll.fmi2SetReal
-        self.fmi2GetReal = dll.fmi2GetReal
-        self.fmi2DoStep = dll.fmi2DoStep
+        self.hot = HotCalls(dll.fmi2GetReal, dll.fmi2SetReal, dll.fmi2DoStep,
+                            ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")) if self.fmi == 2 \
+            else HotCalls(dll.fmi3GetFloat64, dll.fmi3SetFloat64, dll.fmi3DoStep,
+                          ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep"))
+        # What fmi3DoStep returns besides its status, where the step plans point it to:
+        # eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime.
+        self.step_outputs = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+        self._step_pointers = tuple(map(ctypes.byref, self.step_outputs))
         self.time = 0.0
         self.pool_key: tuple | None = None  # set by the InstancePool that made it
 
-    def _make_callbacks(self) -> fmi2CallbackFunctions:
-        def log(status: int, category: bytes | None, text: str) -> None:
-            if status >= 1 and text in CONTAINER_NOTES:
-                status = 0
-            if status >= 1:
-                self.last_problem = " ".join(text.split())
-            self._log_sink(self.name, status, (category or b"").decode(errors="replace"), text)
+    def value_args(self, port: RealPort) -> tuple:
+        """The arguments of a hot get or set of ``port``."""
+        if self.fmi == 2:
+            return self.handle, port.vr, port.n, port.values
+        return self.handle, port.vr, port.n, port.values, port.n
 
+    def step_args(self, now: ctypes.c_double, h: float) -> tuple:
+        """The arguments of a hot step of ``h`` [s] from the time in ``now``."""
+        if self.fmi == 2:
+            return self.handle, now, h, 1
+        return self.handle, now, h, True, *self._step_pointers
+
+    def _log(self, status: int, category: bytes | None, text: str) -> None:
+        if status >= 1 and text in CONTAINER_NOTES:
+            status = 0
+        if status >= 1:
+            self.last_problem = " ".join(text.split())
+        self._log_sink(self.name, status, (category or b"").decode(errors="replace"), text)
+
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
         def unformatted(env, instance, status, category, message):
             # The printf format as is (ctypes cannot read its arguments). Ours pass none and
             # double their '%', as a format must.
-            log(status, category, (message or b"").decode(errors="replace").replace("%%", "%"))
+            self._log(status, category,
+                      (message or b"").decode(errors="replace").replace("%%", "%"))
 
         callbacks = fmi2CallbackFunctions()
         formatter = stepper.log_formatter()  # formats in C, then calls this instance's logger
@@ -107,12 +141,18 @@ class FmuInstance:
         else:
             self._text_logger = stepper.TextLogger(
                 lambda instance, status, category, text:
-                log(status, category, (text or b"").decode(errors="replace")))
+                self._log(status, category, (text or b"").decode(errors="replace")))
             callbacks.logger = fmi2CallbackLoggerTYPE(formatter)
             callbacks.componentEnvironment = ctypes.cast(self._text_logger, ctypes.c_void_p)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         return callbacks
+
+    def _make_logger(self):
+        def logger(env, status, category, message):  # FMI 3: the message as it is
+            self._log(status, category, (message or b"").decode(errors="replace"))
+
+        return fmi3LogMessageCallback(logger)
 
     @property
     def handle(self):
@@ -126,6 +166,8 @@ class FmuInstance:
             self.time = t
         self._worst_status = max(self._worst_status, status)
         label = _STATUS[status] if 0 <= status < len(_STATUS) else "illegal status"
+        if call == "fmi3DoStep" and self.step_outputs[1].value:
+            label += " and asked to terminate the simulation"
         said = f": {self.last_problem[:300]}" if self.last_problem else ""
         return FmuError(
             f"component '{self.name}': {call} returned {label} at t = {self.time:.9g} s{said}"
@@ -141,10 +183,13 @@ class FmuInstance:
             raise self.failure(call, 3)
 
     def initialize(self, start_time: float, stop_time: float) -> None:
-        """Instantiate (or, for an instance kept from an earlier run, fmi2Reset), then set up,
+        """Instantiate (or, for an instance kept from an earlier run, reset), then set up,
         apply parameters and start values and leave initialization mode."""
-        c = self.component
         self.time = start_time
+        if self.fmi == 3:
+            self._initialize3(start_time, stop_time)
+            return
+        c = self.component
         if self._instantiated:
             self._guard("fmi2Reset", self.fmu.reset)
         else:
@@ -159,6 +204,20 @@ class FmuInstance:
         self._apply(c.input_starts)
         self._guard("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
 
+    def _initialize3(self, start_time: float, stop_time: float) -> None:
+        """FMI 3: parameters before initialization mode, which takes the start time."""
+        if self._instantiated:
+            self._guard("fmi3Reset", self.fmu.reset)
+        else:
+            self._guard("fmi3InstantiateCoSimulation", lambda: self.fmu.instantiate(
+                loggingOn=True, logMessage=self._callbacks))
+            self._instantiated = True
+        self._apply(self.component.parameters)
+        self._guard("fmi3EnterInitializationMode", lambda: self.fmu.enterInitializationMode(
+            startTime=start_time, stopTime=stop_time))
+        self._apply(self.component.input_starts)
+        self._guard("fmi3ExitInitializationMode", self.fmu.exitInitializationMode)
+
     def _forget_slave_module(self) -> None:
         """pythonfmu 0.7.0 crashes in fmi2Instantiate when its script module is already
         imported; our slaves drop it in setupExperiment, this covers other pythonfmu FMUs and
@@ -170,14 +229,13 @@ class FmuInstance:
     def _apply(self, values: dict[str, bool | int | float]) -> None:
         for name, value in values.items():
             var = self.component.variables[name]
-            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
-                      "Boolean": self.fmu.setBoolean}[var.type]
-            self._guard(f"fmi2Set{var.type}({name})",
+            setter = getattr(self.fmu, f"set{var.type}")  # setReal ... setFloat64, setInt32
+            self._guard(f"fmi{self.fmi}Set{var.type}({name})",
                         functools.partial(setter, [var.valueReference], [value]))
 
     def tune(self, values: dict[str, float]) -> None:
-        """Set tunable parameters between two steps (FMI 2: variability="tunable" may be set
-        in step mode); an error status raises the FMU's error."""
+        """Set tunable parameters between two steps (variability="tunable" may be set in step
+        mode); an error status raises the FMU's error."""
         self._apply(values)
 
     def get_state(self) -> bytes:
@@ -219,7 +277,7 @@ class FmuInstance:
 
     @property
     def reusable(self) -> bool:
-        """Instantiated and never failed: fmi2Reset can bring it back for another run."""
+        """Instantiated and never failed: a reset can bring it back for another run."""
         return self._instantiated and self._worst_status < 2
 
     def rebind(self, component: Component, log_sink: LogSink) -> None:
@@ -232,9 +290,9 @@ class FmuInstance:
     def close(self) -> None:
         """Terminate and free the instance and unload the library; never raises.
 
-        FMI 2 allows no call at all after fmi2Fatal (pythonfmu has then released its Python
-        object, and fmi2Terminate would crash the process), and only fmi2FreeInstance after
-        fmi2Error: such an instance is left as it is, its library loaded.
+        FMI allows no call at all after a Fatal status (pythonfmu has then released its Python
+        object, and fmi2Terminate would crash the process), and only freeing after an Error:
+        such an instance is left as it is, its library loaded.
         """
         if self._worst_status >= 4:
             return
@@ -256,7 +314,8 @@ class FmuInstance:
 class InstancePool:
     """FMU instances kept across the runs of one process (a sweep's points, and later sweeps):
     a run takes an instance of the same FMU file if one is free, and ``initialize`` resets it
-    (fmi2Reset) rather than extracting, loading and instantiating the FMU again. Thread-safe.
+    (fmi2Reset, fmi3Reset) rather than extracting, loading and instantiating the FMU again.
+    Thread-safe.
 
     A process forked from the owner inherits copies of the free instances and uses them as its
     own; only the owner frees them and removes the extraction directory."""

@@ -4,8 +4,9 @@ A run is a few plans, each a tuple of :class:`FmiCall`: the raw ctypes function,
 bound once (the instance's handle, the value references and values of a pre-built port), and
 the values to copy into its input buffer first. Resolving a point with Gauss-Seidel or Jacobi,
 and stepping every FMU, are each ``loop.run(plan)``: the one place where an FMI status is
-checked and turned into the FMU's error. Time reaches fmi2DoStep through one
-``ctypes.c_double`` set once a point.
+checked and turned into the FMU's error. Time reaches the step calls through one
+``ctypes.c_double`` set once a point. FMI 2 and FMI 3 FMUs run in one plan: each call is its
+version's (``FmuInstance.hot``), with its version's arguments.
 
 Multi-rate: a component with decimation n is resolved and stepped (by n h) only at base steps
 k with k % n == 0, and its outputs hold in between. So each plan has a version for every
@@ -29,9 +30,9 @@ from fmpy.fmi2 import fmi2Real
 from . import stepper
 from .errors import DivergenceError
 from .fmu import FmuInstance, RealPort
-from .system import System
+from .system import System, kind
 
-WARNING = 1  # fmi2Warning: a status above it stops the run
+WARNING = 1  # fmi2Warning, fmi3Warning: a status above it stops the run
 
 
 class Copy(NamedTuple):
@@ -47,10 +48,10 @@ class FmiCall(NamedTuple):
     """One raw FMI call of the hot path, bound once per run."""
 
     copies: tuple[Copy, ...]  # into the call's input buffer, before it
-    function: Callable[..., int]  # the ctypes function, returning an fmi2Status
+    function: Callable[..., int]  # the ctypes function, returning an FMI status
     args: tuple[Any, ...]
     instance: FmuInstance
-    name: str  # "fmi2SetReal", ... in errors
+    name: str  # "fmi2SetReal", "fmi3DoStep", ... in errors
 
 
 PERIOD_CAP = 4096  # the most versions a plan is planned in; above, picked per base step
@@ -105,6 +106,7 @@ class Loop:
             (v for plans in (self.gauss_seidel, self.jacobi, self.steps) for v in plans.by_residue),
             self.signals, self.now, self.run)
         self.fast_run = self.stepper.run if self.stepper is not None else self.run
+        self._fmi3 = any(inst.fmi == 3 for inst in instances.values())  # see run
         # checked in evaluation order, so a NaN is blamed on the component that produced it
         self.checked = [(name, self.outputs[name]) for name in system.evaluation_order]
         self.bounds = [
@@ -113,14 +115,17 @@ class Loop:
         ]
 
     def run(self, plan: Sequence[FmiCall]) -> None:
-        """Make the calls of ``plan``, each after its copies; a status worse than fmi2Warning
-        raises the FMU's error (the one check of the hot path)."""
+        """Make the calls of ``plan``, each after its copies; a status worse than a warning,
+        or an fmi3DoStep asking to terminate the simulation, raises the FMU's error (the one
+        check of the hot path)."""
         for copies, function, args, instance, name in plan:
             if copies:
                 for destination, i, source, j in copies:
                     destination[i] = source[j]
             if (status := function(*args)) > WARNING:
                 raise instance.failure(name, status, self.now.value)
+            if self._fmi3 and name == "fmi3DoStep" and instance.step_outputs[1].value:
+                raise instance.failure(name, status, self.now.value)  # terminateSimulation
 
     def check(self, t: float, bound: float) -> None:
         """Raise DivergenceError if an output is non-finite or beyond its bound at t."""
@@ -159,7 +164,7 @@ class Loop:
 
 def _reals(system: System, name: str) -> list[str]:
     comp = system.components[name]
-    return [n for n in comp.outputs if comp.variables[n].type == "Real"]
+    return [n for n in comp.outputs if kind(comp.variables[n]) == "Real"]
 
 
 def _plans(system: System, instances: dict[str, FmuInstance], loop: Loop) -> tuple[Plans, ...]:
@@ -179,7 +184,8 @@ def _plans(system: System, instances: dict[str, FmuInstance], loop: Loop) -> tup
         early = [c for c in by_destination[name]
                  if comp.feedthrough and position[c.src] < position[name]]
         rest = [c for c in by_destination[name] if c not in early]
-        get = (n, _real_call((), inst, inst.fmi2GetReal, loop.outputs[name], "fmi2GetReal"))
+        get = (n, _real_call((), inst, inst.hot.get_reals, loop.outputs[name],
+                             inst.hot.names[0]))
         if early:
             resolve.append((n, _set_call(inst, early, loop)))
         resolve.append(get)
@@ -188,8 +194,8 @@ def _plans(system: System, instances: dict[str, FmuInstance], loop: Loop) -> tup
         gets.append(get)
         if by_destination[name]:
             sets.append((n, _set_call(inst, by_destination[name], loop)))
-        steps.append((n, FmiCall((), inst.fmi2DoStep, (inst.handle, loop.now, n * h, 1), inst,
-                                 "fmi2DoStep")))
+        steps.append((n, FmiCall((), inst.hot.do_step, inst.step_args(loop.now, n * h), inst,
+                                 inst.hot.names[2])))
     return Plans(resolve + late), Plans(gets + sets), Plans(steps)
 
 
@@ -198,9 +204,9 @@ def _set_call(inst: FmuInstance, connections, loop: Loop) -> FmiCall:
     copies = tuple(Copy(port.values, i, loop.outputs[c.src].values,
                         loop.outputs[c.src].names.index(c.src_var))
                    for i, c in enumerate(connections))
-    return _real_call(copies, inst, inst.fmi2SetReal, port, "fmi2SetReal")
+    return _real_call(copies, inst, inst.hot.set_reals, port, inst.hot.names[1])
 
 
 def _real_call(copies: tuple[Copy, ...], inst: FmuInstance, function, port: RealPort,
                name: str) -> FmiCall:
-    return FmiCall(copies, function, (inst.handle, port.vr, port.n, port.values), inst, name)
+    return FmiCall(copies, function, inst.value_args(port), inst, name)

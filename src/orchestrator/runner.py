@@ -26,6 +26,7 @@ def prepare(
     *,
     stop_time: float | None = None,
     master: str | None = None,
+    fmi: int | None = None,
     changes: Changes | Sequence[Changes] = (),
 ) -> System:
     """A scenario loaded, changed and validated against its FMUs (built on demand).
@@ -41,6 +42,8 @@ def prepare(
         Stop time [s], in place of the scenario's.
     master : {"gauss-seidel", "jacobi"}, optional
         Master algorithm, in place of the scenario's.
+    fmi : {2, 3}, optional
+        FMI version of the built-in FMUs, in place of the scenario's (``[experiment] fmi``).
     changes : Changes or sequence of Changes
         Typed changes (a study's), applied in order after ``assignments``: later values win,
         and an error names the origin of the value it is about.
@@ -51,7 +54,7 @@ def prepare(
         Ready for :func:`orchestrator.simulate`.
     """
     loaded = with_changes(load(scenario), Changes.from_assignments(
-        list(assignments), stop_time=stop_time, master=master))
+        list(assignments), stop_time=stop_time, master=master, fmi=fmi))
     for step in [changes] if isinstance(changes, Changes) else changes:
         loaded = with_changes(loaded, step)
     return build_system(loaded)

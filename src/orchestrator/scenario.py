@@ -56,6 +56,9 @@ class ExperimentSpec(_Strict):
     stop_time: float = Field(allow_inf_nan=False)
     step: float = Field(gt=0.0, allow_inf_nan=False, description="Base communication step [s]")
     master: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
+    fmi: Literal[2, 3] = Field(
+        default=2, description="FMI version of the built-in FMUs (a component's FMU file is "
+        "whatever version it is)")
     divergence_bound: float = Field(
         default=1e6, gt=0.0, description="Stop when any output's magnitude exceeds this"
     )
@@ -232,7 +235,8 @@ def with_changes(scenario: Scenario, changes: Changes) -> Scenario:
                        MappingProxyType(overridden))
     # the command line's own options (--stop-time, --master) are named for themselves
     origin = None if changes.origin == "--set" else changes.origin
-    return with_experiment(changed, origin, stop_time=changes.stop_time, master=changes.master)
+    return with_experiment(changed, origin, stop_time=changes.stop_time, master=changes.master,
+                           fmi=changes.fmi)
 
 
 def _replacement(origin: str, name: str, fmu: str) -> str:
@@ -265,7 +269,7 @@ def _with_parameters(origin: str, name: str, spec: ComponentSpec,
 
 def with_experiment(scenario: Scenario, origin: str | None = None, **changes: Any) -> Scenario:
     """The scenario with experiment settings replaced. Errors name ``origin`` (who asked,
-    with the value), or else the command line's option (--stop-time, --master)."""
+    with the value), or else the command line's option (--stop-time, --master, --fmi)."""
     changes = {k: v for k, v in changes.items() if v is not None}
     if not changes:
         return scenario

@@ -13,6 +13,8 @@ a parameter set only when named) run the scenario, not the FMUs' defaults. Every
 parameter set is named ``default`` (the name ecos would be given), a component's own step is
 also written as the OSP ``StepSizeHint`` libcosim reads, and an input is a connector only where
 it is connected (fmpy's runner sets every input connector, 0 until a connection drives it).
+FMI 3.0 FMUs go in as they are, their Float64 and Int32 connectors typed as SSP 1.0 names them
+(Real, Integer); our annotation keeps the FMI version of the built-ins they came from.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from .archive import check_archive
 from .build import cache_dir
 from .errors import ScenarioError
 from .scenario import Scenario, ScenarioSpec
-from .system import System
+from .system import System, kind
 from .variants import is_ours, starts_of, with_start_values
 
 NS = {
@@ -75,7 +77,7 @@ def _ssd(system: System) -> bytes:
             if var.causality in ("output", "parameter") or var.name in driven:
                 c = ET.SubElement(connectors, _q("ssd", "Connector"), name=var.name,
                                   kind=var.causality)
-                ET.SubElement(c, _q("ssc", var.type))
+                ET.SubElement(c, _q("ssc", kind(var)))
         bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
         binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
         holder = ET.SubElement(binding, _q("ssd", "ParameterValues"))
@@ -85,7 +87,7 @@ def _ssd(system: System) -> bytes:
         for var in comp.model_description.modelVariables:
             if var.causality == "parameter":
                 p = ET.SubElement(params, _q("ssv", "Parameter"), name=var.name)
-                ET.SubElement(p, _q("ssv", var.type), value=values[f"{name}.{var.name}"])
+                ET.SubElement(p, _q("ssv", kind(var)), value=values[f"{name}.{var.name}"])
         if comp.decimation != 1:
             step = repr(comp.decimation * exp.step)
             ET.SubElement(_annotation(el, OSP_ANNOTATION), _q("osp", "StepSizeHint"), value=step)
@@ -100,7 +102,8 @@ def _ssd(system: System) -> bytes:
     algorithm = ET.SubElement(_annotation(default, OSP_ANNOTATION), _q("osp", "Algorithm"))
     ET.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"), baseStepSize=repr(exp.step))
     ET.SubElement(_annotation(root, OUR_ANNOTATION), _q("hf", "Experiment"), master=exp.master,
-                  step=repr(exp.step), divergenceBound=repr(exp.divergence_bound))
+                  step=repr(exp.step), divergenceBound=repr(exp.divergence_bound),
+                  fmi=str(exp.fmi))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
@@ -212,4 +215,6 @@ def _experiment(root: ET.Element, path: Path) -> dict:
     if ours is not None:
         experiment["master"] = ours.get("master", "gauss-seidel")
         experiment["divergence_bound"] = float(ours.get("divergenceBound", "1e6"))
+        fmi = ours.get("fmi", "2")
+        experiment["fmi"] = int(fmi) if fmi.isdigit() else fmi  # else refused, by its schema
     return experiment

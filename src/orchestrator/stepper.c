@@ -4,17 +4,24 @@
  * hand-over) and every connection a ctypes array copy; a 6-DOF point makes 17 calls and ~50
  * copies. Here a whole plan is one ctypes call. The calls, their order, their arguments and
  * the status check are the Python loop's (Loop.run), which stays the reference and fallback.
+ * A call is of FMI 2 or FMI 3 (its kind): the same calls with FMI 3's extra arguments.
  */
 #include <math.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-typedef unsigned int vr_t; /* fmi2ValueReference */
+typedef unsigned int vr_t; /* fmi2ValueReference, fmi3ValueReference */
 typedef int (*values_fn)(void *, const vr_t *, size_t, double *); /* fmi2GetReal/SetReal */
 typedef int (*step_fn)(void *, double, double, int);              /* fmi2DoStep */
+/* fmi3GetFloat64/SetFloat64 (nValues last), fmi3DoStep (its outputs last) */
+typedef int (*values3_fn)(void *, const vr_t *, size_t, double *, size_t);
+typedef int (*step3_fn)(void *, double, double, bool, bool *, bool *, bool *, double *);
+
+enum { VALUES2, STEP2, VALUES3, STEP3 }; /* a call's kind */
 
 typedef struct {
     double *destination;
@@ -27,15 +34,33 @@ typedef struct {
     const vr_t *vr;
     size_t n;
     double *values;
-    double step;        /* fmi2DoStep's step size; 0 for fmi2GetReal / fmi2SetReal */
+    double step;        /* a step's size; 0 for a get or a set */
     size_t first_copy;  /* this call's copies: copies[first_copy .. first_copy + n_copies) */
     size_t n_copies;
+    int kind;
+    bool *event, *terminate, *early; /* STEP3: fmi3DoStep's outputs */
+    double *last;
 } Call;
+
+static int call(const Call *c, double t) {
+    switch (c->kind) {
+    case STEP2:
+        return ((step_fn)c->function)(c->handle, t, c->step, 1);
+    case VALUES3:
+        return ((values3_fn)c->function)(c->handle, c->vr, c->n, c->values, c->n);
+    case STEP3:
+        return ((step3_fn)c->function)(c->handle, t, c->step, true, c->event, c->terminate,
+                                       c->early, c->last);
+    default:
+        return ((values_fn)c->function)(c->handle, c->vr, c->n, c->values);
+    }
+}
 
 #define WARNING 1 /* fmi2Warning: a status above it stops the run */
 
 /* Make calls[0 .. n), each after its copies, at time t. Returns -1, or the index of the
- * first call whose status exceeded fmi2Warning (the status in *status); no call after it. */
+ * first call whose status exceeded fmi2Warning or that asked to terminate the simulation
+ * (fmi3DoStep's terminateSimulation), the status in *status; no call after it. */
 __attribute__((visibility("default"))) long hapticfmu_run(const Call *calls, size_t n,
                                                           const Copy *copies, double t,
                                                           int *status) {
@@ -43,9 +68,8 @@ __attribute__((visibility("default"))) long hapticfmu_run(const Call *calls, siz
         const Call *c = &calls[i];
         for (size_t j = c->first_copy; j < c->first_copy + c->n_copies; j++)
             *copies[j].destination = *copies[j].source;
-        int s = c->step > 0.0 ? ((step_fn)c->function)(c->handle, t, c->step, 1)
-                              : ((values_fn)c->function)(c->handle, c->vr, c->n, c->values);
-        if (s > WARNING) {
+        int s = call(c, t);
+        if (s > WARNING || (c->kind == STEP3 && *c->terminate)) {
             *status = s;
             return (long)i;
         }

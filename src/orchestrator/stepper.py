@@ -35,7 +35,12 @@ class _Call(ctypes.Structure):
     _fields_ = [("function", ctypes.c_void_p), ("handle", ctypes.c_void_p),
                 ("vr", ctypes.c_void_p), ("n", ctypes.c_size_t), ("values", ctypes.c_void_p),
                 ("step", ctypes.c_double), ("first_copy", ctypes.c_size_t),
-                ("n_copies", ctypes.c_size_t)]
+                ("n_copies", ctypes.c_size_t), ("kind", ctypes.c_int),
+                ("event", ctypes.c_void_p), ("terminate", ctypes.c_void_p),
+                ("early", ctypes.c_void_p), ("last", ctypes.c_void_p)]
+
+
+VALUES2, STEP2, VALUES3, STEP3 = range(4)  # a call's kind (stepper.c)
 
 
 def enabled() -> bool:
@@ -218,11 +223,17 @@ class _Native:
             slot.function = ctypes.cast(call.function, ctypes.c_void_p).value
             slot.first_copy, slot.n_copies = first, len(call.copies)
             first += len(call.copies)
-            if call.name == "fmi2DoStep":
-                handle, _now, slot.step, _ = call.args
+            fmi3 = call.name.startswith("fmi3")
+            if call.name.endswith("DoStep"):
+                handle, _now, slot.step = call.args[:3]
+                slot.kind = STEP3 if fmi3 else STEP2
+                if fmi3:  # where fmi3DoStep writes its outputs: the instance's
+                    slot.event, slot.terminate, slot.early, slot.last = map(
+                        ctypes.addressof, call.instance.step_outputs)
             else:
-                handle, vr, slot.n, values = call.args
+                handle, vr, slot.n, values = call.args[:4]
                 slot.vr, slot.values = ctypes.addressof(vr), ctypes.addressof(values)
+                slot.kind = VALUES3 if fmi3 else VALUES2
             slot.handle = handle.value if isinstance(handle, ctypes.c_void_p) else handle
         self.keep = [call.args for call in plan]  # the arrays the structs point into
 

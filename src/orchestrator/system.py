@@ -3,7 +3,8 @@
 Everything a run needs is resolved here, once, by name: each variable's value reference and
 type, each connection from an output to an input, the start values, and the Gauss-Seidel
 evaluation order derived from the outputs' declared direct dependencies. Errors name
-``component.variable`` and the scenario they come from.
+``component.variable`` and the scenario they come from. FMI 2.0 and FMI 3.0 FMUs mix freely:
+a variable's type is told by its kind (:func:`kind`: FMI 3's Float64 is a Real).
 """
 
 from __future__ import annotations
@@ -21,6 +22,15 @@ from . import build, descriptions
 from .archive import check_archive, file_version
 from .errors import FmuError, ScenarioError, did_you_mean
 from .scenario import Scenario, line_of
+
+# FMI 3 types -> the kind of value they carry, as FMI 2 (and SSP 1.0) name it
+_KINDS = {"Float64": "Real", "Int32": "Integer"}
+
+
+def kind(var: ScalarVariable) -> str:
+    """"Real", "Integer" or "Boolean" for the types our master handles (FMI 2: Real,
+    Integer, Boolean; FMI 3: Float64, Int32, Boolean); any other type as it is named."""
+    return _KINDS.get(var.type, var.type)
 
 
 @dataclass(frozen=True)
@@ -69,7 +79,7 @@ class System:
             for var in comp.model_description.modelVariables:
                 if var.causality == "parameter":
                     value = comp.parameters.get(var.name, var.start)
-                    values[f"{name}.{var.name}"] = _value_text(var.type, value)
+                    values[f"{name}.{var.name}"] = _value_text(kind(var), value)
         return values
 
 
@@ -87,7 +97,7 @@ def _line(scenario: Scenario, key: str, after: str = "", literal: bool = False) 
 
 def _resolve_fmu(scenario: Scenario, comp: str, ref: str) -> Path:
     if ref in build.BUILTIN_FMUS:
-        return build.ensure_fmu(ref)
+        return build.ensure_fmu(ref, fmi=scenario.spec.experiment.fmi)
     path = Path(ref)
     if not path.is_absolute():
         path = scenario.base_dir / path
@@ -134,17 +144,19 @@ def _cast_parameter(scenario: Scenario, comp: str, var: ScalarVariable, value):
     else:
         line = _line(scenario, var.name, f"[components.{comp}]")
         where = f"{scenario.source}{line}: parameter '{comp}.{var.name}'"
-    if var.type == "Boolean":
+    if kind(var) == "Boolean":
         if not isinstance(value, bool):
             raise ScenarioError(f"{where} is Boolean, got {value!r}")
         return value
     if isinstance(value, bool):
         raise ScenarioError(f"{where} is {var.type}, got {value!r}")
-    if var.type == "Integer":
+    if kind(var) == "Integer":
         if not float(value).is_integer():
-            raise ScenarioError(f"{where} is Integer, got {value!r}")
+            raise ScenarioError(f"{where} is {var.type}, got {value!r}")
         value = int(value)
-    elif var.type == "Real":
+        if var.type == "Int32" and not -2**31 <= value < 2**31:
+            raise ScenarioError(f"{where} is Int32, got {value!r}")
+    elif kind(var) == "Real":
         value = float(value)
     else:
         raise ScenarioError(f"{where} has unsupported type {var.type}")
@@ -269,7 +281,8 @@ def _connections(scenario: Scenario, components: dict[str, Component]) -> tuple[
                 )
             src_type = components[src].variables[src_var].type
             dst_type = components[dst].variables[dst_var].type
-            if src_type != dst_type or src_type != "Real":
+            if kind(components[src].variables[src_var]) != "Real" or \
+                    kind(components[dst].variables[dst_var]) != "Real":
                 raise ScenarioError(
                     f"{scenario.source}{_line(scenario, written, literal=True)}: connection "
                     f"'{src_ref}' -> '{dst_ref}' joins {src_type} to {dst_type} "

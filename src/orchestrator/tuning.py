@@ -16,7 +16,7 @@ from typing import Protocol
 
 from .fmu import FmuInstance
 from .master import LogMessage
-from .system import System
+from .system import System, kind
 
 
 def tunable_parameters(system: System) -> dict[str, float]:
@@ -25,7 +25,7 @@ def tunable_parameters(system: System) -> dict[str, float]:
     for name, comp in system.components.items():
         for var in comp.model_description.modelVariables:
             if var.causality == "parameter" and var.variability == "tunable" \
-                    and var.type == "Real":
+                    and kind(var) == "Real":
                 values[f"{name}.{var.name}"] = float(comp.parameters.get(var.name, var.start))
     return values
 

@@ -6,7 +6,8 @@ values. A copy made here starts from the scenario's parameter values and input s
 with nothing set by anyone: its model description's ``start`` attributes say them and its slave
 takes them (``resources/hapticfmu_start.json``, read by fmus/hapticfmu_slave.py). The copy has a
 GUID of its own, derived from the original's and the values, so tools that cache FMUs by GUID
-keep the two apart, and its runtime manifest carries it.
+keep the two apart, and its runtime manifest carries it. FMI 2.0 and FMI 3.0 FMUs alike (FMI 3:
+the instantiation token, and the start on the variable's own element).
 """
 
 from __future__ import annotations
@@ -38,9 +39,18 @@ def is_ours(fmu: Path) -> bool:
 def _start_text(kind: str, value: bool | int | float) -> str:
     if kind == "Boolean":
         return "true" if value else "false"
-    if kind == "Integer":
+    if kind in ("Integer", "Int32"):
         return str(int(value))
     return repr(float(value))
+
+
+def _typed_elements(root: ET.Element) -> dict[str, ET.Element]:
+    """Variable name -> the element holding its start: FMI 2's <Real>, <Integer> or
+    <Boolean> inside its ScalarVariable, FMI 3's variable element itself."""
+    if root.get("fmiVersion", "").startswith("3"):
+        listed = root.find("ModelVariables")
+        return {v.get("name", ""): v for v in (listed if listed is not None else [])}
+    return {v.get("name", ""): next(iter(v)) for v in root.iter("ScalarVariable")}
 
 
 def with_start_values(fmu: Path, values: dict[str, bool | int | float], out: Path) -> Path:
@@ -51,14 +61,15 @@ def with_start_values(fmu: Path, values: dict[str, bool | int | float], out: Pat
             out.write_bytes(fmu.read_bytes())
             return out
         root = ET.fromstring(src.read("modelDescription.xml"))
-        guid = root.get("guid", "")
-        variables = {v.get("name"): v for v in root.iter("ScalarVariable")}
+        token = "instantiationToken" if root.get("fmiVersion", "").startswith("3") else "guid"
+        guid = root.get(token, "")
+        variables = _typed_elements(root)
         for name, value in values.items():
-            typed = next(iter(variables[name]))  # <Real>, <Integer> or <Boolean>
+            typed = variables[name]
             typed.set("start", _start_text(typed.tag, value))
         fingerprint = json.dumps(values, sort_keys=True)
         new_guid = str(uuid.uuid5(uuid.NAMESPACE_OID, f"{guid} {fingerprint}"))
-        root.set("guid", new_guid)
+        root.set(token, new_guid)
         with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
                 data = src.read(item)

@@ -34,7 +34,7 @@ def real_outputs(ssp: str) -> list[str]:
             with open(fmu, "wb") as file:
                 file.write(archive.read(element.source))
             names += [f"{element.name}::{v.name}" for v in read_model_description(fmu)
-                      .modelVariables if v.causality == "output" and v.type == "Real"]
+                      .modelVariables if v.causality == "output" and v.type in ("Real", "Float64")]
     return names
 
 

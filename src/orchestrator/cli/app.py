@@ -27,7 +27,8 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,  # plain help: "[s]" is a unit, not markup
-    help="FMI 2.0 co-simulation of transparency-optimized haptic control (Kim et al.).\n\n"
+    help="FMI 2.0 and 3.0 co-simulation of transparency-optimized haptic control (Kim et "
+    "al.).\n\n"
     "Exit codes: " + "; ".join(f"{code} {text}" for code, text in EXIT_CODES.items()),
 )
 # emoji=False: ":b:" in a user's text (wall.K=a:b:c) must not print as an emoji
@@ -39,6 +40,20 @@ _state = {"debug": False}
 class Master(str, Enum):
     gauss_seidel = "gauss-seidel"
     jacobi = "jacobi"
+
+
+class Fmi(str, Enum):
+    """An FMI version of the built-in FMUs."""
+
+    two = "2"
+    three = "3"
+
+
+def fmi_version(fmi: Fmi | None) -> int | None:
+    return int(fmi.value) if fmi is not None else None
+
+
+FMI_HELP = "FMI version of the built-in FMUs, 2 or 3 (default: the scenario's, else 2)."
 
 
 @contextlib.contextmanager

@@ -11,7 +11,19 @@ import typer
 from hapticfmu.results.errors import ResultsFileError
 
 from ..errors import ScenarioError
-from .app import Master, Table, app, err, out, reported, stop_on_signals, warn
+from .app import (
+    FMI_HELP,
+    Fmi,
+    Master,
+    Table,
+    app,
+    err,
+    fmi_version,
+    out,
+    reported,
+    stop_on_signals,
+    warn,
+)
 
 
 @app.command()
@@ -26,6 +38,7 @@ def run(
         "--stop-time", help="Stop time in seconds (default: the scenario's).")] = None,
     master: Annotated[Optional[Master], typer.Option(
         "--master", help="Master algorithm (default: the scenario's).")] = None,
+    fmi: Annotated[Optional[Fmi], typer.Option("--fmi", help=FMI_HELP)] = None,
     record: Annotated[Optional[list[str]], typer.Option(
         "--record", help="Record only these outputs: COMPONENT.VARIABLE patterns, comma "
         "separated or repeated, e.g. 'plant.*,wall.F' (default: every output).")] = None,
@@ -80,7 +93,7 @@ def run(
                                        master=master.value if master else None)
         else:
             system = prepare(scenario, assignments or [], stop_time=stop_s,
-                             master=master.value if master else None)
+                             master=master.value if master else None, fmi=fmi_version(fmi))
         warn(system)
         path = output or Path(f"{system.scenario.name}{'-continued' if saved else ''}.mcap")
         try:
@@ -159,12 +172,13 @@ def check(
         help="Scenario file or built-in name.")] = None,
     assignments: Annotated[Optional[list[str]], typer.Option(
         "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+    fmi: Annotated[Optional[Fmi], typer.Option("--fmi", help=FMI_HELP)] = None,
 ) -> None:
     """Validate a scenario against its FMUs without running it."""
     from ..runner import prepare
 
     with reported():
-        system = prepare(scenario, assignments or [])
+        system = prepare(scenario, assignments or [], fmi=fmi_version(fmi))
         warn(system)
         exp = system.experiment
         out.print(f"{system.scenario.source}: ok: {len(system.components)} components, "
@@ -177,12 +191,14 @@ def check(
 def build(
     output: Annotated[Optional[Path], typer.Option(
         "-o", "--output", help="Also copy the FMUs into this directory.")] = None,
+    fmi: Annotated[Fmi, typer.Option(
+        "--fmi", help="FMI version of the FMUs: 2 (FMI 2.0) or 3 (FMI 3.0).")] = Fmi.two,
 ) -> None:
     """Build every component FMU (cached: unchanged sources are not rebuilt)."""
     from ..build import build_all
 
     with reported():
-        for key, path in build_all(out_dir=output).items():
+        for key, path in build_all(out_dir=output, fmi=int(fmi.value)).items():
             out.print(f"{key:11s} {path}")
 
 
@@ -295,13 +311,15 @@ def export_ssp(
         Path("system.ssp"),
     assignments: Annotated[Optional[list[str]], typer.Option(
         "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+    fmi: Annotated[Optional[Fmi], typer.Option("--fmi", help=FMI_HELP)] = None,
 ) -> None:
     """Write a scenario as a standard SSP 1.0 archive (SystemStructure.ssd + the FMUs)."""
     from ..runner import prepare
     from ..ssp import export_ssp as write
 
     with reported():
-        out.print(f"ssp: {write(prepare(scenario, assignments or []), output)}")
+        system = prepare(scenario, assignments or [], fmi=fmi_version(fmi))
+        out.print(f"ssp: {write(system, output)}")
 
 
 @app.command("export-fmu")
@@ -315,13 +333,15 @@ def export_fmu(
     with_operator: Annotated[bool, typer.Option(
         "--with-operator", help="Put the scenario's operator inside too (default: its force is "
         "the FMU's input, for the importing tool's own human model).")] = False,
+    fmi: Annotated[Optional[Fmi], typer.Option("--fmi", help=FMI_HELP + " The container is "
+                                               "an FMU of that version too.")] = None,
 ) -> None:
     """Write the whole closed loop as one co-simulation FMU (an FMU container, Jacobi)."""
     from ..container import export_fmu as write
     from ..runner import prepare
 
     with reported():
-        system = prepare(scenario, assignments or [])
+        system = prepare(scenario, assignments or [], fmi=fmi_version(fmi))
         if system.experiment.master != "jacobi":
             out.print(f"note: the container steps Jacobi; '{system.scenario.name}' says "
                       f"{system.experiment.master} (compare with --master jacobi)")
