@@ -48,6 +48,14 @@ def fmus(fmu_cache) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="session")
+def fmus3(fmus) -> dict[str, Path]:
+    """The FMI 3.0 twins of ``fmus``."""
+    from orchestrator.build import build_all
+
+    return build_all(fmi=3)
+
+
+@pytest.fixture(scope="session")
 def run_cli(fmus):
     """Run the real ``hapticfmu`` entry point in a subprocess."""
 
@@ -108,6 +116,27 @@ def error_fmu(tmp_path_factory) -> Path:
     with zipfile.ZipFile(fmu, "w") as archive:
         archive.write(HERE / "fmus" / "error_fmu.xml", "modelDescription.xml")
         archive.write(library, "binaries/linux64/HapticError.so")
+    return fmu
+
+
+@pytest.fixture(scope="session")
+def stop_fmu3(tmp_path_factory) -> Path:
+    """A C FMI 3 FMU (compiled here with gcc) whose fmi3DoStep asks to terminate the
+    simulation at stop_time."""
+    import zipfile
+
+    import fmpy
+
+    out = tmp_path_factory.mktemp("stop-fmu3")
+    library = out / "HapticStop.so"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-fvisibility=hidden", "-I", str(headers),
+                    "-o", str(library), str(HERE / "fmus" / "stop_fmu3.c")],
+                   check=True, capture_output=True)
+    fmu = out / "HapticStop.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        archive.write(HERE / "fmus" / "stop_fmu3.xml", "modelDescription.xml")
+        archive.write(library, "binaries/x86_64-linux/HapticStop.so")
     return fmu
 
 

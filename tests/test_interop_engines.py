@@ -12,6 +12,9 @@ engine reads its values in its own way, which is pinned here:
 - fmpy's ``simulate_ssp``: Jacobi with every connector starting at 0, so the loop's outputs at
   t0 reach no input in the first step. Where they are all 0 it equals ours bit for bit; with
   the paper's force step at t0 = 0 it equals ours with the step one sample later.
+
+ecos also reads FMI 3.0: the archive of our FMI 3 FMUs (``export-ssp --fmi 3``) reads the same
+there. libcosim and fmpy's SSP runner read FMI 1 and 2 only.
 """
 
 from __future__ import annotations
@@ -38,19 +41,19 @@ STATELESS_FEEDTHROUGH = ("wall", "controller", "zoh")
 
 @pytest.fixture(scope="module")
 def exported(run_cli, tmp_path_factory):
-    def export(scenario: str, *assignments: str) -> Path:
+    def export(scenario: str, *assignments: str, fmi: int = 2) -> Path:
         out = tmp_path_factory.mktemp("ssp") / f"{scenario}.ssp"
         sets = [arg for a in assignments for arg in ("--set", a)]
-        proc = run_cli("export-ssp", scenario, *sets, "-o", str(out))
+        proc = run_cli("export-ssp", scenario, *sets, "--fmi", str(fmi), "-o", str(out))
         assert proc.returncode == 0, proc.stderr
         return out
 
     return export
 
 
-def ours(scenario: str, *assignments: str, stop: float = STOP) -> dict[str, float]:
-    return simulate(prepare(scenario, list(assignments), stop_time=stop, master="jacobi"),
-                    []).final
+def ours(scenario: str, *assignments: str, stop: float = STOP, fmi: int = 2) -> dict[str, float]:
+    return simulate(prepare(scenario, list(assignments), stop_time=stop, master="jacobi",
+                            fmi=fmi), []).final
 
 
 def run_engine(script: str, ssp: Path, tmp_path: Path, *args: str) -> dict[str, float]:
@@ -91,12 +94,13 @@ def test_libcosim_ends_where_our_jacobi_master_does(exported, tmp_path, scenario
         assert theirs[name] == pytest.approx(value, rel=1e-9, abs=1e-9), name
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("scenario", SCENARIOS)
-def test_ecos_ends_where_our_jacobi_master_does(exported, tmp_path, scenario):
+def test_ecos_ends_where_our_jacobi_master_does(exported, tmp_path, scenario, fmi):
     if importlib.util.find_spec("ecospy") is None:  # importing it needs libtbb: its process
         pytest.skip("ecospy is not installed")
-    theirs = run_engine("run_ecos.py", exported(scenario), tmp_path, repr(STEP))
-    now, next_step = ours(scenario), ours(scenario, stop=STOP + STEP)
+    theirs = run_engine("run_ecos.py", exported(scenario, fmi=fmi), tmp_path, repr(STEP))
+    now, next_step = ours(scenario, fmi=fmi), ours(scenario, stop=STOP + STEP, fmi=fmi)
     assert set(theirs) == set(now) and _moved(now) > 1e-3
     states = _state_outputs(scenario)
     compared = 0
