@@ -15,7 +15,9 @@ this one, R times, each run the median of 5 pairs: the two ratios share the mach
 
 With ``--fmi-versions`` the FMI 3 FMUs are timed against their FMI 2 twins instead, in
 alternation in one process: the master's per-step cost and the floor's, each the median of
-the paired ratios FMI 3 / FMI 2.
+the paired ratios FMI 3 / FMI 2, in this thread's CPU time (the FMUs run in it), which other
+processes on a loaded machine disturb less than the clock; the master's is the difference of
+runs of 2N and N steps (start-up and shutdown cancel).
 
 The run is N steps of the scenario's own base step. A multi-rate scenario is refused: the
 floor steps every FMU at every base step, so the two would not do the same work.
@@ -66,7 +68,7 @@ def _floor_plan(system, instances, outputs):
     return plan, late
 
 
-def floor_seconds(system, steps: int) -> float:
+def floor_seconds(system, steps: int, clock=time.perf_counter) -> float:
     exp = system.experiment
     with tempfile.TemporaryDirectory() as work:
         instances = {n: FmuInstance(c, Path(work), lambda *a: None)
@@ -81,7 +83,7 @@ def floor_seconds(system, steps: int) -> float:
             now = ctypes.c_double(0.0)
             h, t0 = exp.step, exp.start_time
             stepping = [(inst.hot.do_step, inst.step_args(now, h)) for inst in instances.values()]
-            start = time.perf_counter()
+            start = clock()
             for k in range(steps):
                 for set_real, set_args, copies, get_real, get_args in plan:
                     if set_args is not None:
@@ -96,7 +98,7 @@ def floor_seconds(system, steps: int) -> float:
                 now.value = t0 + k * h
                 for do_step, step_args in stepping:
                     do_step(*step_args)
-            return time.perf_counter() - start
+            return clock() - start
         finally:
             for inst in instances.values():
                 inst.close()
@@ -133,14 +135,23 @@ def measure(scenario: str, steps: int, repeat: int, fmi: int = 2) -> tuple[float
     return statistics.median(floors), statistics.median(masters), statistics.median(ratios)
 
 
+def _cpu_seconds(system) -> float:
+    start = time.thread_time()
+    simulate(system)
+    return time.thread_time() - start
+
+
 def fmi_versions(scenario: str, steps: int, repeat: int) -> None:
     """FMI 3 against FMI 2, the master and the floor, alternately in this process."""
-    systems = {fmi: benchmarked(scenario, steps, fmi) for fmi in (2, 3)}
+    systems = {fmi: (benchmarked(scenario, steps, fmi), benchmarked(scenario, 2 * steps, fmi))
+               for fmi in (2, 3)}
     seconds: dict[tuple[str, int], list[float]] = {}
     for _ in range(repeat):
-        for fmi, system in systems.items():
-            seconds.setdefault(("floor", fmi), []).append(floor_seconds(system, steps))
-            seconds.setdefault(("master", fmi), []).append(simulate(system).loop_seconds)
+        for fmi, (short, long) in systems.items():
+            seconds.setdefault(("floor", fmi), []).append(
+                floor_seconds(short, steps, time.thread_time))
+            seconds.setdefault(("master", fmi), []).append(
+                _cpu_seconds(long) - _cpu_seconds(short))
     print(f"scenario {scenario}: {steps} steps, median of {repeat}, FMI 3 against FMI 2")
     for what in ("floor", "master"):
         two, three = seconds[(what, 2)], seconds[(what, 3)]
