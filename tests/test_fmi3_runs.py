@@ -62,6 +62,10 @@ def test_the_scenario_key_and_the_option_choose_the_version(run_cli, fmus3, tmp_
     assert prepare(str(scenario), fmi=2).components["plant"].fmu_path == ensure_fmu("plant")
     proc = run_cli("run", str(scenario), "-o", str(tmp_path / "three.mcap"))
     assert proc.returncode == 0, proc.stderr
+    from hapticfmu.results import read
+
+    versions = read(tmp_path / "three.mcap").metadata["hapticfmu.run"]["fmi_versions"].split()
+    assert len(versions) == 6 and all(v.endswith("=3.0") for v in versions)
     twin = run_cli("run", "paper-proposed", "--fmi", "3", "--stop-time", "0.2", "-o",
                    str(tmp_path / "twin.mcap"))
     assert twin.returncode == 0, twin.stderr

@@ -62,9 +62,11 @@ def test_run_metadata_is_complete(default_run):
     run = read(default_run).metadata["hapticfmu.run"]
     for key in ("scenario", "master", "step_ns", "component_steps_ns", "outcome",
                 "wall_clock_start", "wall_clock_end", "command_line", "hapticfmu", "fmpy",
-                "pythonfmu", "foxglove_sdk", "python", "fmu_guids", "non_finite_values"):
+                "pythonfmu", "foxglove_sdk", "python", "fmu_guids", "fmi_versions",
+                "non_finite_values"):
         assert run[key], key
     assert run["outcome"] == "completed" and run["non_finite_values"] == "0"
+    assert run["fmi_versions"].split()[:2] == ["operator=2.0", "plant=2.0"]
     params = read(default_run).metadata["hapticfmu.parameters"]
     from hapticfmu.signals import parameter_signals
     from orchestrator.build import BUILTIN_FMUS

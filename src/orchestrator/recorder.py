@@ -316,6 +316,8 @@ class McapRecorder:
             "python": sys.version.split()[0],
             "fmu_guids": " ".join(f"{n}={c.model_description.guid}"
                                   for n, c in system.components.items()),
+            "fmi_versions": " ".join(f"{n}={c.model_description.fmiVersion}"
+                                     for n, c in system.components.items()),
         }
         if self.continues_from is not None:  # its points are those after the saved one
             metadata["continues_from"] = str(self.continues_from)
