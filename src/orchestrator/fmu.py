@@ -31,7 +31,6 @@ from fmpy.fmi2 import (
     fmi2Real,
     fmi2ValueReference,
 )
-from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3LogMessageCallback
 
 from . import stepper
 from .archive import file_version, safe_extract
@@ -60,6 +59,13 @@ class RealPort:
             self.values = (fmi2Real * self.n).from_buffer(buffer, offset * ctypes.sizeof(fmi2Real))
 
 
+def _fmi3():
+    """fmpy's FMI 3 module, imported when an FMI 3 FMU is loaded (~1 ms a run saved)."""
+    import fmpy.fmi3
+
+    return fmpy.fmi3
+
+
 class HotCalls(NamedTuple):
     """The raw ctypes functions of the hot path, each returning an FMI status, and their
     names for errors. FMI 2: (handle, vr array, n, value array) and (handle, t, h,
@@ -85,7 +91,7 @@ class FmuInstance:
         self.last_problem = ""  # the last warning or error the FMU logged, on one line
         self._callbacks = self._make_callbacks() if self.fmi == 2 else self._make_logger()
         try:
-            self.fmu = (FMU2Slave if self.fmi == 2 else FMU3Slave)(
+            self.fmu = (FMU2Slave if self.fmi == 2 else _fmi3().FMU3Slave)(
                 guid=md.guid,
                 unzipDirectory=str(unzipdir),
                 modelIdentifier=md.coSimulation.modelIdentifier,
@@ -103,8 +109,9 @@ class FmuInstance:
                           ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep"))
         # What fmi3DoStep returns besides its status, where the step plans point it to:
         # eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime.
-        self.step_outputs = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
-        self._step_pointers = tuple(map(ctypes.byref, self.step_outputs))
+        self.step_outputs: tuple[ctypes.c_bool | ctypes.c_double, ...] = () if self.fmi == 2 \
+            else (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+        self._step_pointers = tuple(ctypes.byref(out) for out in self.step_outputs)
         self.time = 0.0
         self.pool_key: tuple | None = None  # set by the InstancePool that made it
 
@@ -152,7 +159,7 @@ class FmuInstance:
         def logger(env, status, category, message):  # FMI 3: the message as it is
             self._log(status, category, (message or b"").decode(errors="replace"))
 
-        return fmi3LogMessageCallback(logger)
+        return _fmi3().fmi3LogMessageCallback(logger)
 
     @property
     def handle(self):
