@@ -123,6 +123,27 @@ def test_an_fmi3_fmu_asking_to_stop_stops_the_run_from_c_and_from_python(
                                   "terminate the simulation at t = 0.3 s")
 
 
+@pytest.mark.parametrize("array", ["y", "u"])
+def test_an_fmi3_array_the_run_would_exchange_is_refused_in_one_line(stop_fmu3, tmp_path, array):
+    fmu = tmp_path / "arrays.fmu"
+    with zipfile.ZipFile(stop_fmu3) as src, zipfile.ZipFile(fmu, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                tag = f'<Float64 name="{array}" '.encode()
+                head, _, tail = data.partition(tag)
+                element, _, rest = tail.partition(b"/>")
+                data = head + tag + element + b'><Dimension start="2"/></Float64>' + rest
+            dst.writestr(item, data)
+    scenario = tmp_path / "arrays.toml"
+    scenario.write_text(STOPPING.format(fmu=fmu))
+    from orchestrator.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=rf"component 'stop': .*arrays.fmu: "
+                                            rf"(output|input) '{array}' is an array"):
+        prepare(str(scenario))
+
+
 @pytest.fixture(scope="module")
 def exported3(run_cli, fmus3, tmp_path_factory):
     def export(command: str, scenario: str, suffix: str) -> Path:

@@ -163,7 +163,7 @@ class FmuInstance:
 
     @property
     def handle(self):
-        """The fmi2Component of the instance (None before fmi2Instantiate)."""
+        """The fmi2Component or fmi3Instance of the instance (None before it is made)."""
         return self.fmu.component
 
     def failure(self, call: str, status: int, t: float | None = None) -> FmuError:

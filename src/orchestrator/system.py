@@ -194,6 +194,7 @@ def _component(scenario: Scenario, name: str) -> Component:
         parameters[pname] = _cast_parameter(scenario, name, var, value)
     inputs = tuple(v.name for v in md.modelVariables if v.causality == "input")
     outputs = tuple(v.name for v in md.modelVariables if v.causality == "output")
+    _scalars_only(name, path, [*outputs, *spec.inputs, *spec.parameters], variables)
     for iname in spec.inputs:
         if iname not in inputs:
             raise ScenarioError(
@@ -210,6 +211,15 @@ def _component(scenario: Scenario, name: str) -> Component:
             feedthrough.update(d.name for d in deps if d.causality == "input")
     return Component(name, path, md, variables, parameters, dict(spec.inputs), outputs, inputs,
                      frozenset(feedthrough), _decimation(scenario, name))
+
+
+def _scalars_only(name: str, path: Path, used, variables: dict[str, ScalarVariable]) -> None:
+    """Refuse FMI 3 arrays among the variables a run reads or sets: every exchange is of
+    scalars (an array read as one value would overrun the buffer of a careless FMU)."""
+    for var in (variables[v] for v in used if v in variables):
+        if var.dimensions:
+            raise ScenarioError(f"component '{name}': {path}: {var.causality} '{var.name}' is "
+                                "an array (FMI 3 dimensions): runs exchange scalars only")
 
 
 def _endpoint(scenario: Scenario, components: dict[str, Component], ref: str, role: str,
@@ -235,6 +245,7 @@ def _endpoint(scenario: Scenario, components: dict[str, Component], ref: str, ro
             f"{where}: connection {role} '{ref}' has causality "
             f"'{c.variables[var].causality}', not '{wanted}'"
         )
+    _scalars_only(comp, c.fmu_path, [var], c.variables)
     return comp, var
 
 
