@@ -66,10 +66,15 @@ def test_the_scenario_key_and_the_option_choose_the_version(run_cli, fmus3, tmp_
 
     versions = read(tmp_path / "three.mcap").metadata["hapticfmu.run"]["fmi_versions"].split()
     assert len(versions) == 6 and all(v.endswith("=3.0") for v in versions)
-    twin = run_cli("run", "paper-proposed", "--fmi", "3", "--stop-time", "0.2", "-o",
-                   str(tmp_path / "twin.mcap"))
-    assert twin.returncode == 0, twin.stderr
-    assert proc.stdout.splitlines()[1] == twin.stdout.splitlines()[1]  # the final values
+    for fmi in ("3", "2"):
+        twin = run_cli("run", "paper-proposed", "--fmi", fmi, "--stop-time", "0.2", "-o",
+                       str(tmp_path / f"fmi{fmi}.mcap"))
+        assert twin.returncode == 0, twin.stderr
+        assert proc.stdout.splitlines()[1] == twin.stdout.splitlines()[1]  # the final values
+    two, three = read(tmp_path / "fmi2.mcap"), read(tmp_path / "fmi3.mcap")
+    assert np.array_equal(two.time_ns, three.time_ns) and two.keys() == three.keys()
+    for name in two:  # the recordings, read back from the files
+        assert np.array_equal(two[name], three[name]), name
     bad = run_cli("run", "--fmi", "4", "-o", str(tmp_path / "x.mcap"))
     assert bad.returncode == 2 and "--fmi" in bad.stderr
     scenario.write_text('extends = "paper-proposed"\n[experiment]\nfmi = "3"\n')
