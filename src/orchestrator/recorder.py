@@ -314,10 +314,7 @@ class McapRecorder:
             "pythonfmu": version("pythonfmu"),
             "foxglove_sdk": version("foxglove-sdk"),  # the MCAP writer
             "python": sys.version.split()[0],
-            "fmu_guids": " ".join(f"{n}={c.model_description.guid}"
-                                  for n, c in system.components.items()),
-            "fmi_versions": " ".join(f"{n}={c.model_description.fmiVersion}"
-                                     for n, c in system.components.items()),
+            **_fmu_identities(system),
         }
         if self.continues_from is not None:  # its points are those after the saved one
             metadata["continues_from"] = str(self.continues_from)
@@ -353,3 +350,10 @@ class McapRecorder:
         if proc.wait(timeout=600) != 0:
             self._proc = proc
             raise self._failure("failed")
+
+
+def _fmu_identities(system: System) -> dict[str, str]:
+    """Each FMU's GUID (FMI 3: its instantiation token) and FMI version, by component."""
+    described = {n: c.model_description for n, c in system.components.items()}
+    return {"fmu_guids": " ".join(f"{n}={md.guid}" for n, md in described.items()),
+            "fmi_versions": " ".join(f"{n}={md.fmiVersion}" for n, md in described.items())}
