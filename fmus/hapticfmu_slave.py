@@ -264,6 +264,11 @@ class ModelSlave(Fmi2Slave):
     # Our runtime's call when its outputs are stale: _outputs itself, one call fewer.
     _refresh = _outputs
 
+    def _time(self) -> bytes:
+        """For our runtime's FMI 3 layer, the independent variable: the FMU's time (the start
+        time, then the end of the last step; a restored state's), one double."""
+        return struct.pack("=d", self._t)
+
     def _fast_io(self) -> bytes:
         """For our runtime: buffer addresses, and the value references of inputs and outputs
         in slot order (int64: u, y, valid, n_in, n_out, n_map, input vrs, output vrs)."""

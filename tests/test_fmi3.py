@@ -1,5 +1,6 @@
 """The FMI 3.0 FMUs, twins of the FMI 2.0 ones (one model, one runtime, another entry layer):
-valid for fmpy and fmu-manipulation-toolbox, equal to their twins in fmpy and in a C host."""
+valid for fmpy and fmu-manipulation-toolbox, equal to their twins in fmpy and in a C host, and
+their FMU state."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave, fmi3Float64, fmi3ValueReference
 from fmpy.validation import validate_fmu
 
@@ -46,9 +48,9 @@ def test_the_description_is_the_fmi2_ones_in_fmi3_form(fmus, fmus3, key):
     xml = ET.fromstring(zipfile.ZipFile(fmus3[key]).read("modelDescription.xml"))
     flags = xml.find("CoSimulation").attrib  # type: ignore[union-attr]
     assert {k: flags[k] for k in ("needsExecutionTool", "hasEventMode", "canGetAndSetFMUState",
-                                  "canSerializeFMUState")} == dict.fromkeys(
-        ("needsExecutionTool", "hasEventMode", "canGetAndSetFMUState", "canSerializeFMUState"),
-        "false")
+                                  "canSerializeFMUState")} == {
+        "needsExecutionTool": "false", "hasEventMode": "false", "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true"}
     times = [v for v in md3.modelVariables if v.causality == "independent"]
     assert [(v.name, v.type, v.variability) for v in times] == [("time", "Float64", "continuous")]
     assert times[0].valueReference not in {v.valueReference for v in md2.modelVariables}
@@ -206,13 +208,13 @@ def test_int32_parameters_reach_the_model(fmus3, tmp_path):
 
 def test_what_it_lacks_is_fmi3error_logged(wall3):
     with pytest.raises(FMICallException):
-        wall3.getFMUState()
-    with pytest.raises(FMICallException):
         wall3.enterEventMode()
+    with pytest.raises(FMICallException):
+        wall3.getDirectionalDerivative([wall3.vr["F"]], [wall3.vr["x"]], [1.0])
     assert wall3.getFloat32([]) == []  # no values of a type it has none of: fine
     logged = [m for s, m in wall3.messages if s == 3]
-    assert b"fmi3GetFMUState: not supported by this FMU" in logged
     assert b"fmi3EnterEventMode: not supported by this FMU" in logged
+    assert b"fmi3GetDirectionalDerivative: not supported by this FMU" in logged
 
 
 def test_a_wrong_token_and_model_exchange_instantiate_nothing(fmus3, tmp_path):
@@ -285,3 +287,85 @@ def test_fmutool_check_finds_every_fmi3_fmu_compliant(fmus3, key):
     assert proc.returncode == 0, said
     assert "compliant with FMI-3.0" in said and "No semantic error against the FMI-3" in said
     assert "ERROR" not in said
+
+
+class Host3:
+    """One FMI 3 instance in fmpy's FMU3Slave, its log kept (test_fmu_state's Host, FMI 3)."""
+
+    def __init__(self, path: Path, workdir: Path, start: float):
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.log: list[tuple[int, bytes]] = []
+        self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=extract(str(path), workdir),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName="state")
+        self.fmu.instantiate(logMessage=lambda env, status, category, message:
+                             self.log.append((status, message)))
+        self.fmu.enterInitializationMode(startTime=start)
+        self.fmu.exitInitializationMode()
+        self.inputs = [v.valueReference for v in self.md.modelVariables
+                       if v.causality == "input"]
+        self.outputs = [v.valueReference for v in self.md.modelVariables
+                        if v.causality == "output"] + [self.vr["time"]]
+
+    def drive(self, k0: int, steps: int, seed: int) -> list[list[float]]:
+        rng = np.random.default_rng(seed)
+        seen = []
+        for k in range(k0, k0 + steps):
+            if self.inputs:
+                self.fmu.setFloat64(self.inputs, list(0.2 * rng.normal(size=len(self.inputs))))
+            seen.append(self.fmu.getFloat64(self.outputs))
+            self.fmu.doStep(0.25 + k * 1e-3, 1e-3)
+        return seen
+
+
+TUNABLE = {"wall": "K", "controller": "Bc", "dob": "cutoff", "wall6": "B_y",
+           "controller6": "Bc_rx", "dob6": "cutoff_z"}
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_a_restored_fmi3_fmu_repeats_its_continuation_to_the_bit(fmus, fmus3, key, tmp_path):
+    """FMI 3 state through FMU3Slave: the FMI 2 core's, the time (the independent variable)
+    restored with the rest; another instance from the bytes continues alike; the FMI 2
+    twin's bytes are another FMU's."""
+    a = Host3(fmus3[key], tmp_path / "a", 0.25)
+    xml = ET.fromstring(zipfile.ZipFile(fmus3[key]).read("modelDescription.xml"))
+    flags = xml.find("CoSimulation").attrib  # type: ignore[union-attr]
+    assert flags["canGetAndSetFMUState"] == flags["canSerializeFMUState"] == "true"
+    tunable = TUNABLE.get(key)
+    a.drive(0, 150, seed=1)
+    if tunable:
+        a.fmu.setFloat64([a.vr[tunable]], [7.5])
+    saved = a.fmu.getFMUState()
+    first = a.drive(150, 120, seed=2)
+    if tunable:
+        a.fmu.setFloat64([a.vr[tunable]], [31.0])
+    a.fmu.setFMUState(saved)
+    assert a.fmu.getFloat64([a.vr["time"]]) == [0.25 + 149 * 1e-3 + 1e-3]  # the last step's end
+    if tunable:
+        assert a.fmu.getFloat64([a.vr[tunable]]) == [7.5]
+    assert a.drive(150, 120, seed=2) == first
+    blob = a.fmu.serializeFMUState(saved)
+    a.fmu.freeFMUState(saved)
+    b = Host3(fmus3[key], tmp_path / "b", 0.0)
+    b.fmu.setFMUState(b.fmu.deserializeFMUState(blob))
+    assert b.drive(150, 120, seed=2) == first
+    assert not [m for s, m in a.log + b.log if s > 1]
+    md2 = read_model_description(str(fmus[key]))
+    twin = FMU2Slave(guid=md2.guid, unzipDirectory=extract(str(fmus[key]), tmp_path / "twin"),
+                     modelIdentifier=md2.coSimulation.modelIdentifier, instanceName="twin")
+    twin.instantiate()
+    twin.setupExperiment(startTime=0.25)
+    twin.enterInitializationMode()
+    twin.exitInitializationMode()
+    other = twin.serializeFMUstate(twin.getFMUstate())
+    twin.terminate()
+    twin.freeInstance()
+    with pytest.raises(FMICallException):
+        b.fmu.deserializeFMUState(other)
+    assert any(s == 3 and b"fmi3DeserializeFMUState: StateError: " in m and
+               f"its GUID is '{md2.guid}'".encode() in m
+               for s, m in b.log), b.log
+    for host in (a, b):
+        host.fmu.terminate()
+        host.fmu.freeInstance()

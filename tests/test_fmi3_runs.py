@@ -3,6 +3,7 @@ numbers as FMI 2.0 bit for bit."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import zipfile
 from pathlib import Path
@@ -126,6 +127,21 @@ def test_an_fmi3_fmu_asking_to_stop_stops_the_run_from_c_and_from_python(
     assert messages[0] == messages[1]
     assert messages[0].startswith("component 'stop': fmi3DoStep returned ok and asked to "
                                   "terminate the simulation at t = 0.3 s")
+
+
+def test_a_saved_fmi3_run_continues_on_the_fmi3_fmus_only(run_cli, fmus3, tmp_path):
+    state = tmp_path / "three.hfstate"
+    proc = run_cli("run", "--fmi", "3", "--stop-time", "0.2", "-o", str(tmp_path / "a.mcap"),
+                   "--save-state", str(state), "--at", "0.1")
+    assert proc.returncode == 0, proc.stderr
+    manifest = json.loads(zipfile.ZipFile(state).read("manifest.json"))
+    assert manifest["experiment"]["fmi"] == 3
+    assert {c["guid"] for c in manifest["components"].values()} == \
+        {read_model_description(str(ensure_fmu(k, fmi=3))).guid
+         for k in ("operator", "plant", "zoh", "dob", "wall", "controller")}
+    bad = run_cli("run", "--from-state", str(state), "--fmi", "2", "-o", str(tmp_path / "b.mcap"))
+    assert bad.returncode == 2
+    assert bad.stderr.strip().endswith("--fmi 2: the state was saved from a run of the FMI 3 FMUs")
 
 
 @pytest.mark.parametrize("array", ["y", "u"])

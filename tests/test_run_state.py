@@ -37,6 +37,8 @@ CASES = {  # scenario, extra options, whether the saved run stops at 1 s or goes
     "paper6-proposed": ("paper6-proposed", (), "stops"),
     "multi-rate": (None, (), "stops"),
     "jacobi": ("paper-proposed", ("--master", "jacobi"), "goes on"),
+    "fmi3": ("paper-proposed", ("--fmi", "3"), "goes on"),  # the FMI 3.0 FMUs' state
+    "fmi3-paper6": ("paper6-proposed", ("--fmi", "3"), "stops"),
 }
 
 

@@ -3,11 +3,13 @@
  * FMI 2 (fmi2_entry.c).
  *
  * What FMI 3 adds is handled here: the independent variable `time` (its value reference is in
- * the manifest; it is the end of the last step, and cannot be set), an nValues argument that
+ * the manifest; the slave's time, which a restored state brings back too; it cannot be set),
+ * an nValues argument that
  * must equal the number of value references (every variable is a scalar), fmi3Boolean as a
  * one-byte bool, the step's output flags (never an event, an early return or a request to
  * stop), the logger that takes the message as it is (not a format), and every function the
  * standard declares, those of no variable type or interface we have answering fmi3Error.
+ * FMU state is the core's, as for FMI 2.
  * Co-simulation only, without Event Mode (hasEventMode="false"). */
 #include <stdio.h>
 #include <stdlib.h>
@@ -20,7 +22,6 @@ typedef struct {
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback log_message;
     long time_vr; /* the independent variable's value reference (-1: none) */
-    double time;  /* its value: the start time, then the end of the last step */
 } Instance3;
 
 static void tell_host(const Instance *inst, int status, const char *category, const char *text) {
@@ -137,7 +138,6 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
     LIVE(self, c, call);
     int status = instance_setup(&self->core, call, start, stopDefined, stop);
     if (status > STATUS_WARNING) return (fmi3Status)status;
-    self->time = start;
     int entered = instance_enter_initialization(&self->core, call);
     return (fmi3Status)(entered > status ? entered : status);
 }
@@ -155,11 +155,7 @@ fmi3Status fmi3Terminate(fmi3Instance c) {
     LIVE(self, c, "fmi3Terminate");
     return (fmi3Status)instance_terminate(&self->core, "fmi3Terminate");
 }
-fmi3Status fmi3Reset(fmi3Instance c) {
-    int status = instance_reset(c);
-    if (status <= STATUS_WARNING) ((Instance3 *)c)->time = 0.0;
-    return (fmi3Status)status;
-}
+fmi3Status fmi3Reset(fmi3Instance c) { return (fmi3Status)instance_reset(c); }
 
 /* 1 if nValues is the number of value references (scalars only), else 0, logged. */
 static int scalars(const Instance3 *self, const char *call, size_t n, size_t n_values) {
@@ -187,7 +183,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference r[], size_t n
     if (!instance_arrays_given(&self->core, call, n, r, v)) return fmi3Error;
     for (size_t i = 0; i < n; i++) { /* the time among other variables: one at a time */
         int status = STATUS_OK;
-        if ((long)r[i] == self->time_vr) v[i] = self->time;
+        if ((long)r[i] == self->time_vr) status = instance_time(&self->core, call, &v[i]);
         else status = instance_get_reals(&self->core, call, &r[i], 1, &v[i]);
         if (status > STATUS_WARNING) return (fmi3Status)status;
     }
@@ -314,46 +310,43 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     (void)noSet;
     LIVE(self, c, "fmi3DoStep");
     int status = instance_step(&self->core, "fmi3DoStep", t, h);
-    if (status <= STATUS_WARNING) self->time = t + h;
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
-    if (lastSuccessfulTime) *lastSuccessfulTime = self->time;
+    if (lastSuccessfulTime) *lastSuccessfulTime = status <= STATUS_WARNING ? t + h : t;
     return (fmi3Status)status;
 }
 
 #define UNSUPPORTED(c, call) return (fmi3Status)instance_unsupported(c, call)
 
-/* canGetAndSetFMUState and canSerializeFMUState are false in every model description. */
+/* FMU state: the core's, as for FMI 2 (the slave's declared, versioned bytes, its time among
+ * them); canGetAndSetFMUState and canSerializeFMUState are true. */
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *s) {
-    (void)s;
-    UNSUPPORTED(c, "fmi3GetFMUState");
+    LIVE(self, c, "fmi3GetFMUState");
+    return (fmi3Status)instance_state_get(&self->core, "fmi3GetFMUState", (SavedState **)s);
 }
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState s) {
-    (void)s;
-    UNSUPPORTED(c, "fmi3SetFMUState");
+    LIVE(self, c, "fmi3SetFMUState");
+    return (fmi3Status)instance_state_set(&self->core, "fmi3SetFMUState", s);
 }
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *s) {
-    (void)s;
-    UNSUPPORTED(c, "fmi3FreeFMUState");
+    LIVE(self, c, "fmi3FreeFMUState");
+    return (fmi3Status)instance_state_free(&self->core, "fmi3FreeFMUState", (SavedState **)s);
 }
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *size) {
-    (void)s;
-    (void)size;
-    UNSUPPORTED(c, "fmi3SerializedFMUStateSize");
+    LIVE(self, c, "fmi3SerializedFMUStateSize");
+    return (fmi3Status)instance_state_size(&self->core, "fmi3SerializedFMUStateSize", s, size);
 }
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi3Byte b[], size_t size) {
-    (void)s;
-    (void)b;
-    (void)size;
-    UNSUPPORTED(c, "fmi3SerializeFMUState");
+    LIVE(self, c, "fmi3SerializeFMUState");
+    return (fmi3Status)instance_state_serialize(&self->core, "fmi3SerializeFMUState", s,
+                                                (char *)b, size);
 }
 fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte b[], size_t size,
                                    fmi3FMUState *s) {
-    (void)b;
-    (void)size;
-    (void)s;
-    UNSUPPORTED(c, "fmi3DeserializeFMUState");
+    LIVE(self, c, "fmi3DeserializeFMUState");
+    return (fmi3Status)instance_state_deserialize(&self->core, "fmi3DeserializeFMUState",
+                                                  (const char *)b, size, (SavedState **)s);
 }
 
 /* No per-element dependencies, derivatives, configuration mode, clocks, events, Model

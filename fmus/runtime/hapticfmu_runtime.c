@@ -555,6 +555,26 @@ int instance_unsupported(void *handle, const char *call) {
     return STATUS_ERROR;
 }
 
+int instance_time(Instance *inst, const char *call, double *t) {
+    int gil = gil_ensure();
+    PyObject *bytes = py.Object_CallMethod(inst->slave, "_time", NULL);
+    char *data;
+    long size;
+    int status = STATUS_ERROR;
+    if (!bytes || py.Bytes_AsStringAndSize(bytes, &data, &size) != 0)
+        log_python_error(inst, call);
+    else if (size != (long)sizeof *t)
+        instance_fail(inst, call, "the slave's time is not one double");
+    else {
+        memcpy(t, data, sizeof *t);
+        status = STATUS_OK;
+    }
+    if (bytes) py.DecRef(bytes);
+    forward_log(inst);
+    py.GILState_Release(gil);
+    return status;
+}
+
 int instance_step(Instance *inst, const char *call, double t, double h) {
     int gil = gil_ensure();
     PyObject *tt = py.Float_FromDouble(t), *hh = py.Float_FromDouble(h);

@@ -75,6 +75,8 @@ int instance_terminate(Instance *inst, const char *call);
 /* A new slave in place of the old one (fmi Error for a handle that is no instance); after a
  * failure the instance refuses every call but a reset and instance_free. */
 int instance_reset(void *handle);
+/* The slave's time: its start time, then the end of its last step (FMI 3's `time`). */
+int instance_time(Instance *inst, const char *call, double *t);
 /* fmi Discard when the slave's do_step returned False. */
 int instance_step(Instance *inst, const char *call, double t, double h);
 

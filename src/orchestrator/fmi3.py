@@ -71,8 +71,8 @@ def model_description(fmi2_xml: bytes, model_class: type[Component],
                                          "generationDateAndTime") if fmi2.get(k)}})
     ET.SubElement(root, "CoSimulation", {
         "modelIdentifier": identifier, "needsExecutionTool": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "false",
-        "canSerializeFMUState": "false", "canHandleVariableCommunicationStepSize": "true",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true", "canHandleVariableCommunicationStepSize": "true",
         "hasEventMode": "false"})
     root.append(unit_definitions({r.unit for r in rows.values() if r.type == "Real"}))
     categories = ET.SubElement(root, "LogCategories")

@@ -246,25 +246,37 @@ class FmuInstance:
         self._apply(values)
 
     def get_state(self) -> bytes:
-        """The instance's whole state, serialized (fmi2GetFMUstate, fmi2SerializeFMUstate)."""
+        """The instance's whole state, serialized (fmi2GetFMUstate, fmi2SerializeFMUstate;
+        FMI 3: fmi3GetFMUState, fmi3SerializeFMUState)."""
         self._can_save_state()
-        state = self._guarded("fmi2GetFMUstate", self.fmu.getFMUstate)
+        state = self._guarded(*self._state_call("GetFMUstate"))
         try:
-            return bytes(self._guarded("fmi2SerializeFMUstate",
-                                       lambda: self.fmu.serializeFMUstate(state)))
+            call, serialize = self._state_call("SerializeFMUstate")
+            return bytes(self._guarded(call, lambda: serialize(state)))
         finally:
-            self._guard("fmi2FreeFMUstate", lambda: self.fmu.freeFMUstate(state))
+            call, free = self._state_call("FreeFMUstate")
+            self._guard(call, lambda: free(state))
 
     def set_state(self, data: bytes) -> None:
-        """Restore ``get_state``'s bytes (fmi2DeSerializeFMUstate, fmi2SetFMUstate); bytes the
-        FMU refuses raise its error, which names what is wrong with them."""
+        """Restore ``get_state``'s bytes (fmi2DeSerializeFMUstate, fmi2SetFMUstate; FMI 3:
+        fmi3DeserializeFMUState, fmi3SetFMUState); bytes the FMU refuses raise its error,
+        which names what is wrong with them."""
         self._can_save_state()
-        state = self._guarded("fmi2DeSerializeFMUstate",
-                              lambda: self.fmu.deSerializeFMUstate(data))
+        call, deserialize = self._state_call("DeSerializeFMUstate")
+        state = self._guarded(call, lambda: deserialize(data))
         try:
-            self._guard("fmi2SetFMUstate", lambda: self.fmu.setFMUstate(state))
+            call, restore = self._state_call("SetFMUstate")
+            self._guard(call, lambda: restore(state))
         finally:
-            self._guard("fmi2FreeFMUstate", lambda: self.fmu.freeFMUstate(state))
+            call, free = self._state_call("FreeFMUstate")
+            self._guard(call, lambda: free(state))
+
+    def _state_call(self, fmi2_name: str) -> tuple[str, Callable]:
+        """(the call's name in this FMU's version, fmpy's method): FMI 3 spells them
+        FMUState and Deserialize."""
+        name = fmi2_name if self.fmi == 2 else \
+            fmi2_name.replace("FMUstate", "FMUState").replace("DeSerialize", "Deserialize")
+        return f"fmi{self.fmi}{name}", getattr(self.fmu, name[0].lower() + name[1:])
 
     def _can_save_state(self) -> None:
         cs = self.component.model_description.coSimulation

@@ -6,7 +6,8 @@ and never unpickled; its members:
 
 - ``manifest.json``: what the state is of and what it holds: the format and version; the
   scenario (its reference, name, source and text), the changes the run was made with (the
-  parameters set, each component's FMU), the experiment (start time, step, stop time, master)
+  parameters set, each component's FMU), the experiment (start time, step, stop time, master,
+  the FMI version of the built-in FMUs)
   and the components (FMU GUID, model identifier, file, decimation); every parameter value;
   the point (step k and time t0 + k h); the tunable values in effect then and the live
   tunings applied before it; the names of the saved outputs; and for each binary member its
@@ -150,7 +151,7 @@ def _manifest(system: System, state: MasterState, tuner: Tuner | None) -> dict[s
         "changes": {"parameters": _changed(scenario),
                     "fmus": {name: spec.fmu for name, spec in specs.items()}},
         "experiment": {"start_time": exp.start_time, "step": exp.step,
-                       "stop_time": exp.stop_time, "master": exp.master},
+                       "stop_time": exp.stop_time, "master": exp.master, "fmi": exp.fmi},
         "components": {name: {"guid": c.model_description.guid,
                               "model_identifier": c.model_description.coSimulation
                               .modelIdentifier, "fmu": str(c.fmu_path),
@@ -271,7 +272,7 @@ def _checked(archive: zipfile.ZipFile, name: str, info: Mapping[str, Any],
 def continued(saved: SavedRun, scenario: str | Path | None = None,
               tunings: Sequence[str] | Mapping[str, Value] = (),
               stop_time: float | None = None, master: str | None = None,
-              origin: str = "--set") -> tuple[System, Resume]:
+              origin: str = "--set", fmi: int | None = None) -> tuple[System, Resume]:
     """The system of a saved run, and how to continue it (pass both to ``simulate``).
 
     Parameters
@@ -288,6 +289,8 @@ def continued(saved: SavedRun, scenario: str | Path | None = None,
         Must be the saved run's master, if given.
     origin : str
         Who asks for ``tunings``, named in errors.
+    fmi : {2, 3}, optional
+        Must be the FMI version of the saved run's built-in FMUs, if given.
 
     Returns
     -------
@@ -309,10 +312,14 @@ def continued(saved: SavedRun, scenario: str | Path | None = None,
     if master is not None and master != m["experiment"]["master"]:
         raise StateFileError(f"--master {master}: the state was saved from a "
                              f"{m['experiment']['master']} run")
+    saved_fmi = m["experiment"].get("fmi", 2)  # (files saved before FMI 3: FMI 2)
+    if fmi is not None and fmi != saved_fmi:
+        raise StateFileError(f"--fmi {fmi}: the state was saved from a run of the FMI "
+                             f"{saved_fmi} FMUs")
     replaced = {name: fmu for name, fmu in m["changes"]["fmus"].items()
                 if name in loaded.spec.components and loaded.spec.components[name].fmu != fmu}
     scen = with_changes(loaded, Changes(m["changes"]["parameters"], replaced, origin=where,
-                                        master=m["experiment"]["master"]))
+                                        master=m["experiment"]["master"], fmi=saved_fmi))
     asked = Changes(dict(tunings), origin=origin) if isinstance(tunings, Mapping) \
         else Changes.from_assignments(list(tunings), origin=origin)
     scen = with_changes(scen, Changes(asked.parameters, origin=asked.origin,

@@ -90,7 +90,8 @@ def run(
 
             saved = read(from_state)
             system, resume = continued(saved, scenario, assignments or [], stop_time=stop_s,
-                                       master=master.value if master else None)
+                                       master=master.value if master else None,
+                                       fmi=fmi_version(fmi))
         else:
             system = prepare(scenario, assignments or [], stop_time=stop_s,
                              master=master.value if master else None, fmi=fmi_version(fmi))
