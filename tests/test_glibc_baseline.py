@@ -51,13 +51,13 @@ def dependencies(binary: Path) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def built_binaries(fmus, tmp_path_factory) -> dict[str, Path]:
-    """'<FMU file>:<member>' -> the extracted .so, for every .so inside every built FMU, and
-    the stepper."""
+def built_binaries(fmus, fmus3, tmp_path_factory) -> dict[str, Path]:
+    """'<FMU file>:<member>' -> the extracted .so, for every .so inside every built FMU (FMI 2
+    and FMI 3: the twins share the kernel), and the stepper."""
     where = tmp_path_factory.mktemp("binaries")
     found = {}
-    for path in fmus.values():
-        found.update(extracted_binaries(path, where))
+    for path in [*fmus.values(), *fmus3.values()]:
+        found.update(extracted_binaries(path, where / path.parent.name))
     lib = stepper.library()
     if lib is not None:
         found["the stepper"] = Path(lib._name)
@@ -66,8 +66,10 @@ def built_binaries(fmus, tmp_path_factory) -> dict[str, Path]:
 
 def test_every_built_binary_needs_at_most_glibc_2_17(built_binaries):
     names = set(built_binaries)
-    # the runtime of all fifteen FMUs, the 6-DOF plant's kernel and the stepper: none missed
+    # the runtime of all fifteen FMUs in both versions, the 6-DOF plant's kernel and the
+    # stepper: none missed
     assert sum(n.endswith(".so") and ":binaries/linux64/" in n for n in names) == 15
+    assert sum(n.endswith(".so") and ":binaries/x86_64-linux/" in n for n in names) == 15
     assert "HapticPlant6.fmu:resources/hapticfmu/models/_plant6_kernel.so" in names
     assert "the stepper" in names
     too_new = {name: above_baseline(path) for name, path in built_binaries.items()}
@@ -77,9 +79,10 @@ def test_every_built_binary_needs_at_most_glibc_2_17(built_binaries):
 
 def test_dlopen_bound_to_its_old_version_comes_with_libdl(built_binaries):
     # glibc < 2.34 has dlopen in libdl.so.2 only: a runtime that needs it must name that
-    runtime = built_binaries["HapticWall.fmu:binaries/linux64/HapticWall.so"]
-    assert glibc_needs(runtime)["dlopen"] == "GLIBC_2.2.5"
-    assert {"libdl.so.2", "libpthread.so.0"} <= set(dependencies(runtime))
+    for platform in ("linux64", "x86_64-linux"):  # FMI 2, FMI 3
+        runtime = built_binaries[f"HapticWall.fmu:binaries/{platform}/HapticWall.so"]
+        assert glibc_needs(runtime)["dlopen"] == "GLIBC_2.2.5"
+        assert {"libdl.so.2", "libpthread.so.0"} <= set(dependencies(runtime))
 
 
 def extracted_binaries(fmu: Path, where: Path) -> dict[str, Path]:
