@@ -14,10 +14,10 @@ benchmark of git revision REF (its own code and FMUs, in a worktree) runs in alt
 this one, R times, each run the median of 5 pairs: the two ratios share the machine's moods.
 
 With ``--fmi-versions`` the FMI 3 FMUs are timed against their FMI 2 twins instead, in
-alternation in one process: the master's per-step cost and the floor's, each the median of
-the paired ratios FMI 3 / FMI 2, in this thread's CPU time (the FMUs run in it), which other
-processes on a loaded machine disturb less than the clock; the master's is the difference of
-runs of 2N and N steps (start-up and shutdown cancel).
+alternation in one process: the master's per-step cost (its loop's time) and the floor's (in
+this thread's CPU time, which other processes disturb less), each the median of the paired
+ratios FMI 3 / FMI 2. Then the layers alone, in C with no Python in the calls
+(fmi_layers.c): a get and a set of the wall's twins, ns per call.
 
 The run is N steps of the scenario's own base step. A multi-rate scenario is refused: the
 floor steps every FMU at every base step, so the two would not do the same work.
@@ -33,6 +33,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 
 from orchestrator import prepare, simulate
@@ -135,23 +136,15 @@ def measure(scenario: str, steps: int, repeat: int, fmi: int = 2) -> tuple[float
     return statistics.median(floors), statistics.median(masters), statistics.median(ratios)
 
 
-def _cpu_seconds(system) -> float:
-    start = time.thread_time()
-    simulate(system)
-    return time.thread_time() - start
-
-
 def fmi_versions(scenario: str, steps: int, repeat: int) -> None:
     """FMI 3 against FMI 2, the master and the floor, alternately in this process."""
-    systems = {fmi: (benchmarked(scenario, steps, fmi), benchmarked(scenario, 2 * steps, fmi))
-               for fmi in (2, 3)}
+    systems = {fmi: benchmarked(scenario, steps, fmi) for fmi in (2, 3)}
     seconds: dict[tuple[str, int], list[float]] = {}
     for _ in range(repeat):
-        for fmi, (short, long) in systems.items():
+        for fmi, system in systems.items():
             seconds.setdefault(("floor", fmi), []).append(
-                floor_seconds(short, steps, time.thread_time))
-            seconds.setdefault(("master", fmi), []).append(
-                _cpu_seconds(long) - _cpu_seconds(short))
+                floor_seconds(system, steps, time.thread_time))
+            seconds.setdefault(("master", fmi), []).append(simulate(system).loop_seconds)
     print(f"scenario {scenario}: {steps} steps, median of {repeat}, FMI 3 against FMI 2")
     for what in ("floor", "master"):
         two, three = seconds[(what, 2)], seconds[(what, 3)]
@@ -159,6 +152,31 @@ def fmi_versions(scenario: str, steps: int, repeat: int) -> None:
         print(f"{what:6s}: FMI 2 {statistics.median(two) / steps * 1e6:6.1f} us/step, FMI 3 "
               f"{statistics.median(three) / steps * 1e6:6.1f} us/step, FMI 3 / FMI 2 "
               f"{ratio:.3f} (median of paired ratios)")
+    print(_layer_costs(), end="")
+
+
+def _layer_costs() -> str:
+    """fmi_layers.c's lines: the entry layers' own cost per call, in C."""
+    import fmpy
+    from fmpy import read_model_description
+
+    from orchestrator.build import ensure_fmu
+
+    with tempfile.TemporaryDirectory() as tmp:
+        where, ids = Path(tmp), []
+        for fmi in (2, 3):
+            fmu = ensure_fmu("wall", fmi=fmi)
+            zipfile.ZipFile(fmu).extractall(where / f"fmi{fmi}")
+            md = read_model_description(str(fmu))
+            ids.append(md.guid)
+        vr = {v.name: str(v.valueReference) for v in md.modelVariables}
+        binary = where / "fmi_layers"
+        subprocess.run(["cc", "-O2", "-I", str(Path(fmpy.__file__).parent / "c-code"), "-o",
+                        str(binary), str(ROOT / "benchmarks" / "fmi_layers.c"), "-ldl"],
+                       check=True)
+        return subprocess.run([str(binary), str(where / "fmi2"), str(where / "fmi3"), *ids,
+                               vr["x"], vr["v"], vr["F"]], capture_output=True, text=True,
+                              check=True, env={}).stdout
 
 
 def against(ref: str, scenario: str, steps: int, repeat: int) -> None:
