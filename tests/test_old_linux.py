@@ -1,6 +1,7 @@
 """The FMUs for real on an older userland: tools/old_linux.py in a Debian 11 root (glibc 2.31,
-Python 3.9.2, fmpy from the package registry). Opt-in (HAPTICFMU_OLD_LINUX=1; as root): the
-first run makes the root with debootstrap (about a minute here), later runs reuse it."""
+Python 3.9.2, fmpy from the package registry), in FMI 2.0 and 3.0. Opt-in
+(HAPTICFMU_OLD_LINUX=1; as root): the first run makes the root with debootstrap (about a
+minute here), later runs reuse it."""
 
 from __future__ import annotations
 
@@ -29,6 +30,6 @@ def test_every_fmu_loads_on_debian_11_and_ends_where_it_ends_here(fmus):
                           text=True, timeout=1800)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "Debian 11   : Python 3.9" in proc.stdout and "glibc 2.31" in proc.stdout
-    table = [line for line in proc.stdout.splitlines() if line.startswith("Haptic")]
-    assert len(table) == 15 and all(line.endswith("  ok") for line in table)
-    assert "15 of 15 FMUs load on Debian 11" in proc.stdout
+    table = [line for line in proc.stdout.splitlines() if line.startswith(("fmi2/", "fmi3/"))]
+    assert len(table) == 30 and all(line.endswith("  ok") for line in table)  # 15 each
+    assert "30 of 30 FMUs load on Debian 11" in proc.stdout

@@ -1,9 +1,11 @@
-"""Drive every FMU of a folder through fmpy's FMU2Slave with given inputs; record its outputs.
+"""Drive every FMU of a folder through fmpy (FMU2Slave or FMU3Slave) with given inputs; record
+its outputs.
 
     python fmu_drive.py FMU_DIR INPUTS.json OUT.json
 
-INPUTS.json: {"step": h [s], "steps": n, "inputs": {"<file>.fmu": {"<input>": [n values]}},
-"parameters": {"<file>.fmu": {"<parameter>": value}}}. Each FMU is instantiated with its
+INPUTS.json: {"step": h [s], "steps": n, "inputs": {"<path>.fmu": {"<input>": [n values]}},
+"parameters": {"<file>.fmu": {"<parameter>": value}}} (paths relative to FMU_DIR; parameters
+by file name). Each FMU, FMI 2.0 or 3.0 by its model description, is instantiated with its
 start values and those parameters, initialized at t = 0, and stepped n times;
 before step k every Real input is set to its k-th value, after it every Real output is read.
 OUT.json: {"host": {...}, "fmus": {"<file>.fmu": {"outputs": [names], "rows": [[values]]}
@@ -27,19 +29,48 @@ import fmpy
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+REAL = ("Real", "Float64")
 
-def _set(slave: FMU2Slave, md, values: dict) -> None:
+
+SETTERS = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean",
+           "Float64": "setFloat64", "Int32": "setInt32"}
+
+
+def _set(slave, md, values: dict) -> None:
     by_name = {v.name: v for v in md.modelVariables}
     for name, value in values.items():
         var = by_name[name]
-        setter = {"Real": slave.setReal, "Integer": slave.setInteger,
-                  "Boolean": slave.setBoolean}[var.type]
-        setter([var.valueReference], [value])
+        getattr(slave, SETTERS[var.type])([var.valueReference], [value])
+
+
+def _start(fmu: Path, md, where: str, parameters: dict):
+    """The instance, initialized at t = 0 with ``parameters``, and its (get, set) of Reals."""
+    if md.fmiVersion.startswith("3"):
+        from fmpy.fmi3 import FMU3Slave
+
+        # fmpy before 0.3.22 (Debian 11's pip gives 0.3.21) keeps the token as ``guid``
+        token = getattr(md, "instantiationToken", None) or md.guid
+        slave = FMU3Slave(guid=token, unzipDirectory=where,
+                          modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName=fmu.stem)
+        slave.instantiate()
+        _set(slave, md, parameters)
+        slave.enterInitializationMode(startTime=0.0)
+        slave.exitInitializationMode()
+        return slave, slave.getFloat64, slave.setFloat64
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=where,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=fmu.stem)
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    _set(slave, md, parameters)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return slave, slave.getReal, slave.setReal
 
 
 def drive(fmu: Path, inputs: dict, parameters: dict, step: float, steps: int) -> dict:
     md = read_model_description(str(fmu))
-    reals = [v for v in md.modelVariables if v.type == "Real"]
+    reals = [v for v in md.modelVariables if v.type in REAL]
     ins = [v for v in reals if v.causality == "input"]
     outs = [v for v in reals if v.causality == "output"]
     missing = sorted(set(inputs) ^ {v.name for v in ins})
@@ -47,22 +78,15 @@ def drive(fmu: Path, inputs: dict, parameters: dict, step: float, steps: int) ->
         return {"error": f"inputs given and declared differ: {', '.join(missing)}"}
     where, cwd = extract(str(fmu)), os.getcwd()
     try:
-        slave = FMU2Slave(guid=md.guid, unzipDirectory=where,
-                          modelIdentifier=md.coSimulation.modelIdentifier,
-                          instanceName=fmu.stem)
-        slave.instantiate()
-        slave.setupExperiment(startTime=0.0)
-        _set(slave, md, parameters)
-        slave.enterInitializationMode()
-        slave.exitInitializationMode()
+        slave, get, put = _start(fmu, md, where, parameters)
         in_refs = [v.valueReference for v in ins]
         out_refs = [v.valueReference for v in outs]
-        rows = [slave.getReal(out_refs)]
+        rows = [get(out_refs)]
         for k in range(steps):
             if in_refs:
-                slave.setReal(in_refs, [inputs[v.name][k] for v in ins])
+                put(in_refs, [inputs[v.name][k] for v in ins])
             slave.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
-            rows.append(slave.getReal(out_refs))
+            rows.append(get(out_refs))
         slave.terminate()
         slave.freeInstance()
         return {"outputs": [v.name for v in outs], "rows": rows}
@@ -83,7 +107,8 @@ def main(argv: list) -> int:
     results = {}
     for name, inputs in sorted(spec["inputs"].items()):
         try:
-            results[name] = drive(folder / name, inputs, spec["parameters"].get(name, {}),
+            results[name] = drive(folder / name, inputs,
+                                  spec["parameters"].get(Path(name).name, {}),
                                   spec["step"], spec["steps"])
         except Exception as exc:  # noqa: BLE001 - any failure is this FMU's result
             last = traceback.format_exception_only(type(exc), exc)[-1].strip()

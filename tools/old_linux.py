@@ -1,17 +1,17 @@
 """Run every component FMU on an older Linux, Debian 11, and compare it with this machine.
 
-    sudo python tools/old_linux.py [--root DIR] [--fmus DIR] [--steps N]
+    sudo python tools/old_linux.py [--root DIR] [--fmus DIR]
 
 Makes once (then reuses) a Debian 11 root: ``debootstrap --variant=minbase`` with python3,
-python3-venv and python3-pip (glibc 2.31, Python 3.9.2), and a venv in it holding fmpy from
-the package registry. Its default place is ``<cache>/old-linux/debian-11`` (the FMU cache,
+python3-venv and python3-pip (glibc 2.31, Python 3.9.2), and a venv in it holding fmpy from the
+package registry. Its default place is ``<cache>/old-linux/debian-11`` (the FMU cache,
 ``$HAPTICFMU_CACHE`` or ``~/.cache/hapticfmu``); ``$HAPTICFMU_OLD_LINUX_ROOT`` or ``--root``
-put it elsewhere. It builds the fifteen component FMUs (or takes those of ``--fmus``), copies
-them in, and runs the same driver (tools/fmu_drive.py: every Real input a small sine, every
-output read after every step) in the root and here. Every FMU must load there and end where
-it ends here, each output to 1e-12 relative. Prints a table; exits 0 when all match, 1 when
-any FMU fails, 2 on bad usage (not root, no FMU in --fmus). Needs root (debootstrap, chroot,
-mounting /proc) and Debian's apt to install debootstrap if it is missing.
+put it elsewhere. It builds the fifteen component FMUs in FMI 2.0 and in FMI 3.0 (or takes
+those of ``--fmus``), copies them in, and runs the same driver (tools/fmu_drive.py: every Real
+input a small sine, every output read after every step) in the root and here. Every FMU must
+load there and end where it ends here, each output to 1e-12 relative. Prints a table; exits 0
+when all match, 1 when any FMU fails, 2 on bad usage (not root, no FMU in --fmus). Needs root
+(debootstrap, chroot, mounting /proc) and Debian's apt to install debootstrap if it is missing.
 """
 
 from __future__ import annotations
@@ -130,15 +130,15 @@ def make_root(root: Path) -> None:
     partial.rename(root)
 
 
-def inputs_for(fmus: list[Path]) -> dict:
-    """Every Real input of every FMU: a small sine of its own amplitude, frequency, phase;
-    computed here, so both runs get the same bits."""
+def inputs_for(fmu_dir: Path, fmus: list[Path]) -> dict:
+    """Every Real input of every FMU (by its path in ``fmu_dir``): a small sine of its own
+    amplitude, frequency, phase; computed here, so both runs get the same bits."""
     times = [k * STEP for k in range(STEPS)]
     inputs = {}
     for fmu in fmus:
         names = [v.name for v in read_model_description(str(fmu)).modelVariables
-                 if v.type == "Real" and v.causality == "input"]
-        inputs[fmu.name] = {
+                 if v.type in ("Real", "Float64") and v.causality == "input"]
+        inputs[fmu.relative_to(fmu_dir).as_posix()] = {
             name: [0.01 * (1 + i % 3) * math.sin((10.0 + 3 * i) * t + 0.3 * i) for t in times]
             for i, name in enumerate(names)}
     return {"step": STEP, "steps": STEPS, "inputs": inputs, "parameters": PARAMETERS}
@@ -149,12 +149,10 @@ def drive_here(fmu_dir: Path, spec: Path, out: Path) -> dict:
     return json.loads(out.read_text())
 
 
-def drive_there(root: Path, fmus: list[Path], spec: dict) -> dict:
+def drive_there(root: Path, fmu_dir: Path, spec: dict) -> dict:
     work = root / WORK.lstrip("/")
     shutil.rmtree(work, ignore_errors=True)
-    (work / "fmus").mkdir(parents=True)
-    for fmu in fmus:
-        shutil.copy(fmu, work / "fmus" / fmu.name)
+    shutil.copytree(fmu_dir, work / "fmus")
     shutil.copy(DRIVER, work / DRIVER.name)
     (work / "inputs.json").write_text(json.dumps(spec))
     bare = {"PATH": "/usr/bin:/bin", "HOME": "/root", "LANG": "C.UTF-8"}  # a Debian 11 shell
@@ -212,7 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--root", type=Path, default=None, help="the Debian 11 root")
     parser.add_argument("--fmus", type=Path, default=None,
-                        help="a folder of FMUs to check (default: build all fifteen)")
+                        help="a folder of FMUs to check (default: build all fifteen, "
+                             "FMI 2 and 3)")
     args = parser.parse_args(argv)
     if os.geteuid() != 0:
         print("old_linux: needs root (debootstrap, chroot, mount)", file=sys.stderr)
@@ -228,15 +227,16 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="hapticfmu-old-linux-") as tmp:
         fmu_dir = args.fmus or Path(tmp) / "fmus"
         if args.fmus is None:
-            build_all(out_dir=fmu_dir)
-        fmus = sorted(fmu_dir.glob("*.fmu"))
+            for fmi in (2, 3):
+                build_all(out_dir=fmu_dir / f"fmi{fmi}", fmi=fmi)
+        fmus = sorted(fmu_dir.rglob("*.fmu"))
         if not fmus:
             print(f"old_linux: {fmu_dir}: no .fmu file", file=sys.stderr)
             return 2
-        spec = inputs_for(fmus)
+        spec = inputs_for(fmu_dir, fmus)
         (Path(tmp) / "inputs.json").write_text(json.dumps(spec))
         here = drive_here(fmu_dir, Path(tmp) / "inputs.json", Path(tmp) / "here.json")
-        there = drive_there(root, fmus, spec)
+        there = drive_there(root, fmu_dir, spec)
     ok = report(here, there)
     print(f"total {time.perf_counter() - started:.0f} s")
     return 0 if ok else 1
