@@ -11,6 +11,7 @@ from __future__ import annotations
 import collections
 import json
 import re
+import signal
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -46,6 +47,34 @@ def parse_address(text: str, announce: Callable[[str], None] | None = None) -> L
     return LiveOptions(match["host"] or "127.0.0.1", int(match["port"]), announce)
 
 
+def reader_thread(target: Callable[[], None], name: str) -> threading.Thread:
+    """A daemon thread that reads a pipe, started, with SIGINT and SIGTERM blocked in it: a
+    signal then always reaches the main thread, and interrupts its sleep (the pacer's)."""
+
+    def run() -> None:
+        if hasattr(signal, "pthread_sigmask"):
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        target()
+
+    thread = threading.Thread(target=run, daemon=True, name=name)
+    thread.start()
+    return thread
+
+
+class StderrTail:
+    """The last lines a process wrote on ``stream`` (its stderr), read as they come."""
+
+    def __init__(self, stream: IO[bytes], keep: int = 50) -> None:
+        self._lines: collections.deque[bytes] = collections.deque(maxlen=keep)
+        self._thread = reader_thread(lambda: self._lines.extend(stream), "hapticfmu-stderr")
+
+    def lines(self, timeout: float = 60.0) -> list[str]:
+        """Its lines, once the stream ended (the process exited), or after ``timeout`` [s]."""
+        self._thread.join(timeout)
+        return [line.decode(errors="replace").rstrip() for line in list(self._lines)
+                if line.strip()]
+
+
 class Requests:
     """Changes clients asked for, read from the recording process's stdout on a thread.
 
@@ -54,9 +83,7 @@ class Requests:
 
     def __init__(self, stream: IO[bytes]) -> None:
         self._queue: collections.deque[dict[str, float]] = collections.deque()
-        self._thread = threading.Thread(target=self._read, args=(stream,), daemon=True,
-                                        name="hapticfmu-live-requests")
-        self._thread.start()
+        self._thread = reader_thread(lambda: self._read(stream), "hapticfmu-live-requests")
 
     def _read(self, stream: IO[bytes]) -> None:
         for line in stream:  # ends when the recording process closes its stdout (exits)

@@ -16,7 +16,7 @@ from typing import IO
 
 import hapticfmu
 from hapticfmu.results import frames
-from hapticfmu.results.errors import ResultsFileError
+from hapticfmu.results.errors import ResultsFileError, ResultsWriteError
 from hapticfmu.results.schema import (
     LEVEL_OF_FMI_STATUS,
     PARAMETERS_METADATA,
@@ -25,7 +25,7 @@ from hapticfmu.results.schema import (
 )
 
 from .errors import ScenarioError
-from .live import LiveOptions, Requests
+from .live import LiveOptions, Requests, StderrTail
 from .master import RunResult, Signals
 from .pacing import Pacer
 from .stepper import RowTap
@@ -89,6 +89,9 @@ class McapRecorder:
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         )
         _enlarge_pipe(self._pipe().fileno())
+        # Read as it comes: a pipe nobody reads blocks its writer at ~64 KB
+        assert self._proc.stderr is not None  # (stderr=PIPE)
+        self._stderr = StderrTail(self._proc.stderr)
 
     def _fields(self, system: System, signals: Signals) -> list[dict]:
         channels, matched = [], set()
@@ -159,6 +162,7 @@ class McapRecorder:
             "attachments": [{"name": n, "media_type": m, "data": base64.b64encode(d).decode()}
                             for n, m, d in attachments],
             "live": self._live_header(system),
+            "keep_partial": self.keep_partial,
         }
         self._send(frames.encode_json(frames.HEADER, header))
         self._pipe().flush()
@@ -227,11 +231,12 @@ class McapRecorder:
         """The recording process's own error when it raised one (it names the file and the
         cause: cannot write, disk full), else what became of it."""
         proc = self._running()
-        proc.wait(timeout=30)
-        said = proc.stderr.read() if proc.stderr is not None else b""
-        text = said.decode(errors="replace").strip().splitlines()
+        proc.wait(timeout=600)  # (a hang guard: it finalizes the file first)
+        text = self._stderr.lines()
         last = text[-1] if text else f"exit status {proc.returncode}"
         kind, sep, message = last.partition(": ")
+        if sep and kind.endswith(ResultsWriteError.__name__):  # a full disk, an I/O error
+            return ResultsWriteError(message)
         if sep and kind.endswith(ResultsFileError.__name__):
             return ResultsFileError(message)
         return ResultsFileError(f"{self.path}: the recording process {what}: {last}")

@@ -3,3 +3,10 @@
 
 class ResultsFileError(ValueError):
     """The file is not a readable hapticfmu MCAP recording, or cannot be written."""
+
+
+class ResultsWriteError(ResultsFileError):
+    """Writing a recording failed part-way (disk full, I/O error): the file was finalized with
+    what was written before. ``exit_code``: the command line's (orchestrator.errors)."""
+
+    exit_code = 5

@@ -108,13 +108,15 @@ def read(path: str | Path) -> Recording:
             raise ResultsFileError(f"{path}: not a readable MCAP recording: {exc}") from None
     if not times:
         return Recording(np.zeros(0), {}, metadata, log=log, units=units)
-    reference = next(iter(times.values()))
+    # A recording cut short (a full disk: see salvage) may end inside a point, its last row
+    # in some channels only: the points every channel has are kept.
+    reference = min(times.values(), key=len)
     for component, t in times.items():
-        if t != reference:
+        if t[:len(reference)] != reference or len(t) > len(reference) + 1:
             raise ResultsFileError(f"{path}: channel '/{component}' has other times")
     signals = {}
     for component, rows in columns.items():
-        table = np.vstack(rows)
+        table = np.vstack(rows)[:len(reference)]
         for i, name in enumerate(names[component]):
             signals[f"{component}.{name}"] = table[:, i].copy()
     time_ns = np.asarray(reference, dtype=np.int64)

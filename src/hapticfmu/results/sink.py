@@ -22,9 +22,11 @@ from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
+from .errors import ResultsWriteError
 from .frames import APPLIED, BLOCK, FINISH, HEADER, LOG, READY, read_frame
 from .live import LiveServer
 from .schema import RUN_METADATA
+from .sdklog import SdkLog
 from .writer import RecordingWriter
 
 
@@ -58,6 +60,7 @@ class _Plan:
                     gather = _single(columns[0])
                 self.channels.append((log, 0, 0, (gather, struct.Struct(f"<{len(columns)}d"))))
         self.recorded = sorted(recorded)
+        self.last_ns = self.start_ns  # the latest row's time
         writer.add_log_channel()
         for name, data in header["metadata"].items():
             writer.add_metadata(name, data)
@@ -82,6 +85,8 @@ class _Plan:
                 else:
                     row = values[r * width:(r + 1) * width].tolist()
                     log(gather[1].pack(*gather[0](row)), time_ns, None)
+        if n:
+            self.last_ns = start_ns + int(values[(n - 1) * width]) * step_ns
         return n
 
 
@@ -91,7 +96,9 @@ def _single(index: int):
 
 def run(path: Path, stream, ready=None) -> int:
     """Record the frames of ``stream`` to ``path``; ``READY`` goes to ``ready`` once the file
-    is open. 0 when the run finished the file, 1 when the stream ended without finishing."""
+    is open. 0 when the run finished the file, 1 when the stream ended without finishing,
+    ``WRITE_FAILED`` when a write failed (the file finalized up to its last complete chunk,
+    the error on stderr)."""
     frame = read_frame(stream)
     if frame is None:
         return 2  # the run process never started recording: no file
@@ -99,21 +106,30 @@ def run(path: Path, stream, ready=None) -> int:
         print("hapticfmu recorder: no header frame", file=sys.stderr)
         return 2
     header = json.loads(frame[1])
+    sdk_log = SdkLog().install()  # before the SDK writes or serves anything
     writer = RecordingWriter(path)
     server = None
     try:
         plan = _Plan(writer, header)
         if header.get("live") is not None:
             server = LiveServer(writer.context, header["live"], ready or sys.stdout.buffer)
+    except RuntimeError as exc:  # the SDK's: a write failed (attachments: ~1 MB)
+        error = writer.salvage(sdk_log.write_error or writer.cause(exc), {}, keep=False)
+        print(f"{type(error).__name__}: {error}", file=sys.stderr)
+        return WRITE_FAILED
     except Exception:
         writer.close(keep=False)  # the run has not started: no file
         raise
+    session = _Session(writer, plan, sdk_log, server, header.get("keep_partial", True))
     try:
         if ready is not None:
             ready.write(READY if server is None else READY[:-1] + b" " + server.url.encode()
                         + b"\n")
             ready.flush()
-        return _record(writer, plan, stream, server)
+        return session.record(stream)
+    except _WriteFailed as failed:
+        print(f"{type(failed.error).__name__}: {failed.error}", file=sys.stderr)
+        return WRITE_FAILED
     except Exception as exc:
         # Whatever went wrong here, the rows already written stay in a finalized file.
         writer.add_metadata(RUN_METADATA, {"outcome": f"recorder-error: {exc}"})
@@ -124,37 +140,94 @@ def run(path: Path, stream, ready=None) -> int:
             server.stop()
 
 
-def _record(writer: RecordingWriter, plan: _Plan, stream, server: LiveServer | None) -> int:
-    rows = 0
-    while (frame := read_frame(stream)) is not None:
-        kind, payload = frame
-        if kind == BLOCK:
-            rows += plan.write_rows(payload)
-        elif kind == APPLIED:
-            if server is not None:
-                server.publish(json.loads(payload))
-        elif kind == LOG:
-            for entry in json.loads(payload):
-                writer.write_log(entry["time_ns"], entry["level"], entry["name"],
-                                 entry["message"])
-        elif kind == FINISH:
-            if server is not None:
-                server.stop()
-            finish = json.loads(payload)
-            run_metadata = dict(finish["metadata"])
-            run_metadata["non_finite_values"] = str(plan.non_finite)
-            writer.add_metadata(RUN_METADATA, run_metadata)
-            for name, record in finish.get("records", {}).items():  # timing, tuning
-                writer.add_metadata(name, record)
-            writer.close(keep=finish["keep"])
-            return 0
-    writer.add_metadata(RUN_METADATA, {
-        "outcome": "recorder-lost-run: the run process ended without finishing the file",
-        "rows_received": str(rows),
-        "non_finite_values": str(plan.non_finite),
-    })
-    writer.close(keep=True)
-    return 1
+WRITE_FAILED = 5  # this process's exit status after a failed write (the CLI's exit code too)
+
+
+class _WriteFailed(Exception):
+    def __init__(self, error: Exception) -> None:
+        self.error = error
+
+
+class _Session:
+    """The frames after the header, the SDK's log and the write errors it reports."""
+
+    def __init__(self, writer: RecordingWriter, plan: _Plan, sdk_log: SdkLog,
+                 server: LiveServer | None, keep_partial: bool) -> None:
+        self.writer, self.plan, self.sdk_log, self.server = writer, plan, sdk_log, server
+        self.keep_partial = keep_partial
+        self.rows = 0
+        self.last_ns = plan.start_ns
+        self.records: dict[str, dict[str, str]] = {}  # the run's metadata, once it finished
+
+    def record(self, stream) -> int:
+        try:
+            return self._frames(stream)
+        except RuntimeError as exc:  # the SDK's: a metadata or log write failed
+            self.fail(self.sdk_log.write_error or self.writer.cause(exc), self.records)
+            raise
+
+    def _frames(self, stream) -> int:
+        self.check()
+        while (frame := read_frame(stream)) is not None:
+            kind, payload = frame
+            if kind == BLOCK:
+                self.rows += self.plan.write_rows(payload)
+                self.last_ns = self.plan.last_ns
+            elif kind == APPLIED:
+                if self.server is not None:
+                    self.server.publish(json.loads(payload))
+            elif kind == LOG:
+                for entry in json.loads(payload):
+                    self.writer.write_log(entry["time_ns"], entry["level"], entry["name"],
+                                          entry["message"])
+            elif kind == FINISH:
+                return self.finish(json.loads(payload))
+            self.check()
+        return self.close({RUN_METADATA: {
+            "outcome": "recorder-lost-run: the run process ended without finishing the file",
+            "rows_received": str(self.rows),
+            "non_finite_values": str(self.plan.non_finite),
+        }}, keep=True)
+
+    def check(self) -> None:
+        """The SDK's pending log into the file; a failed write ends the recording."""
+        for level, message in self.sdk_log.drain():
+            self.writer.write_log(self.last_ns, level, "live", message)
+        if self.sdk_log.write_error is not None:
+            self.fail(self.sdk_log.write_error, self.records)
+
+    def fail(self, cause: str, records: dict[str, dict[str, str]]) -> None:
+        run_metadata = {**records.get(RUN_METADATA, {}),
+                        "outcome": f"recorder-error: cannot write: {cause}",
+                        "rows_received": str(self.rows),
+                        "non_finite_values": str(self.plan.non_finite)}
+        raise _WriteFailed(self.writer.salvage(cause, {**records, RUN_METADATA: run_metadata},
+                                               keep=self.keep_partial))
+
+    def finish(self, finish: dict) -> int:
+        if self.server is not None:
+            self.server.stop()
+        run_metadata = dict(finish["metadata"])
+        run_metadata["non_finite_values"] = str(self.plan.non_finite)
+        return self.close({RUN_METADATA: run_metadata, **finish.get("records", {})},
+                          keep=finish["keep"])
+
+    def close(self, records: dict[str, dict[str, str]], keep: bool) -> int:
+        """The summaries of the SDK's log, ``records`` (run, timing, tuning), the file closed:
+        0, or 1 when the run process never finished it."""
+        self.records = records
+        for level, message in self.sdk_log.summary():
+            self.writer.write_log(self.last_ns, level, "live", message)
+        self.check()
+        for name, record in records.items():
+            self.writer.add_metadata(name, record)
+        self.check()
+        try:
+            self.writer.close(keep=keep)
+        except ResultsWriteError as exc:  # its summary could not be written: salvaged
+            raise _WriteFailed(exc) from None
+        lost = records[RUN_METADATA].get("outcome", "").startswith("recorder-lost-run")
+        return 1 if lost else 0
 
 
 def main() -> None:

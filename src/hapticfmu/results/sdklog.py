@@ -1,0 +1,82 @@
+"""The Foxglove SDK's own log in the recording process: bounded, per client, into the file.
+
+The SDK logs through Python's ``logging`` from its own threads: every invalid frame a client
+sends is an error record naming the client ("Invalid message from 127.0.0.1:50312: ..."),
+every write the MCAP writer could not do a warning. Left to Python's default handler those go
+to stderr, and a pipe nobody reads blocks the SDK's threads in write(2) once ~64 KB are
+there (a client sending ~1,500 bad frames froze the run). :class:`SdkLog` takes them instead:
+each source (a client's address, else the logger) has its first ``PER_SOURCE`` records
+logged, the rest only counted, so one client's flood costs no other client, the file or the
+run anything but the counting. The recording process's main loop writes what is pending to
+the file's ``/log`` (``drain``), at the time of its latest row, so log times never decrease.
+A write error of the MCAP writer is not logged: it is noted (``write_error``) for the
+recording process to finalize the file and stop the run.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import os
+import re
+import threading
+
+PER_SOURCE = 20  # records logged per client; the rest are counted
+PENDING = 1000  # records waiting for the main loop at most (the oldest are dropped)
+_ADDRESS = re.compile(r"\b(?:from|client) (\[?[0-9A-Fa-f.:]+\]?:\d+)")
+_OS_ERROR = re.compile(r"McapError\(Io\(.*?(?:os error |code: )(\d+)")
+_AFTER_FAILURE = "AttemptedWriteAfterFailure"
+_LEVELS = {logging.DEBUG: 1, logging.INFO: 2, logging.WARNING: 3, logging.ERROR: 4,
+           logging.CRITICAL: 5}  # foxglove.Log's
+
+
+class SdkLog(logging.Handler):
+    """Lifecycle: ``install`` before the SDK's writer or server starts; ``drain`` from the
+    main loop; ``summary`` at the end. Thread-safe: records come on the SDK's threads."""
+
+    def __init__(self, per_source: int = PER_SOURCE) -> None:
+        super().__init__(logging.WARNING)
+        self.per_source = per_source
+        self.counts: collections.Counter[str] = collections.Counter()
+        self.write_error: str | None = None  # the MCAP writer's, e.g. "No space left on device"
+        self._pending: collections.deque[tuple[int, str]] = collections.deque(maxlen=PENDING)
+        self._guard = threading.Lock()
+
+    def install(self) -> SdkLog:
+        logger = logging.getLogger("foxglove")
+        logger.addHandler(self)
+        logger.setLevel(logging.WARNING)
+        logger.propagate = False  # never Python's last-resort handler (stderr)
+        return self
+
+    def emit(self, record: logging.LogRecord) -> None:
+        message = record.getMessage()
+        if record.name.startswith("foxglove.log_sink") and "McapError" in message:
+            error = _OS_ERROR.search(message)
+            if self.write_error is None and (error or _AFTER_FAILURE not in message):
+                self.write_error = os.strerror(int(error[1])) if error else message.removeprefix(
+                    "error logging message: ")
+            return
+        found = _ADDRESS.search(message)
+        source = f"client {found[1]}" if found else record.name
+        with self._guard:
+            self.counts[source] += 1
+            seen = self.counts[source]
+            if seen <= self.per_source:
+                self._pending.append((_LEVELS.get(record.levelno, 4), message))
+            elif seen == self.per_source + 1:
+                self._pending.append((3, f"{source}: more than {self.per_source} such "
+                                         "messages; the rest are counted, not logged"))
+
+    def drain(self) -> list[tuple[int, str]]:
+        """The records not yet written: (foxglove.Log level, message)."""
+        with self._guard:
+            pending = list(self._pending)
+            self._pending.clear()
+        return pending
+
+    def summary(self) -> list[tuple[int, str]]:
+        """One record per source that logged more than it was allowed: how many in all."""
+        with self._guard:
+            return [(3, f"{source}: {count} messages in all, {self.per_source} logged")
+                    for source, count in self.counts.items() if count > self.per_source]
