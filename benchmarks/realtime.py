@@ -9,6 +9,11 @@ p50 / p99 / max, overruns and the longest run of them, the last step's start aga
 simulated time), the command's wall time against the simulated time, and the messages the
 client received. Goals (issue 18): p99 < 0.5 ms, no step later than 2 ms, wall within 0.5 %.
 
+With ``--hostile N``: the same paced run with --live and N misbehaving clients at once
+(tests/interop/live_clients.py: flooders of thousands of bad frames, non-readers, abrupt
+disconnects, raw garbage, in turn). Goals (issue 24): the command ends within 2 s of the
+simulated time, lateness p99 <= 0.5 ms, every point in the file.
+
 Then the platform's own floor: the same pacer releasing 80 us of busy work, no FMU, no
 recording, for DURATION: what the machine (its scheduler, its hypervisor) does to a sleeping
 process that must wake on time; and the same loop in C (platform_floor.c, no Python at all),
@@ -55,7 +60,10 @@ def client(url: str, counts: dict[str, int], stop: threading.Event) -> None:
                 counts[topic] = counts.get(topic, 0) + 1
 
 
-def paced(scenario: str, duration: float, live: bool, out: Path) -> None:
+HOSTILE_KINDS = ("flood", "non_reader", "abrupt", "garbage")
+
+
+def paced(scenario: str, duration: float, live: bool, out: Path, hostile: int = 0) -> None:
     args = [sys.executable, "-m", "orchestrator.cli", "run", scenario, "--realtime",
             "--stop-time", str(duration), "-o", str(out)]
     if live:
@@ -64,24 +72,38 @@ def paced(scenario: str, duration: float, live: bool, out: Path) -> None:
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     counts: dict[str, int] = {}
     stop = threading.Event()
-    watcher = None
+    watcher = clients = None
     if live:
         assert proc.stdout is not None
         url = re.search(r"ws://\S+", proc.stdout.readline())
         assert url, "no live URL"
         watcher = threading.Thread(target=client, args=(url[0], counts, stop))
         watcher.start()
+        if hostile:
+            sys.path.insert(0, str(Path(__file__).parents[1] / "tests" / "interop"))
+            from live_clients import Hostile
+
+            kinds = [HOSTILE_KINDS[i % len(HOSTILE_KINDS)] for i in range(hostile)]
+            clients = Hostile(url[0], kinds).start()
     _, stderr = proc.communicate()
     wall = time.perf_counter() - start
     stop.set()
     if watcher is not None:
         watcher.join()
+    if clients is not None:
+        clients.stop()
     assert proc.returncode == 0, stderr
-    timing = read(out).metadata["hapticfmu.timing"]
+    rec = read(out)
+    timing = rec.metadata["hapticfmu.timing"]
+    assert len(rec.time) == round(duration * 1000) + 1, "a point is missing"
     p99, late_max = float(timing["lateness_p99_s"]), float(timing["lateness_max_s"])
     drift = float(timing["wall_seconds"]) / float(timing["sim_seconds"]) - 1
     label = f"{scenario}{' --live, client connected' if live else ''}"
+    if clients is not None:
+        label = f"{scenario} --live, {hostile} hostile clients"
     got = f"; client got {sum(counts.values())} messages" if live else ""
+    if clients is not None:
+        got += f"; hostile: {dict(clients.counts)}; every point in the file"
     print(f"{label:42s}: lateness p50 {float(timing['lateness_p50_s']) * 1e6:4.0f} us, "
           f"p99 {p99 * 1e6:5.0f} us, max {late_max * 1e6:6.0f} us; {timing['overruns']} "
           f"overruns (longest run {timing['longest_overrun_run']}); last step {drift:+.4%} "
@@ -125,10 +147,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--scenario", nargs="*", default=["paper-proposed", "paper6-proposed"])
+    parser.add_argument("--hostile", type=int, default=0,
+                        help="only the live run, with this many misbehaving clients")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run([sys.executable, "-m", "orchestrator.cli", "build"], check=True,
                        capture_output=True)
+        if args.hostile:
+            for scenario in args.scenario:
+                paced(scenario, args.duration, True, Path(tmp) / "paced.mcap", args.hostile)
+            return
         for scenario in args.scenario:
             for live in (False, True):
                 paced(scenario, args.duration, live, Path(tmp) / "paced.mcap")

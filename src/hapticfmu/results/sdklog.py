@@ -21,7 +21,8 @@ import os
 import re
 import threading
 
-PER_SOURCE = 20  # records logged per client; the rest are counted
+PER_SOURCE = 20  # records logged per client connection; the rest are counted
+PER_HOST = 200  # and per host, over all its connections
 PENDING = 1000  # records waiting for the main loop at most (the oldest are dropped)
 _ADDRESS = re.compile(r"\b(?:from|client) (\[?[0-9A-Fa-f.:]+\]?:\d+)")
 _OS_ERROR = re.compile(r"McapError\(Io\(.*?(?:os error |code: )(\d+)")
@@ -32,13 +33,20 @@ _LEVELS = {logging.DEBUG: 1, logging.INFO: 2, logging.WARNING: 3, logging.ERROR:
 
 class SdkLog(logging.Handler):
     """Lifecycle: ``install`` before the SDK's writer or server starts; ``drain`` from the
-    main loop; ``summary`` at the end. Thread-safe: records come on the SDK's threads."""
+    main loop; ``summary`` at the end. Thread-safe: records come on the SDK's threads.
 
-    def __init__(self, per_source: int = PER_SOURCE) -> None:
+    Budgets: ``per_source`` records per client connection (HOST:PORT), ``per_host`` per host
+    over all its connections (a client that reconnects in a loop has a new port each time).
+    """
+
+    def __init__(self, per_source: int = PER_SOURCE, per_host: int = PER_HOST) -> None:
         super().__init__(logging.WARNING)
-        self.per_source = per_source
-        self.counts: collections.Counter[str] = collections.Counter()
+        self.per_source, self.per_host = per_source, per_host
+        self.counts: collections.Counter[str] = collections.Counter()  # by connection
+        self.hosts: collections.Counter[str] = collections.Counter()  # records by host
+        self.logged: collections.Counter[str] = collections.Counter()  # logged by host
         self.write_error: str | None = None  # the MCAP writer's, e.g. "No space left on device"
+        self._clients: set[str] = set()  # the hosts that are clients (not SDK loggers)
         self._pending: collections.deque[tuple[int, str]] = collections.deque(maxlen=PENDING)
         self._guard = threading.Lock()
 
@@ -58,15 +66,20 @@ class SdkLog(logging.Handler):
                     "error logging message: ")
             return
         found = _ADDRESS.search(message)
-        source = f"client {found[1]}" if found else record.name
+        source = found[1] if found else record.name
+        host = source.rpartition(":")[0] if found else source
         with self._guard:
-            self.counts[source] += 1
-            seen = self.counts[source]
-            if seen <= self.per_source:
+            self.hosts[host] += 1
+            if found:
+                self._clients.add(host)
+            if self.logged[host] < self.per_host:  # (then connections need no more counting)
+                self.counts[source] += 1
+            if self.counts[source] <= self.per_source and self.logged[host] < self.per_host:
+                self.logged[host] += 1
                 self._pending.append((_LEVELS.get(record.levelno, 4), message))
-            elif seen == self.per_source + 1:
-                self._pending.append((3, f"{source}: more than {self.per_source} such "
-                                         "messages; the rest are counted, not logged"))
+            elif self.hosts[host] == self.logged[host] + 1:  # its first one not logged
+                self._pending.append((3, f"{self._who(host)}: more messages than its "
+                                         "budget; the rest are counted, not logged"))
 
     def drain(self) -> list[tuple[int, str]]:
         """The records not yet written: (foxglove.Log level, message)."""
@@ -76,7 +89,11 @@ class SdkLog(logging.Handler):
         return pending
 
     def summary(self) -> list[tuple[int, str]]:
-        """One record per source that logged more than it was allowed: how many in all."""
+        """One record per host (or logger) with records not logged: how many in all."""
         with self._guard:
-            return [(3, f"{source}: {count} messages in all, {self.per_source} logged")
-                    for source, count in self.counts.items() if count > self.per_source]
+            return [(3, f"{self._who(host)}: {count} messages in all, {self.logged[host]} "
+                        "logged")
+                    for host, count in self.hosts.items() if count > self.logged[host]]
+
+    def _who(self, host: str) -> str:
+        return f"client {host}" if host in self._clients else host
