@@ -219,3 +219,64 @@ def threads_host(c_host) -> Path:
                     "-o", str(out), str(HERE / "interop" / "threads_host.c"), "-ldl"],
                    check=True)
     return out
+
+
+@pytest.fixture(scope="session")
+def wait_for():
+    """``wait_for(condition, directory, timeout)``: block until ``condition()`` is true,
+    woken by each change in ``directory`` (Linux inotify: a file created, written, renamed or
+    removed there), not by polling; False if ``timeout`` [s] (a hang guard) passed first."""
+    import ctypes
+    import select
+    import time
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    # IN_CREATE | IN_CLOSE_WRITE | IN_MODIFY | IN_MOVED_TO | IN_MOVED_FROM | IN_DELETE
+    mask = 0x100 | 0x8 | 0x2 | 0x80 | 0x40 | 0x200
+
+    def wait(condition, directory: Path, timeout: float = 300.0) -> bool:
+        fd = libc.inotify_init1(os.O_CLOEXEC | os.O_NONBLOCK)
+        assert fd >= 0, os.strerror(ctypes.get_errno())
+        try:
+            assert libc.inotify_add_watch(fd, str(directory).encode(), mask) >= 0
+            deadline = time.monotonic() + timeout
+            while not condition():  # (checked after the watch is set: no change is missed)
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                if select.select([fd], [], [], left)[0]:
+                    os.read(fd, 65536)
+            return True
+        finally:
+            os.close(fd)
+
+    return wait
+
+
+def chunks_in(path: Path) -> int:
+    """How many complete chunks of messages the MCAP file being written at ``path`` holds
+    (read with the mcap library's stream reader, up to where the writer is)."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    count = 0
+    try:
+        with open(path, "rb") as f:
+            for record in StreamReader(f, emit_chunks=True).records:
+                count += isinstance(record, Chunk)
+    except Exception:  # noqa: BLE001 - the record being written, or the file not yet there
+        pass
+    return count
+
+
+@pytest.fixture(scope="session")
+def recording_under_way(wait_for):
+    """``recording_under_way(out)``: block until the run writing ``out`` has a first chunk of
+    points in its ``.partial`` file (some thousand points: ~40 ms of an unpaced run, ~4 s of
+    a paced one); True, or False after the hang guard."""
+
+    def wait(out: Path, timeout: float = 300.0) -> bool:
+        partial = out.with_name(out.name + ".partial")
+        return wait_for(lambda: chunks_in(partial) > 0 or out.exists(), out.parent, timeout)
+
+    return wait

@@ -94,11 +94,11 @@ class Observer(Protocol):
 
 class Pace(Protocol):
     """Holds the loop to a clock (``orchestrator.pacing.Pacer``): ``begin`` before the first
-    point, ``wait(k)`` before resolving point k."""
+    point, ``wait(k)`` before resolving point k (False: a signal cut its wait short)."""
 
     def begin(self, step_ns: int) -> None: ...
 
-    def wait(self, k: int) -> None: ...
+    def wait(self, k: int) -> bool: ...
 
 
 class Tune(Protocol):
@@ -264,12 +264,15 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
     log, logs_seen = result.log, len(result.log)
     if pace is not None:
         pace.begin(step_ns)
+        if stop is not None and stop.is_set():  # (stopped before its first, long, wait)
+            raise stop_reason()
     loop_start = time.perf_counter()
     k = first
     try:
         while True:
-            if wait is not None:
-                wait(k - first)
+            while wait is not None and not wait(k - first):  # a signal: is it the stop?
+                if stop is not None and stop.is_set():
+                    raise stop_reason()
             t = exp.start_time + k * h
             now.value = t
             current_ns[0] = time_ns = start_ns + k * step_ns

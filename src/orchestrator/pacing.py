@@ -19,21 +19,44 @@ import contextlib
 import ctypes
 import ctypes.util
 import gc
+import math
 import os
 import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Protocol
 
 from .errors import ScenarioError
 
-_CLOCK_MONOTONIC, _TIMER_ABSTIME, _PR_SET_TIMERSLACK = 1, 1, 29
+_CLOCK_MONOTONIC, _TIMER_ABSTIME, _PR_SET_TIMERSLACK, _EINTR = 1, 1, 29, 4
 SPIN_NS = 150_000  # wake this long before a deadline and wait for it awake
-_BINS = 1_000_000  # lateness histogram: 1 us bins up to 1 s (the last bin holds the rest)
+MIN_FACTOR = 1e-3  # slower than this, a 1 ms step would wait over a second
+# Lateness histogram: 1 us bins up to 1 s, then bins 0.1 % wide up to ~4.7 months
+_FINE = 1_000_000
+_RATIO = 1.001
+_COARSE = 16_000
 
 
 class _Timespec(ctypes.Structure):
     _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+
+class Clock(Protocol):
+    """Where a pacer reads the time and sleeps: ``now_ns()`` [ns], ``sleep_until(t_ns)``
+    (False when a signal cut the sleep short). :class:`MonotonicClock` is the real one."""
+
+    def now_ns(self) -> int: ...
+
+    def sleep_until(self, t_ns: int) -> bool: ...
+
+
+class MonotonicClock:
+    """CLOCK_MONOTONIC: ``time.monotonic_ns`` and an absolute ``clock_nanosleep``."""
+
+    def __init__(self) -> None:
+        self.now_ns = time.monotonic_ns
+        self.sleep_until = _absolute_sleep()
 
 
 def _absolute_sleep():
@@ -44,21 +67,34 @@ def _absolute_sleep():
         nanosleep = libc.clock_nanosleep
         spec = _Timespec()
 
-        def sleep_until(t_ns: int) -> None:
+        def sleep_until(t_ns: int) -> bool:
             spec.tv_sec, spec.tv_nsec = divmod(t_ns, 1_000_000_000)
-            while nanosleep(_CLOCK_MONOTONIC, _TIMER_ABSTIME, ctypes.byref(spec), None) == 4:
-                pass  # EINTR: a signal arrived (its handler has run); sleep on to the deadline
+            # EINTR: a signal arrived; the caller decides whether to sleep on
+            return nanosleep(_CLOCK_MONOTONIC, _TIMER_ABSTIME, ctypes.byref(spec), None) != _EINTR
         return sleep_until
 
-    def sleep_until_portable(t_ns: int) -> None:
+    def sleep_until_portable(t_ns: int) -> bool:
         time.sleep(max(0.0, (t_ns - time.monotonic_ns()) * 1e-9))
+        return True
     return sleep_until_portable
+
+
+def _bin(late_ns: int) -> int:
+    if late_ns < 1_000_000_000:
+        return late_ns // 1000
+    return _FINE + min(int(math.log(late_ns * 1e-9) / math.log(_RATIO)), _COARSE - 1)
+
+
+def _bin_start(index: int) -> float:
+    """The lateness [s] where bin ``index`` starts."""
+    return index * 1e-6 if index < _FINE else _RATIO ** (index - _FINE)
 
 
 @dataclass(frozen=True)
 class TimingStats:
-    """A paced run's timing: lateness percentiles [s] (1 us resolution), the steps paced,
-    overruns and the longest run of them, wall and simulated time [s]."""
+    """A paced run's timing: lateness percentiles [s] (1 us resolution below 1 s, 0.1 %
+    above, never above the maximum), the steps paced, overruns and the longest run of them,
+    wall and simulated time [s]."""
 
     factor: float
     steps: int
@@ -101,16 +137,19 @@ class Pacer:
     FIELDS = (("lateness", "s", "How long after its wall-clock deadline the step started"),
               ("wall", "s", "Wall-clock time of the step's start since the run's first step"))
 
-    def __init__(self, factor: float = 1.0) -> None:
-        if not (factor > 0 and factor < float("inf")):
-            raise ScenarioError(f"--realtime {factor:g}: the factor must be positive "
-                                "(1 = real time, 0.5 = half speed)")
+    def __init__(self, factor: float = 1.0, clock: Clock | None = None) -> None:
+        """``clock``: the time's source (default: the monotonic clock; a test's own clock
+        checks the schedule whatever the machine's load)."""
+        if not (factor >= MIN_FACTOR and factor < float("inf")):
+            raise ScenarioError(f"--realtime {factor:g}: the factor must be at least "
+                                f"{MIN_FACTOR:g} (1 = real time, 0.5 = half speed)")
         self.factor = factor
         self.spin_ns = SPIN_NS
         self.scheduler = "SCHED_OTHER"  # see realtime_priority
         self.values = (ctypes.c_double * len(self.FIELDS))()
-        self._sleep_until = _absolute_sleep()
-        self._histogram = [0] * _BINS
+        clock = clock or MonotonicClock()
+        self._now_ns, self._sleep_until = clock.now_ns, clock.sleep_until
+        self._histogram = [0] * (_FINE + _COARSE)
         self._steps = self._overruns = self._run = self._longest = 0
         self._max_ns = 0
         self._t0 = 0
@@ -119,34 +158,38 @@ class Pacer:
 
     def begin(self, step_ns: int) -> None:
         self._period_ns = step_ns / self.factor
-        self._t0 = time.monotonic_ns() + round(self._period_ns)  # point 0: one period on
+        self._t0 = self._now_ns() + round(self._period_ns)  # point 0: one period on
 
-    def wait(self, k: int) -> None:
+    def wait(self, k: int) -> bool:
+        """Hold until step k's deadline: True, or False at once when a signal interrupted
+        the sleep (the caller checks whether it asks the run to stop, and waits again)."""
         deadline = self._t0 + round(k * self._period_ns)
-        now = time.monotonic_ns()
+        now_ns = self._now_ns
+        now = now_ns()
         if now < deadline:
             self._run = 0
-            if deadline - now > self.spin_ns:
-                self._sleep_until(deadline - self.spin_ns)
-            while (now := time.monotonic_ns()) < deadline:
+            if deadline - now > self.spin_ns and not self._sleep_until(deadline - self.spin_ns):
+                return False
+            while (now := now_ns()) < deadline:
                 pass  # the last stretch awake: a wake-up from sleep is 50-100 us late
         else:  # still busy at the deadline
             self._overruns += 1
             self._run += 1
             self._longest = max(self._longest, self._run)
         late = now - deadline
-        self._histogram[min(late // 1000, _BINS - 1)] += 1
+        self._histogram[late // 1000 if late < 1_000_000_000 else _bin(late)] += 1
         self._max_ns = max(self._max_ns, late)
         self._steps += 1
         self._last_k = k
         self.values[0], self.values[1] = late * 1e-9, (now - self._t0) * 1e-9
+        return True
 
     def _percentile(self, q: float) -> float:
         target, seen = q * self._steps, 0
-        for us, count in enumerate(self._histogram):
+        for index, count in enumerate(self._histogram):
             seen += count
             if count and seen >= target:
-                return us * 1e-6
+                return min(_bin_start(index), self._max_ns * 1e-9)
         return 0.0
 
     def stats(self) -> TimingStats:

@@ -50,8 +50,8 @@ def run(
              "steps completed (else leave an existing output untouched).")] = True,
     realtime: Annotated[Optional[float], typer.Option(
         "--realtime", help="Pace the loop to the wall clock: FACTOR 1 (the default when "
-        "given alone) is real time, 0.5 half speed. Without --stop-time the run goes on until "
-        "Ctrl-C (or SIGTERM).")] = None,
+        "given alone) is real time, 0.5 half speed, at least 0.001. Without --stop-time the run "
+        "goes on until Ctrl-C (exit 0; SIGTERM: 143).")] = None,
     live: Annotated[Optional[str], typer.Option(
         "--live", help="Also stream every recorded signal to Foxglove over WebSocket while "
         "the run goes on, at HOST:PORT (default when given alone: 127.0.0.1:8765; port 0 "
@@ -109,7 +109,7 @@ def run(
                                         stop_reason=reason, pace=pacer, tune=tuner,
                                         save=save, resume=resume)
         except Interrupted as exc:
-            if not open_ended:
+            if not open_ended or exc.signal_name != "SIGINT":  # Ctrl-C ends it; SIGTERM: 143
                 raise
             out.print(f"{system.scenario.name}: stopped by {exc.signal_name}")
             return
