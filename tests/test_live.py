@@ -16,6 +16,7 @@ import time
 import numpy as np
 import pytest
 import websockets.sync.client as websockets  # a test dependency (pyproject.toml)
+from websockets.exceptions import InvalidStatus
 
 from hapticfmu.results import read, summarize
 from hapticfmu.results.schema import schema_fields
@@ -72,10 +73,20 @@ class Client:
             subs.append({"id": i, "channelId": self.channels[topic]["id"]})
         self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
 
-    def set_parameter(self, name: str, value: float) -> None:
-        self.ws.send(json.dumps({"op": "setParameters", "id": name,
-                                 "parameters": [{"name": name, "value": value,
-                                                 "type": "float64"}]}))
+    def set_parameter(self, name: str, value: object, request: str | None = None) -> None:
+        parameter = {"name": name, "value": value}
+        if isinstance(value, float):
+            parameter["type"] = "float64"
+        self.ws.send(json.dumps({"op": "setParameters", "id": request or name,
+                                 "parameters": [parameter]}))
+
+    def answer(self, request: str) -> list[dict]:
+        """The parameterValues answering ``request``, once it came."""
+        def found():
+            return [m for m in self.texts if m["op"] == "parameterValues"
+                    and m.get("id") == request]
+        self.pump(30, until=found)
+        return found()[0]["parameters"]
 
 
 def _refused(port: int) -> bool:
@@ -125,8 +136,9 @@ def test_a_live_client_sees_every_value_and_tunes_the_wall(fmus, tmp_path):
     changes = rec.metadata["hapticfmu.tuning"]
     assert list(changes) == ["1"] and " wall.K 200.0 -> 2000.0" in changes["1"]
     refused, applied = rec.log
-    assert "wall.K = -5.0 refused: outside [0, inf]" in refused.message
-    assert refused.level == 3  # warning
+    assert refused.message.endswith(": refused wall.K = -5.0: outside [0, inf] (the FMU's "
+                                    "declared range)")
+    assert refused.level == 3 and refused.name == "live"  # a warning
     assert applied.message.startswith("wall.K = 2000.0 (was 200.0)") and applied.level == 2
     t = applied.time_ns
     assert 0 < t < rec.time_ns[-1] - 500_000_000  # mid-run, with time left to see it
@@ -230,3 +242,83 @@ def test_retuning_the_dob_keeps_its_state_through_the_fmu(fmus):
     assert error_tuned[-1] < 1e-3  # and there all the same
     assert tuner.events == [(11_000_000, "dob.cutoff", 30.0, 3.0)]
     assert "dob.cutoff = 3.0 (was 30.0)" in result.log[0].message
+
+
+def test_each_live_request_is_answered_at_once_and_each_refusal_said_and_kept(fmus, tmp_path):
+    """Every setParameters is answered at once (the value asked for, or the current one when
+    refused, with a warning status to the clients); an accepted value is published again when
+    the run applies it; the refusals are in the file's log. A damping below 0 (an active
+    wall: the loop diverged 0.3 s after such a change) is refused without --allow-active."""
+    proc, out, url, port = _start(tmp_path, "--realtime", "--stop-time", "3")
+    with websockets.connect(url, subprotocols=[SUBPROTOCOL], open_timeout=30) as ws:
+        client = Client(ws)
+        client.pump(30, until=lambda: "/wall" in client.channels)
+        ws.send(json.dumps({"op": "subscribeParameterUpdates", "parameterNames": ["wall.K"]}))
+        cases = {"unknown": ("wall.Q", 1.0), "fixed": ("plant.m", 2.0),
+                 "text": ("wall.K", "stiff"), "active": ("wall.B", -0.5),
+                 "active gain": ("controller.Bc", -1.0), "accepted": ("wall.K", 2000.0)}
+        answers = {}
+        for request, (name, value) in cases.items():
+            client.set_parameter(name, value, request)
+            answers[request] = client.answer(request)
+        client.pump(30, until=lambda: published(client)[-2:] == [2000.0, 2000.0])
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr
+
+    # at once: the validated value, or for a refused tunable its current one
+    assert answers["accepted"] == [{"name": "wall.K", "value": 2000.0, "type": "float64"}]
+    assert answers["text"] == [{"name": "wall.K", "value": 200.0, "type": "float64"}]
+    assert answers["active"] == [{"name": "wall.B", "value": 1.0, "type": "float64"}]
+    assert answers["active gain"][0]["value"] == 3.0
+    assert answers["unknown"] == answers["fixed"] == []
+    statuses = [m["message"] for m in client.texts if m["op"] == "status"]
+    expected = [
+        "refused wall.Q: no such tunable parameter (tunable: wall.K, wall.B, controller.Bc, "
+        "dob.cutoff)",
+        "refused plant.m: not tunable while the run goes on (it is set before: --set "
+        "plant.m=VALUE)",
+        "refused wall.K = 'stiff': not a number",
+        "refused wall.B = -0.5: outside [0, inf] (a damping below 0 adds energy: run with "
+        "--allow-active to allow it)",
+        "refused controller.Bc = -1.0: outside [0, inf] (a damping below 0 adds energy: run "
+        "with --allow-active to allow it)"]
+    assert statuses == expected
+    assert all(m["level"] == 1 for m in client.texts if m["op"] == "status")  # warnings
+    # published to subscribers (the SDK publishes each answer): 200 as it stays after the
+    # refusal, 2000 when accepted, and 2000 again when the run applied it
+    assert published(client) == [200.0, 2000.0, 2000.0]
+    rec = read(out)
+    assert [e.message for e in rec.log if e.name == "live"] == [
+        f"client #1: {text}" for text in expected]
+    assert all(e.level == 3 for e in rec.log if e.name == "live")
+    assert rec.metadata["hapticfmu.tuning"]["1"].endswith(" wall.K 200.0 -> 2000.0")
+    assert len(rec.metadata["hapticfmu.tuning"]) == 1  # nothing refused was applied
+
+
+def published(client: Client) -> list[float]:
+    """The values of wall.K published to the client's parameter subscription."""
+    return [p["value"] for m in client.texts if m["op"] == "parameterValues" and "id" not in m
+            for p in m["parameters"] if p["name"] == "wall.K"]
+
+
+def test_allow_active_lets_a_live_damping_go_below_zero(fmus, tmp_path):
+    proc, out, url, port = _start(tmp_path, "--realtime", "--stop-time", "1",
+                                  "--allow-active")
+    with pytest.raises(InvalidStatus, match="HTTP 400"):  # as docs/commands.md says
+        websockets.connect(url, subprotocols=["foxglove.websocket.v1"], open_timeout=30)
+    with websockets.connect(url, subprotocols=[SUBPROTOCOL], open_timeout=30) as ws:
+        client = Client(ws)
+        client.pump(30, until=lambda: "/wall" in client.channels)
+        client.set_parameter("wall.B", -0.5, "b")
+        assert client.answer("b") == [{"name": "wall.B", "value": -0.5, "type": "float64"}]
+        client.set_parameter("wall.K", -1.0, "k")  # the FMU's own minimum still holds
+        assert client.answer("k")[0]["value"] == 200.0
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr
+    rec = read(out)
+    (change,) = rec.metadata["hapticfmu.tuning"].values()
+    assert change.endswith(" wall.B 1.0 -> -0.5")
+    t = next(e.time_ns for e in rec.log if e.message.startswith("wall.B = -0.5 (was 1.0)"))
+    after = rec.time_ns >= t
+    expected = -200.0 * rec["plant.x"] - np.where(after, -0.5, 1.0) * rec["plant.v"]
+    assert np.array_equal(rec["wall.F"], expected) and after.any() and not after.all()

@@ -30,7 +30,7 @@ from .master import RunResult, Signals
 from .pacing import Pacer
 from .stepper import RowTap
 from .system import System
-from .tuning import Tuner, tunable_parameters
+from .tuning import Tuner, tunables
 
 
 def _now() -> str:
@@ -116,10 +116,11 @@ class McapRecorder:
                                 f"(outputs are COMPONENT.VARIABLE, e.g. plant.x)")
         return channels
 
-    def make_tuner(self, system: System) -> Tuner:
+    def make_tuner(self, system: System, allow_active: bool = False) -> Tuner:
         """The tuner that applies what live clients ask for (pass it to ``simulate``); its
-        changes go into this file's ``hapticfmu.tuning`` record."""
-        self._tuner = Tuner(system, lambda: self.requests, self.applied)
+        changes go into this file's ``hapticfmu.tuning`` record. ``allow_active``: a
+        stiffness or damping may be set below 0."""
+        self._tuner = Tuner(system, lambda: self.requests, self.applied, allow_active)
         return self._tuner
 
     def applied(self, values: dict[str, float]) -> None:
@@ -129,9 +130,9 @@ class McapRecorder:
     def _live_header(self, system: System) -> dict | None:
         if self.live is None:
             return None
+        table = self._tuner.tunables if self._tuner is not None else tunables(system)
         return {"host": self.live.host, "port": self.live.port,
-                "name": f"hapticfmu {system.scenario.name}",
-                "parameters": tunable_parameters(system)}
+                "name": f"hapticfmu {system.scenario.name}", "tunables": table.to_json()}
 
     def _extra_fields(self) -> tuple[tuple[str, str, str], ...]:
         return self.timing.FIELDS if self.timing is not None else ()

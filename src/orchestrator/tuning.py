@@ -10,9 +10,10 @@ Each change goes to the run's log (and so to the file's ``/log`` channel) and to
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Protocol
+
+from hapticfmu.results.tunables import Tunables, physical_range
 
 from .fmu import FmuInstance
 from .master import LogMessage
@@ -28,6 +29,24 @@ def tunable_parameters(system: System) -> dict[str, float]:
                     and kind(var) == "Real":
                 values[f"{name}.{var.name}"] = float(comp.parameters.get(var.name, var.start))
     return values
+
+
+def tunables(system: System, allow_active: bool = False) -> Tunables:
+    """What live clients may change: the tunable parameters, their physical ranges (a
+    stiffness or damping stays >= 0 unless ``allow_active``; the FMU's declared range always),
+    and the parameters that are fixed while running."""
+    values = tunable_parameters(system)
+    ranges, fixed = {}, set()
+    for name, comp in system.components.items():
+        for var in comp.model_description.modelVariables:
+            key = f"{name}.{var.name}"
+            if key in values:
+                ranges[key] = physical_range(
+                    var.unit or "", float(var.min) if var.min is not None else None,
+                    float(var.max) if var.max is not None else None, allow_active)
+            elif var.causality == "parameter":
+                fixed.add(key)
+    return Tunables(values, ranges, frozenset(fixed))
 
 
 class Source(Protocol):
@@ -47,9 +66,12 @@ class Tuner:
     """
 
     def __init__(self, system: System, source: Callable[[], Source | None],
-                 applied: Callable[[dict[str, float]], None] | None = None) -> None:
+                 applied: Callable[[dict[str, float]], None] | None = None,
+                 allow_active: bool = False) -> None:
+        """``allow_active``: a stiffness or damping may go below 0 (see ``tunables``)."""
         self.system = system
-        self.values = tunable_parameters(system)
+        self.tunables = tunables(system, allow_active)
+        self.values = dict(self.tunables.values)
         self._source = source
         self._applied = applied
         self.events: list[tuple[int, str, float, float]] = []  # (time_ns, name, old, new)
@@ -69,8 +91,7 @@ class Tuner:
             problem = self._problem(name, value)
             component = name.partition(".")[0]
             if problem:
-                log.append(LogMessage(component, 1, "tuning", f"{name} = {value!r} refused: "
-                                      f"{problem}", time_ns))
+                log.append(LogMessage(component, 1, "tuning", f"refused {problem}", time_ns))
                 continue
             instances[component].tune({name.partition(".")[2]: value})
             old, self.values[name] = self.values[name], value
@@ -83,15 +104,7 @@ class Tuner:
             self._applied(applied)
 
     def _problem(self, name: str, value: float) -> str:
-        if name not in self.values:
-            return f"not a tunable parameter (tunable: {', '.join(self.values) or 'none'})"
-        component, _, variable = name.partition(".")
-        var = self.system.components[component].variables[variable]
-        low = float(var.min) if var.min is not None else -math.inf
-        high = float(var.max) if var.max is not None else math.inf
-        if not (math.isfinite(value) and low <= value <= high):
-            return f"outside [{low:g}, {high:g}]"
-        return ""
+        return self.tunables.refusal(name, value)
 
     def metadata(self) -> dict[str, str]:
         """One entry per change: ``"1"`` -> ``"t=0.5 s wall.K 200 -> 2000"``."""

@@ -68,15 +68,22 @@ class SdkLog(logging.Handler):
         found = _ADDRESS.search(message)
         source = found[1] if found else record.name
         host = source.rpartition(":")[0] if found else source
+        self._note(source, host, bool(found), _LEVELS.get(record.levelno, 4), message)
+
+    def refused(self, client: str, message: str) -> None:
+        """A client's request refused (a live parameter): logged within its budget."""
+        self._note(client, client, True, 3, f"{client}: refused {message}")
+
+    def _note(self, source: str, host: str, client: bool, level: int, message: str) -> None:
         with self._guard:
             self.hosts[host] += 1
-            if found:
+            if client:
                 self._clients.add(host)
             if self.logged[host] < self.per_host:  # (then connections need no more counting)
                 self.counts[source] += 1
             if self.counts[source] <= self.per_source and self.logged[host] < self.per_host:
                 self.logged[host] += 1
-                self._pending.append((_LEVELS.get(record.levelno, 4), message))
+                self._pending.append((level, message))
             elif self.hosts[host] == self.logged[host] + 1:  # its first one not logged
                 self._pending.append((3, f"{self._who(host)}: more messages than its "
                                          "budget; the rest are counted, not logged"))
@@ -96,4 +103,5 @@ class SdkLog(logging.Handler):
                     for host, count in self.hosts.items() if count > self.logged[host]]
 
     def _who(self, host: str) -> str:
-        return f"client {host}" if host in self._clients else host
+        return host if host.startswith("client") or host not in self._clients \
+            else f"client {host}"

@@ -112,7 +112,8 @@ def run(path: Path, stream, ready=None) -> int:
     try:
         plan = _Plan(writer, header)
         if header.get("live") is not None:
-            server = LiveServer(writer.context, header["live"], ready or sys.stdout.buffer)
+            server = LiveServer(writer.context, header["live"], ready or sys.stdout.buffer,
+                                sdk_log.refused)
     except RuntimeError as exc:  # the SDK's: a write failed (attachments: ~1 MB)
         error = writer.salvage(sdk_log.write_error or writer.cause(exc), {}, keep=False)
         print(f"{type(error).__name__}: {error}", file=sys.stderr)

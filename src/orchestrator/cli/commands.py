@@ -68,6 +68,9 @@ def run(
         "(the saved run's, or --stop-time); --set then takes tunable parameters only. The "
         "recording holds the points after the saved time (default output: "
         "SCENARIO-NAME-continued.mcap).")] = None,
+    allow_active: Annotated[bool, typer.Option(
+        "--allow-active", help="Let live changes take a stiffness or damping below 0 (an "
+        "active element, which adds energy); the FMUs' declared ranges still hold.")] = False,
 ) -> None:
     """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
     from ..errors import Interrupted
@@ -102,7 +105,7 @@ def run(
                 recorder = McapRecorder(path, keep_partial=keep_partial, record=record,
                                         every=record_every, timing=pacer, live=streaming,
                                         continues_from=from_state)
-                tuner = recorder.make_tuner(system) if streaming else None
+                tuner = recorder.make_tuner(system, allow_active) if streaming else None
                 save = _save_point(system, save_state, at, tuner, saved, resume)
                 with realtime_priority(pacer) if pacer else contextlib.nullcontext():
                     result = run_system(system, [StabilityWatch(), recorder], stop=stop,
