@@ -8,7 +8,6 @@ import math
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -63,21 +62,20 @@ def test_a_point_that_kills_its_worker_is_named_and_every_other_point_is_kept(
 
 
 @pytest.mark.parametrize("executor", ["processes", "dask"])
-def test_an_interrupted_sweep_keeps_the_points_it_finished_in_a_whole_table(fmus, tmp_path,
-                                                                            executor):
+def test_an_interrupted_sweep_keeps_the_points_it_finished_in_a_whole_table(
+        fmus, tmp_path, wait_for, executor):
     table, mcaps = tmp_path / "sweep.csv", tmp_path / "points"
     proc = subprocess.Popen(
         [sys.executable, "-m", "orchestrator.cli", "sweep", "paper-proposed", "--set-grid",
          "wall.K=100:800:8", "--stop-time", "30", "-j", "2", "-o", str(table), "--mcap-dir",
          str(mcaps), "--executor", executor],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while not list(mcaps.glob("*.mcap")) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.3)  # its point's result on its way back
+    partial = tmp_path / "sweep.csv.partial"
+    # a point finished and its result reached the sweeping process: its row is in the table
+    assert wait_for(lambda: partial.exists() and len(_table(partial)) >= 1, tmp_path)
     proc.send_signal(signal.SIGTERM)
     # communicate() returns once every process holding the pipes is gone: no worker stays
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, stderr = proc.communicate(timeout=600)
     assert proc.returncode == 143, stderr
     assert _error_lines(stderr) == ["hapticfmu: error: interrupted by SIGTERM"]
     rows = _table(table)
@@ -132,7 +130,32 @@ def test_a_sweep_that_fails_before_any_point_leaves_an_existing_table_alone(run_
     assert not list(tmp_path.glob("*.partial"))
 
 
-def test_a_killed_sweep_leaves_the_points_it_finished_in_the_partial_table(fmus, tmp_path):
+def test_an_interrupted_sweep_exits_only_once_its_recordings_are_finalized(
+        fmus, tmp_path, wait_for):
+    """SIGTERM as soon as a first recording is being written (a .partial in the folder), ten
+    times: when the command has exited, every recording it started is a finalized .mcap (2
+    of 8 tries left a .partial, finalized a moment later by a worker's recording process
+    that outlived the command)."""
+    for attempt in range(10):
+        mcaps = tmp_path / f"points-{attempt}"
+        mcaps.mkdir()
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "orchestrator.cli", "sweep", "paper-proposed",
+             "--set-grid", "wall.K=100:800:8", "--stop-time", "30", "-j", "2", "--mcap-dir",
+             str(mcaps)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert wait_for(lambda: any(mcaps.glob("*.partial")), mcaps)  # noqa: B023
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=600)
+        assert proc.returncode == 143, stderr
+        files = sorted(p.name for p in mcaps.iterdir())
+        assert files and all(name.endswith(".mcap") for name in files), (attempt, files)
+        for path in mcaps.iterdir():
+            outcome = summarize(path)["metadata"]["hapticfmu.run"]["outcome"]
+            assert outcome in ("completed", "interrupted: SIGTERM"), (attempt, outcome)
+
+
+def test_a_killed_sweep_leaves_the_points_it_finished_in_the_partial_table(
+        fmus, tmp_path, wait_for):
     """SIGKILL gives no chance to write anything: each point is appended to NAME.partial as
     it finishes. The workers see their parent gone and exit."""
     table, mcaps = tmp_path / "sweep.csv", tmp_path / "points"
@@ -141,11 +164,9 @@ def test_a_killed_sweep_leaves_the_points_it_finished_in_the_partial_table(fmus,
          "wall.K=100:800:8", "--stop-time", "30", "-j", "2", "-o", str(table), "--mcap-dir",
          str(mcaps)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial = tmp_path / "sweep.csv.partial"
-    deadline = time.monotonic() + 120
-    while len(_table(partial) if partial.exists() else []) < 1 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    assert wait_for(lambda: partial.exists() and len(_table(partial)) >= 1, tmp_path)
     proc.kill()
-    proc.communicate(timeout=60)  # returns once the workers holding its pipes are gone too
+    proc.communicate(timeout=600)  # returns once the workers holding its pipes are gone too
     rows = _table(partial)
     assert 1 <= len(rows) < 8 and not table.exists()
     for row in rows:

@@ -4,6 +4,7 @@ from sweep to sweep, and replaced when one dies."""
 from __future__ import annotations
 
 import collections
+import contextlib
 import functools
 import importlib
 import multiprocessing
@@ -17,7 +18,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from threadpoolctl import threadpool_limits
 
-from ..errors import FmuError
+from ..errors import FmuError, Interrupted
 from .sweep_point import (
     ANALYSIS_MODULE,
     Point,
@@ -42,7 +43,7 @@ def run_local(job: SweepJob, points: Sequence[Point], jobs: int,
     process analyses their points.
     """
     pending = collections.deque(points)
-    worker_task = functools.partial(job, analyse=None)
+    worker_task = functools.partial(_in_worker, job)
     stop, stopped = control.stop, control.stopped
     workers = [_local_workers(jobs - 1)]
     queued: dict = {}
@@ -127,7 +128,7 @@ def run_local(job: SweepJob, points: Sequence[Point], jobs: int,
         # points finished before it are kept (those simulated while python-control was
         # importing unanalysed: no J)
         finished = [f.result() for f in queued if f.done() and f.exception() is None]
-        stop_workers(kill=True)
+        stop_workers(interrupt=True)  # their points stop at the end of a step, files finalized
         for result in [*unanalysed, *finished]:
             if result.point not in results:
                 record(result, analyse=importer is None or not importer.is_alive())
@@ -146,8 +147,7 @@ def _run_isolated(task: Callable[[Point], PointResult], point: Point,
     try:
         while not receiver.poll(0.1):  # (ready at the result, or at EOF when the child died)
             if control.stop.is_set():
-                child.kill()
-                child.join()
+                _interrupt([child])
                 raise control.stopped()
         result = receiver.recv()
     except EOFError:
@@ -192,27 +192,82 @@ def _local_workers(count: int) -> ProcessPoolExecutor:
     return executor
 
 
-def stop_workers(kill: bool = False) -> None:
-    """Shut the kept workers down; ``kill``: without letting them finish their points."""
+GRACE_S = 120.0  # a hang guard: a worker still running a point this long after SIGTERM is killed
+
+
+def stop_workers(interrupt: bool = False) -> None:
+    """Shut the kept workers down; ``interrupt``: their points stop at the end of a step
+    (SIGTERM: each recording is finalized) instead of running to their end, and this returns
+    once every worker has exited, so once every recording they started is finalized."""
     global _workers
     if _workers is not None:
         executor = _workers[1]
-        if kill:
-            for process in list((getattr(executor, "_processes", None) or {}).values()):
-                process.kill()
-        executor.shutdown(wait=True, cancel_futures=True)
+        processes = list((getattr(executor, "_processes", None) or {}).values())
+        if interrupt:
+            _interrupt(processes, join=False)
+        watchdog = threading.Timer(GRACE_S, _kill, args=(processes,))
+        watchdog.daemon = True
+        watchdog.start()
+        try:
+            executor.shutdown(wait=True, cancel_futures=True)
+        finally:
+            watchdog.cancel()
         _workers = None
+
+
+def _interrupt(processes: Sequence, join: bool = True) -> None:
+    """SIGTERM to each: it ends its point at the end of a step (see ``_worker_setup``); with
+    ``join``, wait for each to exit (killed after ``GRACE_S``)."""
+    for process in processes:
+        with contextlib.suppress(ProcessLookupError, TypeError):  # gone, or not started
+            os.kill(process.pid, signal.SIGTERM)
+    for process in processes if join else ():
+        process.join(GRACE_S)
+    if join:
+        _kill(processes)
+
+
+def _kill(processes: Sequence) -> None:
+    for process in processes:
+        if process.is_alive():
+            process.kill()
+            process.join()
+
+
+_worker_stop = threading.Event()
+_worker_signal: list[tuple[str, int]] = [("SIGTERM", 143)]  # the signal that stopped it
+
+
+def _on_signal(signum, frame) -> None:
+    _worker_signal[0] = ("SIGINT", 130) if signum == signal.SIGINT else ("SIGTERM", 143)
+    _worker_stop.set()
 
 
 def _worker_setup(parent: int) -> None:
     """One BLAS thread per worker: points run side by side. (Workers end in os._exit,
     multiprocessing's way: no library teardown at exit, see orchestrator.cli, and their pool's
-    files are this process's.) Ctrl-C and SIGTERM are this process's to act on: it stops
-    the workers."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    files are this process's.) Ctrl-C or SIGTERM (from the terminal, or from this process when
+    it stops) ends the point running at the end of a step, its recording finalized, as in
+    this process; the points after it are not run."""
+    _worker_stop.clear()
+    signal.signal(signal.SIGINT, _on_signal)
+    signal.signal(signal.SIGTERM, _on_signal)
     threadpool_limits(1)
     threading.Thread(target=_exit_with, args=(parent,), daemon=True).start()
+
+
+def _in_worker(job: SweepJob, point: Point) -> PointResult:
+    """``job(point)`` in a worker: simulated only (analysed by the sweeping process), and
+    stopped at the end of a step by a signal."""
+    def stopped() -> Interrupted:
+        return Interrupted(*_worker_signal[0])
+
+    if _worker_stop.is_set():
+        return PointResult(point, error=f"not run: {stopped()}", error_code=_worker_signal[0][1])
+    try:
+        return job(point, analyse=None, stop=_worker_stop, stop_reason=stopped)
+    except Interrupted as exc:
+        return PointResult(point, error=f"not run: {exc}", error_code=exc.exit_code)
 
 
 def _exit_with(parent: int) -> None:
