@@ -153,3 +153,46 @@ def test_a_long_run_is_judged_over_its_last_window_and_keeps_a_bounded_trace(fmu
     assert np.array_equal(np.frombuffer(watch._samples[0], dtype=float)[-1000:], v[-1000:])
     expected = "stable" if not growth(v[-1000:]).growing else "unstable"
     assert result.verdict.startswith(expected) and result.verdict == watch.verdict("completed")
+
+
+def test_a_mode_the_run_hardly_excites_is_found_by_the_linear_model(run_cli, tmp_path):
+    """K = 4451 behind the virtual coupling: the exact loop's spectral radius is 1.0020 (a
+    52 Hz mode grows 1.65x every 0.25 s) while 2 s of the step response show no growth. The
+    run says both, and which to trust; the model is numpy alone (tests/test_startup.py)."""
+    proc, verdict = _verdict(run_cli, tmp_path, "paper-coupling", "--set", "wall.K=4451",
+                             "--stop-time", "2")
+    assert proc.returncode == 0, proc.stderr
+    assert verdict.startswith("unstable by the linear model (spectral radius 1.0020: a 52.5 "
+                              "Hz mode grows 1.65x every 0.25 s), though the recording shows "
+                              "no growth yet"), verdict
+    assert verdict.endswith("Trust the model: it is this loop's exact sampled-data equations")
+    assert f"hapticfmu: warning: the loop is {verdict}" in proc.stderr
+    assert "linear model: spectral radius 1.0020" in proc.stdout
+    assert "verdict: stable" not in proc.stdout
+
+
+def test_where_both_agree_the_verdict_stands_and_the_model_is_beside_it(run_cli, tmp_path):
+    out = tmp_path / "run.mcap"
+    proc = run_cli("run", "paper-coupling", "--stop-time", "2", "-o", str(out))
+    run = summarize(out)["metadata"]["hapticfmu.run"]
+    assert run["verdict"] == "stable" and "verdict: stable" in proc.stdout
+    assert run["linear_verdict"].startswith("spectral radius 0.9981: its slowest mode decays "
+                                            "to half in 0.373 s")
+    # a 6-DOF loop is not one the analysis models: no linear model
+    out6 = tmp_path / "six.mcap"
+    run_cli("run", "paper6-typical", "--stop-time", "0.1", "-o", str(out6))
+    assert summarize(out6)["metadata"]["hapticfmu.run"]["linear_verdict"] == ""
+
+
+def test_hunting_below_one_count_of_the_encoder_is_said_as_such():
+    from orchestrator.linear_verdict import hunting
+
+    t = np.arange(4000) * 1e-3
+    v = 2e-7 * np.sin(2 * np.pi * 7 * t)  # a limit cycle: it never decays
+    x_true = 0.01 + 4e-10 * np.cos(2 * np.pi * 7 * t)  # 0.8 nm peak to peak
+    said = hunting(v, x_true, 1e-6, "plant.v")
+    assert said is not None and said.startswith("stable, hunting: plant.v keeps oscillating")
+    assert "below one count of the encoder (1e-06 m)" in said and "moves 8e-10 m" in said
+    assert hunting(v * np.exp(-t), x_true, 1e-6, "plant.v") is None  # decaying: settling
+    assert hunting(v, x_true, 1e-10, "plant.v") is None  # more than a count: not hunting
+    assert hunting(v, x_true, 0.0, "plant.v") is None  # an ideal sensor

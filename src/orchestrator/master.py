@@ -58,6 +58,7 @@ class RunResult:
     log: list[LogMessage] = field(default_factory=list)
     verdict: str = ""  # "stable" or "unstable: ..." (orchestrator.verdict), "" if not judged
     start_step: int = 0  # the point the run started from: 0, or the saved one it continued
+    linear_verdict: str = ""  # the loop's linear model, where the analysis models it
 
 
 @dataclass(frozen=True)

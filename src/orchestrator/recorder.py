@@ -307,6 +307,7 @@ class McapRecorder:
             "end_time_ns": str(result.end_time_ns),
             "outcome": result.outcome,
             "verdict": result.verdict,
+            "linear_verdict": result.linear_verdict,
             # (a target the system lacks, if any, is left out: the metadata never fails)
             "changes": " ".join(f"{target}={values[target]}"
                                 for target in system.scenario.overridden if target in values),

@@ -5,18 +5,23 @@ run ends the verdict goes into ``RunResult.verdict``, which the MCAP recorder wr
 run's metadata and the command line reports: ``"stable"``, ``"unstable: <what grew>"``,
 ``"not judged: <why>"`` (a run that did not complete, too short, or at rest), or ``""`` for a
 loop without a plant. A run longer than ``WINDOW`` points is judged over its last ``WINDOW``
-(is it growing now?), so an open-ended paced run keeps a bounded trace.
+(is it growing now?), so an open-ended paced run keeps a bounded trace. Where the analysis
+models the loop, the linear model's verdict goes beside it (``RunResult.linear_verdict``) and
+qualifies it where the two disagree; an encoder's hunting is said as such (see
+:mod:`.linear_verdict`).
 """
 
 from __future__ import annotations
 
 from array import array
+from collections.abc import Callable
 
 import numpy as np
 
 from hapticfmu.models.axis_names import AXES
 from hapticfmu.results.growth import growth
 
+from .linear_verdict import combined, hunting, linear_verdict
 from .master import RunResult, Signals
 from .roles import Role, is_six_dof, roles
 from .system import System
@@ -29,11 +34,17 @@ class StabilityWatch:
     """Keeps the handle velocities of every recorded point; says at the end if one grows.
     Lifecycle: as every observer's (start, record..., finish); put it before the recorder."""
 
-    def __init__(self, window: int = WINDOW) -> None:
+    def __init__(self, window: int = WINDOW, tuned: Callable[[], bool] | None = None) -> None:
+        """``tuned``: True once parameters changed live (the linear model, of the
+        scenario's values, then says nothing)."""
         self.window = window
         self.names: list[str] = []
         self._sources: list[tuple[object, int]] = []
         self._samples: list[array] = []
+        self._tuned = tuned
+        self._system: System | None = None
+        self._position: tuple[object, int] | None = None  # the true position, for hunting
+        self._resolution = 0.0
 
     def start(self, system: System, signals: Signals) -> None:
         plant = roles(system).get(Role.PLANT, [])
@@ -50,6 +61,25 @@ class StabilityWatch:
                         variable = system.components[channel.component].variables[field]
                         self.units.append(variable.unit or "")
         self._samples = [array("d") for _ in self._sources]
+        self._system = system
+        self._watch_hunting(system, signals, plant)
+
+    def _watch_hunting(self, system: System, signals: Signals, plant: list[str]) -> None:
+        """An encoder that quantizes (plant.resolution > 0): its true position is kept too."""
+        self._position, self._resolution = None, 0.0
+        if len(self.names) != 1:
+            return
+        resolution = system.parameter_values().get(f"{plant[0]}.resolution")
+        try:
+            self._resolution = float(resolution) if resolution is not None else 0.0
+        except ValueError:
+            return
+        for channel in signals.channels:
+            if channel.component == plant[0] and "x_true" in channel.port.names:
+                self._position = (channel.port.values, channel.port.names.index("x_true"))
+        if self._position is not None and self._resolution > 0.0:
+            self._sources.append(self._position)
+            self._samples.append(array("d"))
 
     def record(self, k: int, time_ns: int) -> None:
         for (values, j), samples in zip(self._sources, self._samples):
@@ -59,17 +89,27 @@ class StabilityWatch:
                 del samples[:max(0, len(samples) - self.window)]
 
     def finish(self, result: RunResult) -> None:
-        result.verdict = self.verdict(result.outcome)
+        recorded = self.verdict(result.outcome)
+        model = None
+        if self._system is not None and recorded and not recorded.startswith("not judged") \
+                and not (self._tuned is not None and self._tuned()):
+            model = linear_verdict(self._system)
+        result.linear_verdict = model.describe() if model is not None else ""
+        result.verdict = combined(recorded, model)
+        if recorded == "stable" and len(self._samples) == 2:
+            v, x = (np.frombuffer(s, dtype=float)[-self.window:] for s in self._samples)
+            result.verdict = hunting(v, x, self._resolution, self.names[0]) or result.verdict
 
     def verdict(self, outcome: str) -> str:
         """``"stable"``, ``"unstable: ..."``, ``"not judged: ..."``, or ``""`` (no plant)."""
-        if not self._sources or len(self._sources) != len(self.names):
+        if not self._sources or len(self._sources) < len(self.names):
             return ""
         if outcome.startswith("diverged"):
             return f"unstable: {outcome}"
         if outcome != "completed":
             return "not judged: the run did not complete"
-        records = [np.frombuffer(s, dtype=float)[-self.window:] for s in self._samples]
+        records = [np.frombuffer(s, dtype=float)[-self.window:]
+                   for s in self._samples[:len(self.names)]]
         if len(records[0]) < MIN_SAMPLES:
             return f"not judged: fewer than {MIN_SAMPLES} steps recorded"
         if not any(np.abs(r).max() > 0.0 for r in records):

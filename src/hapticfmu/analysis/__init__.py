@@ -4,15 +4,7 @@ Never imports the orchestrator: it works on parameters (a scenario's, or those a
 carries in its ``hapticfmu.parameters`` metadata).
 """
 
-from .admittance import (
-    continuous_admittance,
-    sampled_data_admittance,
-    sampled_data_loop,
-    virtual_admittance,
-)
-from .loop import LoopParams
-from .stability import settling_time
-from .transparency import index_frequency_domain, index_parseval
+from typing import Any
 
 __all__ = [
     "LoopParams",
@@ -24,3 +16,18 @@ __all__ = [
     "settling_time",
     "virtual_admittance",
 ]
+
+# Imported on first use: python-control takes a second to import, and the run's verdict
+# needs only the numpy modules of this package (loop, matrices).
+_LAZY = {"LoopParams": "loop", "continuous_admittance": "admittance",
+         "sampled_data_admittance": "admittance", "sampled_data_loop": "admittance",
+         "virtual_admittance": "admittance", "settling_time": "stability",
+         "index_frequency_domain": "transparency", "index_parseval": "transparency"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

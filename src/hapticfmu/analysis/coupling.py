@@ -16,95 +16,19 @@ from scipy.linalg import expm
 
 from .energy import colgate_schenkel_required, energy_of_gain
 from .loop import Coupling, LoopParams
+from .matrices import tool_step as _tool_step
+
+
+def tool_step(c: Coupling, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """The virtual tool's exact step (scipy's matrix exponential): see
+    ``matrices.tool_step``."""
+    return _tool_step(c, T, expm)
 
 
 def _coupling_of(p: LoopParams) -> Coupling:
     if p.coupling is None:
         raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
     return p.coupling
-
-
-def tool_step(c: Coupling, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """The virtual tool's exact step (the matrix exponential, as the FMU takes it).
-
-    Parameters
-    ----------
-    c : Coupling
-        The coupling.
-    T : float
-        The step [s].
-
-    Returns
-    -------
-    (ndarray, ndarray)
-        Phi (2 x 2) over (x_e, v_e) and Gamma (2 x 3) over the held (x, v^, F_env).
-    """
-    a = np.array([[0.0, 1.0], [-c.K_vc / c.m_e, -c.B_vc / c.m_e]])
-    b = np.array([[0.0, 0.0, 0.0], [c.K_vc / c.m_e, c.B_vc / c.m_e, 1.0 / c.m_e]])
-    block = np.zeros((5, 5))
-    block[:2, :2], block[:2, 2:] = a, b
-    e = expm(block * T)
-    return e[:2, :2], e[:2, 2:]
-
-
-def _tool_rows(p: LoopParams, n: int) -> dict[str, np.ndarray]:
-    """Rows over the state (device n, x_e, v_e, x_{k-1}, x_e,{k-1}) of the sampled signals."""
-    assert p.coupling is not None
-    size = n + 4
-    ie, ix_prev, ie_prev = n, n + 2, n + 3
-
-    def unit(i: int, scale: float = 1.0) -> np.ndarray:
-        row = np.zeros(size)
-        row[i] = scale
-        return row
-
-    rows = {"x_e": unit(ie), "v_e": unit(ie + 1)}
-    rows["v_e_wall"] = ((unit(ie) - unit(ie_prev)) / p.T if p.wall_bd else rows["v_e"])
-    rows["x_prev"], rows["x_e_prev"] = unit(ix_prev), unit(ie_prev)
-    return rows
-
-
-def coupled_loop(device_A: np.ndarray, device_B: np.ndarray, device_C: np.ndarray,
-                 p: LoopParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The loop with the coupling, from the device loop without the wall.
-
-    Parameters
-    ----------
-    device_A, device_B, device_C : ndarray
-        The device loop of ``sampled_data_loop(..., command_input=True)`` with K = B = 0:
-        inputs F_h and the command, outputs x and v.
-    p : LoopParams
-        The loop; ``p.coupling`` the coupling, ``p.K``, ``p.B``, ``p.wall_bd`` the wall on
-        the tool.
-
-    Returns
-    -------
-    (ndarray, ndarray, ndarray)
-        A, B (input F_h) and C (rows x, v) over the state (device, x_e, v_e, x_{k-1},
-        x_e,{k-1}).
-    """
-    c = _coupling_of(p)
-    if p.wall_fc > 0.0:
-        raise NotImplementedError("the coupled loop is modelled with an unfiltered wall "
-                                  "velocity")
-    n = device_A.shape[0]
-    rows = _tool_rows(p, n)
-    x = np.concatenate([device_C[0], np.zeros(4)])
-    v = np.concatenate([device_C[1], np.zeros(4)])
-    v_hat = (x - rows["x_prev"]) / p.T if c.velocity_from_position else v
-    force = -c.K_vc * (x - rows["x_e"]) - c.B_vc * (v_hat - rows["v_e"])
-    wall = -p.K * rows["x_e"] - p.B * rows["v_e_wall"]
-    phi, gamma = tool_step(c, p.T)
-    A = np.zeros((n + 4, n + 4))
-    A[:n, :n] = device_A
-    A[:n] += np.outer(device_B[:, 1], force)
-    for i in (0, 1):
-        A[n + i] = (phi[i, 0] * rows["x_e"] + phi[i, 1] * rows["v_e"] + gamma[i, 0] * x
-                    + gamma[i, 1] * v_hat + gamma[i, 2] * wall)
-    A[n + 2], A[n + 3] = x, rows["x_e"]
-    B = np.zeros(n + 4)
-    B[:n] = device_B[:, 0]
-    return A, B, np.vstack([x, v])
 
 
 def coupling_margin(p: LoopParams, backward_difference: bool, points: int = 20000) -> float:

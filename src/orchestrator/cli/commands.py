@@ -108,7 +108,8 @@ def run(
                 tuner = recorder.make_tuner(system, allow_active) if streaming else None
                 save = _save_point(system, save_state, at, tuner, saved, resume)
                 with realtime_priority(pacer) if pacer else contextlib.nullcontext():
-                    result = run_system(system, [StabilityWatch(), recorder], stop=stop,
+                    watch = StabilityWatch(tuned=lambda: bool(tuner and tuner.events))
+                    result = run_system(system, [watch, recorder], stop=stop,
                                         stop_reason=reason, pace=pacer, tune=tuner,
                                         save=save, resume=resume)
         except Interrupted as exc:
@@ -167,6 +168,8 @@ def _report_run(system, result, path: Path) -> None:
         err.print(f"hapticfmu: warning: the loop is {result.verdict}", markup=False)
     elif result.verdict:
         out.print(f"verdict: {result.verdict}")
+    if result.linear_verdict:
+        out.print(f"linear model: {result.linear_verdict}")
     out.print(f"results: {path}")
 
 
