@@ -56,6 +56,7 @@ class _Scan:
     metadata: list[MetadataIndex] = field(default_factory=list)
     attachments: list[AttachmentIndex] = field(default_factory=list)
     counts: dict[int, int] = field(default_factory=dict)
+    last: dict[int, int] = field(default_factory=dict)  # each channel's last log time
     start_ns: int | None = None
     end_ns: int = 0
 
@@ -79,6 +80,8 @@ class _Scan:
             self.channels[record.id] = record
         elif isinstance(record, Message):
             self.counts[record.channel_id] = self.counts.get(record.channel_id, 0) + 1
+            self.last[record.channel_id] = max(self.last.get(record.channel_id, 0),
+                                               record.log_time)
             if self.start_ns is None or record.log_time < self.start_ns:
                 self.start_ns = record.log_time
             self.end_ns = max(self.end_ns, record.log_time)
@@ -204,4 +207,13 @@ def finalize_truncated(path: str | Path,
         file.write(data)
         file.flush()
         os.fsync(file.fileno())
-    return sum(scan.counts.values()), scan.end_ns if scan.counts else None
+    return sum(scan.counts.values()), _last_point(scan)
+
+
+def _last_point(scan: _Scan) -> int | None:
+    """The time of the last point every signal channel has [ns] (the last chunk may end
+    inside a point), or None."""
+    signals = [t for channel, t in scan.last.items() if channel in scan.channels
+               and scan.schemas.get(scan.channels[channel].schema_id, None) is not None
+               and scan.schemas[scan.channels[channel].schema_id].name != "foxglove.Log"]
+    return min(signals) if signals else None
