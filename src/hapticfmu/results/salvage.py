@@ -133,21 +133,24 @@ def _records(file) -> Iterator[tuple[int, int, bytes]]:
         offset += _RECORD.size + size
 
 
-def _scan(path: Path) -> _Scan:
+def _scan(path: Path, until: int | None = None) -> _Scan:
+    """The complete records of ``path`` (those before ``until``, if given). A chunk whose
+    message indexes were cut short is left out too: readers take a chunk with its indexes."""
     scan = _Scan()
     with open(path, "rb") as file:
         if file.read(len(MAGIC)) != MAGIC:  # not even the start was written
             scan.end = 0
             return scan
         for opcode, offset, body in _records(file):
+            if until is not None and offset >= until:
+                break
             try:
                 if not scan.add(opcode, offset, body):
                     break
             except Exception:  # noqa: BLE001 - a damaged record: the data ends before it
                 break
-    for index, seen in zip(scan.chunks, scan.chunk_channels):
-        if not seen <= set(index.message_index_offsets):  # indexes cut short: none at all
-            index.message_index_offsets, index.message_index_length = {}, 0
+    if scan.chunks and not scan.chunk_channels[-1] <= set(scan.chunks[-1].message_index_offsets):
+        return _scan(path, scan.chunks[-1].chunk_start_offset)
     return scan
 
 
