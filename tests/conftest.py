@@ -59,7 +59,7 @@ def fmus3(fmus) -> dict[str, Path]:
 def run_cli(fmus):
     """Run the real ``hapticfmu`` entry point in a subprocess."""
 
-    def run(*args: str, cwd: Path | None = None, timeout: float = 120):
+    def run(*args: str, cwd: Path | None = None, timeout: float = 1200):  # a hang guard
         return subprocess.run(
             [sys.executable, "-m", "orchestrator.cli", *args],
             capture_output=True, text=True, cwd=cwd, timeout=timeout, env=os.environ.copy(),
@@ -187,7 +187,7 @@ def mcap_js(tmp_path_factory):
 
     def read(path: Path, step_ns: int = 1_000_000) -> dict:
         proc = subprocess.run(["node", str(script), str(path), str(step_ns)], cwd=where,
-                              capture_output=True, text=True, timeout=120)
+                              capture_output=True, text=True, timeout=1200)
         assert proc.returncode == 0, proc.stderr
         return json.loads(proc.stdout)
 

@@ -96,7 +96,7 @@ def run_c_host(c_host: Path, path: Path, where: Path, env: dict | None, *, log: 
                if not k.startswith(("PYTHON", "HAPTICFMU_PYTHON", "LD_"))}
     args = [*prefix, str(c_host), str(binary), str(where), md.guid, str(STEPS), repr(H),
             _fmt(in_vrs), _fmt(in_values), _fmt(_outputs(md)), *(["log"] if log else [])]
-    return subprocess.run(args, capture_output=True, text=True, env=env, timeout=120)
+    return subprocess.run(args, capture_output=True, text=True, env=env, timeout=1200)
 
 
 def _matches_fmpy(proc, path: Path, tmp_path: Path) -> None:
@@ -231,7 +231,7 @@ def test_a_broken_fmu_is_reported_by_what_it_lacks(fmus, c_host, tmp_path, missi
     (tmp_path / missing).unlink()
     binary = tmp_path / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     proc = subprocess.run([str(c_host), str(binary), str(tmp_path), md.guid, "1", "0.001", "-",
-                           "-", "-"], capture_output=True, text=True, timeout=60)
+                           "-", "-"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 4  # fmi2Instantiate returned NULL
     assert said.format(path=tmp_path / missing) in proc.stderr
 
@@ -251,7 +251,7 @@ def test_threads_that_instantiate_at_once_all_get_their_instance(fmus, threads_h
             *_extract(fmus["plant6"], tmp_path / "c")]
     for run in range(3):
         proc = subprocess.run([str(threads_host), "4", "200", *args], capture_output=True,
-                              text=True, env={}, timeout=120)
+                              text=True, env={}, timeout=1200)
         assert proc.returncode == 0, (run, proc.stdout, proc.stderr)
         assert proc.stdout.count(": ok ") == 5
 

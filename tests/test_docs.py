@@ -105,7 +105,7 @@ RUN = {"sh", "python"}
 SHOWN = {"text", "toml", "c"}
 CHECKOUT = ("src", "tests", "foxglove")  # linked into each page's directory
 NOT_RUN = "pip install"  # installs into the test interpreter; CI runs the Quickstart's itself
-TIMEOUT = 300.0  # seconds a block may take (reproduce takes ~25 s)
+TIMEOUT = 3000.0  # a hang guard: seconds a block may take (reproduce: 50 s quiet, 263 s loaded)
 # Python blocks: compiled under the page's name, padded so tracebacks give the page's lines.
 PYTHON_BOOT = ("import sys; exec(compile(sys.stdin.read(), sys.argv[1], 'exec'), "
                "{'__name__': '__main__'})")

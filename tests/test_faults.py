@@ -7,7 +7,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import zipfile
 
 import pytest
@@ -119,29 +118,25 @@ def test_type_mismatch_is_refused(run_cli, fault_scenario):
     _one_line(run_cli("check", str(path)), 2, "fault.count", "Integer to Real")
 
 
-def _start_long_run(out, tmp_path):
+def _start_long_run(out, tmp_path, recording_under_way):
     env = dict(os.environ, TMPDIR=str(tmp_path))
     proc = subprocess.Popen(
         [sys.executable, "-m", "orchestrator.cli", "run", "paper-proposed", "--stop-time",
          "1000", "-o", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )
-    partial = out.with_name(out.name + ".partial")
-    deadline = time.monotonic() + 60
-    while not partial.exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)  # some steps into the run
+    assert recording_under_way(out)  # some thousand steps into the run
     return proc
 
 
 @pytest.mark.parametrize("sig, code, name", [(signal.SIGINT, 130, "SIGINT"),
                                              (signal.SIGTERM, 143, "SIGTERM")])
-def test_signal_stops_at_the_end_of_a_step_and_finalizes_the_file(fmus, tmp_path, sig, code,
-                                                                  name):
+def test_signal_stops_at_the_end_of_a_step_and_finalizes_the_file(
+        fmus, tmp_path, recording_under_way, sig, code, name):
     out = tmp_path / "long.mcap"
-    proc = _start_long_run(out, tmp_path)
+    proc = _start_long_run(out, tmp_path, recording_under_way)
     proc.send_signal(sig)
-    _, stderr = proc.communicate(timeout=60)
+    _, stderr = proc.communicate(timeout=600)
     assert proc.returncode == code, stderr
     assert "Traceback" not in stderr and name in stderr
     points, run = _points(out)

@@ -112,10 +112,10 @@ def _watch_and_tune(client: Client) -> None:
 
 def test_a_live_client_sees_every_value_and_tunes_the_wall(fmus, tmp_path):
     proc, out, url, port = _start(tmp_path, "--realtime", "--stop-time", "3")
-    with websockets.connect(url, subprotocols=[SUBPROTOCOL], open_timeout=10) as ws:
+    with websockets.connect(url, subprotocols=[SUBPROTOCOL], open_timeout=60) as ws:
         client = Client(ws)
         _watch_and_tune(client)
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, stderr = proc.communicate(timeout=600)
     assert proc.returncode == 0, stderr
     assert _refused(port)  # the server went with the run
 
@@ -157,13 +157,13 @@ def test_a_live_client_sees_every_value_and_tunes_the_wall(fmus, tmp_path):
 
 def test_an_interrupted_live_run_leaves_no_server_and_a_finalized_file(fmus, tmp_path):
     proc, out, url, port = _start(tmp_path, "--realtime")  # open-ended
-    with websockets.connect(url, subprotocols=[SUBPROTOCOL], open_timeout=10) as ws:
+    with websockets.connect(url, subprotocols=[SUBPROTOCOL], open_timeout=60) as ws:
         client = Client(ws)
         client.pump(1.0, until=lambda: "/wall" in client.channels)
         client.subscribe("/wall")
         client.pump(0.5)
         proc.send_signal(signal.SIGINT)  # with the client still connected
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, stderr = proc.communicate(timeout=600)
     assert proc.returncode == 0, stderr
     assert _refused(port)
     rec = read(out)

@@ -10,7 +10,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from array import array
 from pathlib import Path
 
@@ -123,21 +122,16 @@ def test_non_finite_values_are_kept_and_counted(tmp_path, mcap_js):
     assert js["channels"][0]["last"] == {"x": 0.25, "v": None}
 
 
-def test_recorder_finalizes_the_file_when_the_run_process_is_killed(fmus, tmp_path):
+def test_recorder_finalizes_the_file_when_the_run_process_is_killed(
+        fmus, tmp_path, recording_under_way, wait_for):
     out = tmp_path / "killed.mcap"
     proc = subprocess.Popen(
         [sys.executable, "-m", "orchestrator.cli", "run", "--stop-time", "1000", "-o", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=os.environ.copy())
-    partial = out.with_name(out.name + ".partial")
-    deadline = time.monotonic() + 60
-    while not partial.exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(1.0)
+    assert recording_under_way(out)  # a first chunk of points written
     proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
-    deadline = time.monotonic() + 60
-    while not out.exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
+    proc.wait(timeout=600)
+    assert wait_for(out.exists, tmp_path)  # put in place by the recording process
     info = summarize(out)  # has a summary: finalized by the recording process
     run = info["metadata"]["hapticfmu.run"]
     assert run["outcome"].startswith("recorder-lost-run")

@@ -109,7 +109,7 @@ def test_markdown_table_refuses_a_row_of_another_width():
 def reproduced(run_cli, tmp_path_factory):
     """One ``hapticfmu reproduce`` run (co-simulations: about a minute), shared by this file."""
     out = tmp_path_factory.mktemp("reproduce")
-    proc = run_cli("reproduce", "-o", str(out), timeout=300)
+    proc = run_cli("reproduce", "-o", str(out), timeout=3000)  # a hang guard
     assert proc.returncode == 0, proc.stderr
     return out
 

@@ -38,7 +38,7 @@ def test_a_stdout_closed_before_any_output_exits_quietly_with_0(fmus, args):
     os.close(read_end)  # the reader is gone before the command writes anything
     try:
         proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", *args],
-                              stdout=write_end, stderr=subprocess.PIPE, text=True, timeout=120)
+                              stdout=write_end, stderr=subprocess.PIPE, text=True, timeout=1200)
     finally:
         os.close(write_end)
     assert (proc.returncode, proc.stderr) == (0, "")
@@ -51,7 +51,7 @@ def test_a_reader_that_stops_after_one_line_leaves_status_0(fmus):
     assert proc.stdout is not None and proc.stderr is not None
     assert proc.stdout.readline().startswith(b"#")
     proc.stdout.close()
-    assert proc.wait(timeout=120) == 0
+    assert proc.wait(timeout=1200) == 0
     assert proc.stderr.read() == b""
 
 
@@ -109,7 +109,7 @@ def test_the_overhead_benchmark_refuses_a_multi_rate_scenario(fmus, tmp_path):
     scenario = tmp_path / "mr.toml"
     scenario.write_text('extends = "paper-proposed"\n[components.dob]\nstep = 0.003\n')
     proc = subprocess.run([sys.executable, str(BENCHMARK), str(scenario), "--steps", "10",
-                           "--repeat", "1"], capture_output=True, text=True, timeout=120)
+                           "--repeat", "1"], capture_output=True, text=True, timeout=1200)
     assert proc.returncode != 0 and proc.stdout == ""
     assert proc.stderr.strip().splitlines() == [
         "master_overhead: scenario 'mr' is multi-rate (dob every 3 steps): the floor steps "
@@ -123,6 +123,6 @@ def test_the_overhead_benchmark_runs_the_scenarios_own_step(fmus, tmp_path):
     system = _benchmark().benchmarked(str(scenario), 50)
     assert system.experiment.stop_time == pytest.approx(0.5 + 50 * 0.002)
     proc = subprocess.run([sys.executable, str(BENCHMARK), str(scenario), "--steps", "50",
-                           "--repeat", "1"], capture_output=True, text=True, timeout=120)
+                           "--repeat", "1"], capture_output=True, text=True, timeout=1200)
     assert proc.returncode == 0, proc.stderr
     assert "master / floor" in proc.stdout

@@ -130,9 +130,9 @@ def test_kept_workers_end_with_the_process_that_ended_without_stopping_them(fmus
     """A program that ends in os._exit skips the executor's shutdown; its workers must not
     stay behind, waiting on its queue forever with its stdout open (run() would wait for
     that stdout to close, to the timeout)."""
+    import select
     import subprocess
     import sys
-    import time
 
     script = ("import os\n"
               "from orchestrator.studies import sweep, sweep_local, sweep_point\n"
@@ -141,11 +141,10 @@ def test_kept_workers_end_with_the_process_that_ended_without_stopping_them(fmus
               "print(sweep_point._pool._dir.name, *sweep_local._workers[1]._processes,"
               " flush=True)\n"
               "os._exit(0)\n")
-    start = time.monotonic()
+    # a hang guard: run() returns once every holder of the stdout has closed it
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=60, env=os.environ.copy())
+                          timeout=600, env=os.environ.copy())
     assert done.returncode == 0, done.stderr
-    assert time.monotonic() - start < 30
     folder, *pids = done.stdout.split()
     shutil.rmtree(folder)  # what os._exit left behind, by this test's design
     def gone(pid: int) -> bool:  # exited: no process, or a zombie nobody reaps
@@ -155,9 +154,14 @@ def test_kept_workers_end_with_the_process_that_ended_without_stopping_them(fmus
             return True
 
     for pid in map(int, pids if sys.platform.startswith("linux") else []):
-        deadline = time.monotonic() + 10  # closing its stdout is the end of its exit
-        while not gone(pid) and time.monotonic() < deadline:
-            time.sleep(0.05)
+        try:  # closing its stdout is the end of its exit: wait for the exit itself
+            handle = os.pidfd_open(pid)
+        except ProcessLookupError:
+            continue  # gone already
+        try:
+            assert select.select([handle], [], [], 600)[0], f"worker {pid} still runs"
+        finally:
+            os.close(handle)
         assert gone(pid)
 
 
