@@ -62,6 +62,7 @@ EXIT_CODES = {
     2: "invalid input: scenario, command-line value or results file",
     3: "an FMU failed to build, load or step",
     4: "the simulation diverged",
+    5: "the results could not be written (disk full, I/O error): finalized up to there",
     130: "interrupted by SIGINT (Ctrl-C)",
     143: "interrupted by SIGTERM",
 }
