@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 import websockets.sync.client as websockets  # a test dependency (pyproject.toml)
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import ConnectionClosed, InvalidStatus
 
 from hapticfmu.results import read, summarize
 from hapticfmu.results.schema import schema_fields
@@ -54,6 +54,8 @@ class Client:
                 msg = self.ws.recv(timeout=0.2)
             except TimeoutError:
                 continue
+            except ConnectionClosed:  # the server went with the run
+                return
             if isinstance(msg, str):
                 data = json.loads(msg)
                 self.texts.append(data)
@@ -95,26 +97,35 @@ def _refused(port: int) -> bool:
 
 
 def _watch_and_tune(client: Client) -> None:
-    """Subscribe to /wall and /plant, then ask for wall.K = -5 (refused) and 2000."""
-    client.pump(5, until=lambda: {"/wall", "/plant"} <= set(client.channels))
+    """Subscribe to /wall and /plant, then ask for wall.K = -5 (refused) and 2000; each step
+    waits for what it needs (a hang guard of a minute), never for a time."""
+    client.pump(60, until=lambda: {"/wall", "/plant"} <= set(client.channels))
     wall = client.channels["/wall"]
     assert wall["encoding"] == "ros1" and wall["schemaEncoding"] == "ros1msg"
     assert wall["schema"].startswith("float64 F  # ")
     client.subscribe("/wall", "/plant")
-    client.pump(0.4)
+    client.pump(60, until=lambda: min(len(client.received.get(t, [])) for t in
+                                      ("/wall", "/plant")) >= 300)
     client.ws.send(json.dumps({"op": "subscribeParameterUpdates",
                                "parameterNames": ["wall.K"]}))
     client.set_parameter("wall.K", -5.0)  # below its minimum: refused, and logged
-    client.pump(0.2)
+    client.pump(60, until=lambda: any(m["op"] == "status" for m in client.texts))
     client.set_parameter("wall.K", 2000.0)
-    client.pump(0.6)
+    client.pump(60, until=lambda: published(client)[-2:] == [2000.0, 2000.0])  # applied
 
 
 def test_a_live_client_sees_every_value_and_tunes_the_wall(fmus, tmp_path):
-    proc, out, url, port = _start(tmp_path, "--realtime", "--stop-time", "3")
+    proc, out, url, port = _start(tmp_path, "--realtime")  # until Ctrl-C: time to see it
     with websockets.connect(url, subprotocols=[SUBPROTOCOL], open_timeout=60) as ws:
         client = Client(ws)
         _watch_and_tune(client)
+        names = [n for n, _ in schema_fields(client.channels["/plant"]["schema"].encode())]
+        x = names.index("x")
+        # the stiffer wall holds the 2 N push at 1 mm instead of 10 mm: seen live, then stop
+        client.pump(60, until=lambda: all(abs(values[x] - 0.001) < 2e-5 for _, values in
+                                          client.received["/plant"][-300:]))
+        proc.send_signal(signal.SIGINT)
+        client.pump(60, until=lambda: proc.poll() is not None)
     stdout, stderr = proc.communicate(timeout=600)
     assert proc.returncode == 0, stderr
     assert _refused(port)  # the server went with the run
@@ -141,7 +152,7 @@ def test_a_live_client_sees_every_value_and_tunes_the_wall(fmus, tmp_path):
     assert refused.level == 3 and refused.name == "live"  # a warning
     assert applied.message.startswith("wall.K = 2000.0 (was 200.0)") and applied.level == 2
     t = applied.time_ns
-    assert 0 < t < rec.time_ns[-1] - 500_000_000  # mid-run, with time left to see it
+    assert 0 < t < rec.time_ns[-1]  # mid-run
     after = rec.time_ns >= t
     # wall.F = -K x - B v: the old K before the change, the new one exactly from it on
     expected = -np.where(after, 2000.0, 200.0) * rec["plant.x"] - 1.0 * rec["plant.v"]
@@ -159,9 +170,9 @@ def test_an_interrupted_live_run_leaves_no_server_and_a_finalized_file(fmus, tmp
     proc, out, url, port = _start(tmp_path, "--realtime")  # open-ended
     with websockets.connect(url, subprotocols=[SUBPROTOCOL], open_timeout=60) as ws:
         client = Client(ws)
-        client.pump(1.0, until=lambda: "/wall" in client.channels)
+        client.pump(60, until=lambda: "/wall" in client.channels)
         client.subscribe("/wall")
-        client.pump(0.5)
+        client.pump(60, until=lambda: len(client.received.get("/wall", [])) > 100)
         proc.send_signal(signal.SIGINT)  # with the client still connected
     stdout, stderr = proc.communicate(timeout=600)
     assert proc.returncode == 0, stderr
