@@ -56,16 +56,15 @@ def test_workers_are_kept_for_the_next_sweep_while_their_environment_holds(
 
 def test_a_dead_worker_is_replaced_by_the_next_sweep(fresh_process_state):
     import signal
-    import time
 
     serial = run_sweep(SweepJob("paper-proposed", stop_time=0.2), POINTS)
     run_sweep(SweepJob("paper-proposed", stop_time=0.2), POINTS, jobs=2)
     workers = sweep_local._workers[1]
     for pid in list(workers._processes):
         os.kill(pid, signal.SIGKILL)
-    deadline = time.monotonic() + 10
-    while not workers._broken and time.monotonic() < deadline:
-        time.sleep(0.01)
+    # the executor's manager thread sees its workers gone, marks the pool broken and ends
+    workers._executor_manager_thread.join(600)
+    assert workers._broken
     results = run_sweep(SweepJob("paper-proposed", stop_time=0.2), POINTS, jobs=2)
     assert sweep_local._workers[1] is not workers
     assert finals(results) == finals(serial)
