@@ -20,8 +20,20 @@ from .matrices import tool_step as _tool_step
 
 
 def tool_step(c: Coupling, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """The virtual tool's exact step (scipy's matrix exponential): see
-    ``matrices.tool_step``."""
+    """The virtual tool's exact step (the matrix exponential, scipy's, as the FMU takes it).
+
+    Parameters
+    ----------
+    c : Coupling
+        The coupling.
+    T : float
+        The step [s].
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Phi (2 x 2) over (x_e, v_e) and Gamma (2 x 3) over the held (x, v^, F_env).
+    """
     return _tool_step(c, T, expm)
 
 

@@ -172,7 +172,7 @@ def _jacobi_loop(p: LoopParams, expm: Expm) -> Matrices:
     return A, B, C
 
 
-def coupling_of(p: LoopParams) -> Coupling:
+def _coupling_of(p: LoopParams) -> Coupling:
     if p.coupling is None:
         raise ValueError("the loop has no virtual coupling (LoopParams.coupling is None)")
     return p.coupling
@@ -201,7 +201,7 @@ def tool_step(c: Coupling, T: float, expm: Expm = expm) -> tuple[np.ndarray, np.
     return e[:2, :2], e[:2, 2:]
 
 
-def tool_rows(p: LoopParams, n: int) -> dict[str, np.ndarray]:
+def _tool_rows(p: LoopParams, n: int) -> dict[str, np.ndarray]:
     """Rows over the state (device n, x_e, v_e, x_{k-1}, x_e,{k-1}) of the sampled signals."""
     assert p.coupling is not None
     size = n + 4
@@ -237,12 +237,12 @@ def coupled_loop(device_A: np.ndarray, device_B: np.ndarray, device_C: np.ndarra
         A, B (input F_h) and C (rows x, v) over the state (device, x_e, v_e, x_{k-1},
         x_e,{k-1}).
     """
-    c = coupling_of(p)
+    c = _coupling_of(p)
     if p.wall_fc > 0.0:
         raise NotImplementedError("the coupled loop is modelled with an unfiltered wall "
                                   "velocity")
     n = device_A.shape[0]
-    rows = tool_rows(p, n)
+    rows = _tool_rows(p, n)
     x = np.concatenate([device_C[0], np.zeros(4)])
     v = np.concatenate([device_C[1], np.zeros(4)])
     v_hat = (x - rows["x_prev"]) / p.T if c.velocity_from_position else v
