@@ -34,7 +34,9 @@ def test_hostile_clients_at_once_cost_the_run_nothing(fmus, tmp_path):
         hostile.stop()
     assert proc.returncode == 0, stderr
     assert not hostile.errors, hostile.errors
-    assert hostile.counts["flood frames"] == 10_000
+    # thousands of bad frames sent (the server may drop a flooder that reads none of its
+    # error replies before it has sent them all)
+    assert hostile.counts["flood frames"] >= 2000
     assert hostile.counts["non_reader channels"] == 8  # six components, /timing, /log
     assert hostile.counts["abrupt disconnects"] >= 1 and hostile.counts["garbage connections"]
 
@@ -47,10 +49,12 @@ def test_hostile_clients_at_once_cost_the_run_nothing(fmus, tmp_path):
     # notice, then the count of all in the summary at the end
     live = [entry for entry in rec.log if entry.name == "live"]
     invalid = [e for e in live if e.message.startswith("Invalid message from 127.0.0.1:")]
-    assert 20 <= len(invalid) <= 200
-    assert len(live) <= 200 + 2
+    about_host = [e for e in live if "127.0.0.1:" in e.message  # the SDK's, of a client
+                  and not e.message.startswith("client 127.0.0.1: ")]
+    assert 20 <= len(invalid) and len(about_host) <= 200
+    (notice,) = [e for e in live if e.message.startswith("client 127.0.0.1: more messages")]
     (summary,) = [e for e in live if e.message.startswith("client 127.0.0.1: ")
                   and "messages in all" in e.message]
     counted = int(summary.message.split(": ")[1].split()[0])
-    assert counted >= 10_000  # every bad frame of the two flooders was seen, and counted
-    assert summary.time_ns == rec.time_ns[-1]
+    assert counted >= 2000  # the bad frames, counted though not logged
+    assert summary.time_ns == rec.time_ns[-1] and notice.time_ns <= summary.time_ns

@@ -265,15 +265,12 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
     log, logs_seen = result.log, len(result.log)
     if pace is not None:
         pace.begin(step_ns)
-        if stop is not None and stop.is_set():  # (stopped before its first, long, wait)
-            raise stop_reason()
     loop_start = time.perf_counter()
     k = first
     try:
         while True:
-            while wait is not None and not wait(k - first):  # a signal: is it the stop?
-                if stop is not None and stop.is_set():
-                    raise stop_reason()
+            if wait is not None:
+                _wait(wait, k - first, stop, stop_reason)
             t = exp.start_time + k * h
             now.value = t
             current_ns[0] = time_ns = start_ns + k * step_ns
@@ -326,6 +323,17 @@ def _resumed(system: System, loop: Loop, resume: checkpoint.Resume, result: RunR
     result.start_step = result.steps = k
     result.end_time_ns = current_ns[0]
     return k + 1
+
+
+def _wait(wait: Callable[[int], bool], k: int, stop: StopRequest | None,
+          stop_reason: Callable[[], BaseException]) -> None:
+    """Hold until point k's deadline; a signal that asks the run to stop ends it at once,
+    not at that deadline (a wait may be long: --realtime 0.001 holds a 1 ms step 1 s)."""
+    if k == 0 and stop is not None and stop.is_set():  # (asked before the first wait)
+        raise stop_reason()
+    while not wait(k):  # a signal cut the wait short: is it the stop?
+        if stop is not None and stop.is_set():
+            raise stop_reason()
 
 
 def _final_outputs(loop: Loop) -> dict[str, float]:
