@@ -327,8 +327,7 @@ def _resumed(system: System, loop: Loop, resume: checkpoint.Resume, result: RunR
 
 def _wait(wait: Callable[[int], bool], k: int, stop: StopRequest | None,
           stop_reason: Callable[[], BaseException]) -> None:
-    """Hold until point k's deadline; a signal that asks the run to stop ends it at once,
-    not at that deadline (a wait may be long: --realtime 0.001 holds a 1 ms step 1 s)."""
+    """Hold until point k's deadline; a signal that asks the run to stop ends it at once."""
     if k == 0 and stop is not None and stop.is_set():  # (asked before the first wait)
         raise stop_reason()
     while not wait(k):  # a signal cut the wait short: is it the stop?
