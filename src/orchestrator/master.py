@@ -58,6 +58,7 @@ class RunResult:
     log: list[LogMessage] = field(default_factory=list)
     verdict: str = ""  # "stable" or "unstable: ..." (orchestrator.verdict), "" if not judged
     start_step: int = 0  # the point the run started from: 0, or the saved one it continued
+    linear_verdict: str = ""  # the loop's linear model, where the analysis models it
 
 
 @dataclass(frozen=True)
@@ -94,11 +95,11 @@ class Observer(Protocol):
 
 class Pace(Protocol):
     """Holds the loop to a clock (``orchestrator.pacing.Pacer``): ``begin`` before the first
-    point, ``wait(k)`` before resolving point k."""
+    point, ``wait(k)`` before resolving point k (False: a signal cut its wait short)."""
 
     def begin(self, step_ns: int) -> None: ...
 
-    def wait(self, k: int) -> None: ...
+    def wait(self, k: int) -> bool: ...
 
 
 class Tune(Protocol):
@@ -269,7 +270,7 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
     try:
         while True:
             if wait is not None:
-                wait(k - first)
+                _wait(wait, k - first, stop, stop_reason)
             t = exp.start_time + k * h
             now.value = t
             current_ns[0] = time_ns = start_ns + k * step_ns
@@ -322,6 +323,16 @@ def _resumed(system: System, loop: Loop, resume: checkpoint.Resume, result: RunR
     result.start_step = result.steps = k
     result.end_time_ns = current_ns[0]
     return k + 1
+
+
+def _wait(wait: Callable[[int], bool], k: int, stop: StopRequest | None,
+          stop_reason: Callable[[], BaseException]) -> None:
+    """Hold until point k's deadline; a signal that asks the run to stop ends it at once."""
+    if k == 0 and stop is not None and stop.is_set():  # (asked before the first wait)
+        raise stop_reason()
+    while not wait(k):  # a signal cut the wait short: is it the stop?
+        if stop is not None and stop.is_set():
+            raise stop_reason()
 
 
 def _final_outputs(loop: Loop) -> dict[str, float]:

@@ -16,7 +16,7 @@ from typing import IO
 
 import hapticfmu
 from hapticfmu.results import frames
-from hapticfmu.results.errors import ResultsFileError
+from hapticfmu.results.errors import ResultsFileError, ResultsWriteError
 from hapticfmu.results.schema import (
     LEVEL_OF_FMI_STATUS,
     PARAMETERS_METADATA,
@@ -25,12 +25,12 @@ from hapticfmu.results.schema import (
 )
 
 from .errors import ScenarioError
-from .live import LiveOptions, Requests
+from .live import LiveOptions, Requests, StderrTail
 from .master import RunResult, Signals
 from .pacing import Pacer
 from .stepper import RowTap
 from .system import System
-from .tuning import Tuner, tunable_parameters
+from .tuning import Tuner, tunables
 
 
 def _now() -> str:
@@ -89,6 +89,9 @@ class McapRecorder:
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         )
         _enlarge_pipe(self._pipe().fileno())
+        # Read as it comes: a pipe nobody reads blocks its writer at ~64 KB
+        assert self._proc.stderr is not None  # (stderr=PIPE)
+        self._stderr = StderrTail(self._proc.stderr)
 
     def _fields(self, system: System, signals: Signals) -> list[dict]:
         channels, matched = [], set()
@@ -113,10 +116,11 @@ class McapRecorder:
                                 f"(outputs are COMPONENT.VARIABLE, e.g. plant.x)")
         return channels
 
-    def make_tuner(self, system: System) -> Tuner:
+    def make_tuner(self, system: System, allow_active: bool = False) -> Tuner:
         """The tuner that applies what live clients ask for (pass it to ``simulate``); its
-        changes go into this file's ``hapticfmu.tuning`` record."""
-        self._tuner = Tuner(system, lambda: self.requests, self.applied)
+        changes go into this file's ``hapticfmu.tuning`` record. ``allow_active``: a
+        stiffness or damping may be set below 0."""
+        self._tuner = Tuner(system, lambda: self.requests, self.applied, allow_active)
         return self._tuner
 
     def applied(self, values: dict[str, float]) -> None:
@@ -126,9 +130,9 @@ class McapRecorder:
     def _live_header(self, system: System) -> dict | None:
         if self.live is None:
             return None
+        table = self._tuner.tunables if self._tuner is not None else tunables(system)
         return {"host": self.live.host, "port": self.live.port,
-                "name": f"hapticfmu {system.scenario.name}",
-                "parameters": tunable_parameters(system)}
+                "name": f"hapticfmu {system.scenario.name}", "tunables": table.to_json()}
 
     def _extra_fields(self) -> tuple[tuple[str, str, str], ...]:
         return self.timing.FIELDS if self.timing is not None else ()
@@ -159,6 +163,7 @@ class McapRecorder:
             "attachments": [{"name": n, "media_type": m, "data": base64.b64encode(d).decode()}
                             for n, m, d in attachments],
             "live": self._live_header(system),
+            "keep_partial": self.keep_partial,
         }
         self._send(frames.encode_json(frames.HEADER, header))
         self._pipe().flush()
@@ -227,11 +232,12 @@ class McapRecorder:
         """The recording process's own error when it raised one (it names the file and the
         cause: cannot write, disk full), else what became of it."""
         proc = self._running()
-        proc.wait(timeout=30)
-        said = proc.stderr.read() if proc.stderr is not None else b""
-        text = said.decode(errors="replace").strip().splitlines()
+        proc.wait(timeout=600)  # (a hang guard: it finalizes the file first)
+        text = self._stderr.lines()
         last = text[-1] if text else f"exit status {proc.returncode}"
         kind, sep, message = last.partition(": ")
+        if sep and kind.endswith(ResultsWriteError.__name__):  # a full disk, an I/O error
+            return ResultsWriteError(message)
         if sep and kind.endswith(ResultsFileError.__name__):
             return ResultsFileError(message)
         return ResultsFileError(f"{self.path}: the recording process {what}: {last}")
@@ -301,6 +307,7 @@ class McapRecorder:
             "end_time_ns": str(result.end_time_ns),
             "outcome": result.outcome,
             "verdict": result.verdict,
+            "linear_verdict": result.linear_verdict,
             # (a target the system lacks, if any, is left out: the metadata never fails)
             "changes": " ".join(f"{target}={values[target]}"
                                 for target in system.scenario.overridden if target in values),

@@ -50,8 +50,8 @@ def run(
              "steps completed (else leave an existing output untouched).")] = True,
     realtime: Annotated[Optional[float], typer.Option(
         "--realtime", help="Pace the loop to the wall clock: FACTOR 1 (the default when "
-        "given alone) is real time, 0.5 half speed. Without --stop-time the run goes on until "
-        "Ctrl-C (or SIGTERM).")] = None,
+        "given alone) is real time, 0.5 half speed, at least 0.001. Without --stop-time the run "
+        "goes on until Ctrl-C (exit 0; SIGTERM: 143).")] = None,
     live: Annotated[Optional[str], typer.Option(
         "--live", help="Also stream every recorded signal to Foxglove over WebSocket while "
         "the run goes on, at HOST:PORT (default when given alone: 127.0.0.1:8765; port 0 "
@@ -68,6 +68,9 @@ def run(
         "(the saved run's, or --stop-time); --set then takes tunable parameters only. The "
         "recording holds the points after the saved time (default output: "
         "SCENARIO-NAME-continued.mcap).")] = None,
+    allow_active: Annotated[bool, typer.Option(
+        "--allow-active", help="Let live changes take a stiffness or damping below 0 (an "
+        "active element, which adds energy); the FMUs' declared ranges still hold.")] = False,
 ) -> None:
     """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
     from ..errors import Interrupted
@@ -102,14 +105,15 @@ def run(
                 recorder = McapRecorder(path, keep_partial=keep_partial, record=record,
                                         every=record_every, timing=pacer, live=streaming,
                                         continues_from=from_state)
-                tuner = recorder.make_tuner(system) if streaming else None
+                tuner = recorder.make_tuner(system, allow_active) if streaming else None
                 save = _save_point(system, save_state, at, tuner, saved, resume)
                 with realtime_priority(pacer) if pacer else contextlib.nullcontext():
-                    result = run_system(system, [StabilityWatch(), recorder], stop=stop,
+                    watch = StabilityWatch(tuned=lambda: bool(tuner and tuner.events))
+                    result = run_system(system, [watch, recorder], stop=stop,
                                         stop_reason=reason, pace=pacer, tune=tuner,
                                         save=save, resume=resume)
         except Interrupted as exc:
-            if not open_ended:
+            if not open_ended or exc.signal_name != "SIGINT":  # Ctrl-C ends it; SIGTERM: 143
                 raise
             out.print(f"{system.scenario.name}: stopped by {exc.signal_name}")
             return
@@ -164,6 +168,8 @@ def _report_run(system, result, path: Path) -> None:
         err.print(f"hapticfmu: warning: the loop is {result.verdict}", markup=False)
     elif result.verdict:
         out.print(f"verdict: {result.verdict}")
+    if result.linear_verdict:
+        out.print(f"linear model: {result.linear_verdict}")
     out.print(f"results: {path}")
 
 
