@@ -37,9 +37,9 @@ import zipfile
 from pathlib import Path
 
 from orchestrator import prepare, simulate
+from orchestrator.core.fmu import FmuInstance
+from orchestrator.core.system import kind
 from orchestrator.errors import HapticFmuError
-from orchestrator.fmu import FmuInstance
-from orchestrator.system import kind
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -160,7 +160,7 @@ def _layer_costs() -> str:
     import fmpy
     from fmpy import read_model_description
 
-    from orchestrator.build import ensure_fmu
+    from orchestrator.supply.build import ensure_fmu
 
     with tempfile.TemporaryDirectory() as tmp:
         where, ids = Path(tmp), []

@@ -25,7 +25,7 @@ import numpy as np
 from hapticfmu.models import plant6_kernel
 from hapticfmu.models.plant6 import Plant6DOF, Plant6DOFParams
 from orchestrator import prepare, simulate
-from orchestrator.build import compile_kernel
+from orchestrator.supply.build import compile_kernel
 
 
 def cli_seconds(*args: str) -> float:

@@ -112,7 +112,7 @@ def paced(scenario: str, duration: float, live: bool, out: Path, hostile: int = 
 
 
 def floor(duration: float) -> None:
-    from orchestrator.pacing import Pacer, realtime_priority
+    from orchestrator.run_io.pacing import Pacer, realtime_priority
 
     pacer = Pacer(1.0)
     with realtime_priority(pacer):

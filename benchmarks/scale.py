@@ -35,7 +35,7 @@ def per_call() -> dict[str, float]:
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
-    from orchestrator.build import ensure_fmu
+    from orchestrator.supply.build import ensure_fmu
 
     path = str(ensure_fmu("wall"))
     md = read_model_description(path)

@@ -26,9 +26,9 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from orchestrator import prepare, simulate
-from orchestrator.build import BUILTIN_FMUS, ensure_fmu
-from orchestrator.run_state import save_at
+from orchestrator.run_io.run_state import save_at
 from orchestrator.studies.sweep import SweepJob, grid_points, release_instances, run_sweep
+from orchestrator.supply.build import BUILTIN_FMUS, ensure_fmu
 
 AXES = ["wall.K=200:1700:4", "controller.Bc=0,1,2,3"]
 

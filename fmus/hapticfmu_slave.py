@@ -204,7 +204,8 @@ class ModelSlave(Fmi2Slave):
 
     def _start_values(self) -> dict:
         """Start values an exported copy of the FMU carries (resources/hapticfmu_start.json,
-        written with its model description's start attributes; see orchestrator.variants)."""
+        written with its model description's start attributes; see
+        orchestrator.exchange.variants)."""
         if self.resources is None:
             return {}
         path = Path(self.resources) / START_VALUES

@@ -42,7 +42,7 @@ def fmu_cache(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def fmus(fmu_cache) -> dict[str, Path]:
-    from orchestrator.build import build_all
+    from orchestrator.supply.build import build_all
 
     return build_all()
 
@@ -50,7 +50,7 @@ def fmus(fmu_cache) -> dict[str, Path]:
 @pytest.fixture(scope="session")
 def fmus3(fmus) -> dict[str, Path]:
     """The FMI 3.0 twins of ``fmus``."""
-    from orchestrator.build import build_all
+    from orchestrator.supply.build import build_all
 
     return build_all(fmi=3)
 
@@ -74,7 +74,7 @@ def simulate_scenario(fmus):
     import numpy as np
 
     from orchestrator import prepare, simulate
-    from orchestrator.master import ArrayRecorder
+    from orchestrator.core.master import ArrayRecorder
 
     def run(scenario="paper-proposed", *assignments: str, observers=(), **experiment):
         system = prepare(scenario, list(assignments), **experiment)

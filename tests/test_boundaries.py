@@ -37,7 +37,7 @@ def test_hapticfmu_never_imports_fmi_code_or_the_orchestrator(path):
 
 
 def test_docs_fmu_tables_are_the_generated_ones():
-    from orchestrator.docs import fmu_tables_markdown
+    from orchestrator.supply.variable_tables import fmu_tables_markdown
 
     page = (SRC.parent / "docs" / "fmus.md").read_text()
     start = page.index("<!-- fmu-tables -->\n") + len("<!-- fmu-tables -->\n")

@@ -21,7 +21,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from orchestrator.build import BUILTIN_FMUS
+from orchestrator.supply.build import BUILTIN_FMUS
 
 HERE = Path(__file__).parent
 STEPS, H = 200, 1e-3

@@ -73,7 +73,7 @@ def test_bad_set_assignments(run_cli, assignment, fragments):
 
 
 def test_connection_to_a_missing_variable(run_cli, tmp_path):
-    from orchestrator.scenario import BUILTIN_DIR
+    from orchestrator.core.scenario import BUILTIN_DIR
 
     text = (BUILTIN_DIR / "paper-typical.toml").read_text()
     bad = tmp_path / "typo.toml"

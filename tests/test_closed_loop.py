@@ -73,7 +73,7 @@ def test_paper_steady_states_and_overshoot(simulate_scenario):
 
 def test_gauss_seidel_result_is_independent_of_component_declaration_order(simulate_scenario,
                                                                            tmp_path):
-    from orchestrator.scenario import BUILTIN_DIR
+    from orchestrator.core.scenario import BUILTIN_DIR
 
     text = (BUILTIN_DIR / "paper-typical.toml").read_text()
     head, tables = text.split("[components.operator]")

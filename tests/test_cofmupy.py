@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from orchestrator import prepare, simulate
-from orchestrator.master import ArrayRecorder
+from orchestrator.core.master import ArrayRecorder
 
 INTEROP = Path(__file__).parent / "interop"
 # What CoFmuPy 1.0.0 imports, at the versions it pins where it pins them.

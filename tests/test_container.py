@@ -12,9 +12,10 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from orchestrator import prepare, simulate, stepper
-from orchestrator.fmu import CONTAINER_NOTES
-from orchestrator.master import ArrayRecorder
+from orchestrator import prepare, simulate
+from orchestrator.core import stepper
+from orchestrator.core.fmu import CONTAINER_NOTES
+from orchestrator.core.master import ArrayRecorder
 
 STOP, STEP = 1.0, 1e-3
 AMPLITUDE, OMEGA = 2.0, 10.0

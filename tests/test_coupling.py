@@ -11,7 +11,7 @@ import pytest
 from hapticfmu.analysis import sampled_data_admittance
 from hapticfmu.analysis.coupling import coupled_energy_per_cycle, coupling_margin
 from hapticfmu.analysis.stability import pole_boundary
-from orchestrator.master import simulate_to_arrays
+from orchestrator.core.master import simulate_to_arrays
 from orchestrator.runner import prepare
 from orchestrator.studies.measure import loop_params, measure_admittance
 from orchestrator.studies.passivity import energy_test
@@ -76,8 +76,8 @@ def test_through_the_fmus_the_display_is_passive_exactly_when_the_coupling_is(K_
 
 
 def test_the_verdict_sees_the_coupled_loops_instability_within_two_seconds():
-    from orchestrator.master import simulate
-    from orchestrator.verdict import StabilityWatch
+    from orchestrator.core.master import simulate
+    from orchestrator.run_io.verdict import StabilityWatch
 
     watch = StabilityWatch()
     result = simulate(prepare("paper-coupling", ["wall.K=5600"], stop_time=2.0), [watch])

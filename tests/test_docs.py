@@ -43,7 +43,7 @@ PUBLIC = {
     "hapticfmu.results.export": ["to_csv", "select", "plot"],
     "orchestrator": ["prepare", "simulate"],
     "orchestrator.studies.sweep": ["run_sweep"],
-    "orchestrator.run_state": ["save_at", "read", "continued"],
+    "orchestrator.run_io.run_state": ["save_at", "read", "continued"],
     "orchestrator.studies.measure": ["loop_of", "loop_params", "measure_admittance",
                                      "exponential_response"],
     "orchestrator.studies.passivity": ["energy_test"],

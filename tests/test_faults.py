@@ -277,9 +277,9 @@ def test_divergence_check_names_the_culprit_and_passes_large_but_bounded_values(
 
     import numpy as np
 
-    from orchestrator import stepper
+    from orchestrator.core import stepper
+    from orchestrator.core.plans import Loop
     from orchestrator.errors import DivergenceError
-    from orchestrator.loop import Loop
 
     lib = stepper.library()
     if path == "native" and lib is None:

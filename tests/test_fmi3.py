@@ -19,7 +19,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave, fmi3Float64, fmi3ValueReference
 from fmpy.validation import validate_fmu
 
-from orchestrator.build import BUILTIN_FMUS
+from orchestrator.supply.build import BUILTIN_FMUS
 
 KEYS = sorted(BUILTIN_FMUS)
 HERE = Path(__file__).parent

@@ -14,9 +14,9 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from orchestrator import prepare, simulate
-from orchestrator.build import BUILTIN_FMUS, ensure_fmu
+from orchestrator.core.master import ArrayRecorder, simulate_to_arrays
 from orchestrator.errors import FmuError
-from orchestrator.master import ArrayRecorder, simulate_to_arrays
+from orchestrator.supply.build import BUILTIN_FMUS, ensure_fmu
 
 MULTI_RATE = """extends = "paper-proposed"
 [experiment]

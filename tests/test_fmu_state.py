@@ -22,7 +22,7 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
-from orchestrator.build import BUILTIN_FMUS
+from orchestrator.supply.build import BUILTIN_FMUS
 
 H = 1e-3
 T0 = 0.25  # a start time other than 0: the state holds it
@@ -164,7 +164,7 @@ def _refused(b: Host, blob: bytes, message: str) -> None:
 
 
 def test_bad_bytes_are_refused_with_a_logged_error_and_change_nothing(host, tmp_path, fmus):
-    from orchestrator.variants import with_start_values
+    from orchestrator.exchange.variants import with_start_values
 
     dob = host("dob")
     dob.drive(0, 30, seed=1)

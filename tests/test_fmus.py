@@ -10,7 +10,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from orchestrator.build import BUILTIN_FMUS, ensure_fmu
+from orchestrator.supply.build import BUILTIN_FMUS, ensure_fmu
 
 
 @pytest.mark.parametrize("key", sorted(BUILTIN_FMUS))

@@ -2,8 +2,8 @@
 
 A static check: it reads the symbol versions each built library asks of glibc, with binutils'
 ``objdump -T`` and ``readelf -d`` (readers independent of the build's own check,
-orchestrator.glibc), and loads nothing on an older glibc. tools/old_linux.py runs the FMUs for
-real on a Debian 11 root (glibc 2.31): tests/test_old_linux.py, opt-in.
+orchestrator.supply.glibc), and loads nothing on an older glibc. tools/old_linux.py runs the FMUs
+for real on a Debian 11 root (glibc 2.31): tests/test_old_linux.py, opt-in.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator import build, stepper
+from orchestrator.core import stepper
+from orchestrator.supply import build
 
 BASELINE = (2, 17)
 pytestmark = pytest.mark.skipif(

@@ -18,7 +18,7 @@ from hapticfmu.analysis.hand import (
 from hapticfmu.analysis.stability import spectral_radius
 from hapticfmu.models import Hand
 from hapticfmu.models.hand import HandParams
-from orchestrator.master import simulate_to_arrays
+from orchestrator.core.master import simulate_to_arrays
 from orchestrator.runner import prepare
 from orchestrator.studies.hand import measure_hand_admittance
 from orchestrator.studies.measure import loop_params

@@ -236,8 +236,8 @@ def test_retuning_the_dob_keeps_its_state_through_the_fmu(fmus):
     on from its value (a rebuilt observer would restart from 0), then converges more slowly,
     on the same disturbance."""
     from orchestrator import prepare, simulate
-    from orchestrator.master import ArrayRecorder
-    from orchestrator.tuning import Tuner
+    from orchestrator.core.master import ArrayRecorder
+    from orchestrator.run_io.tuning import Tuner
 
     system = prepare("paper-proposed", stop_time=1.0)
     plain, tuned = ArrayRecorder(), ArrayRecorder()

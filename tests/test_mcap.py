@@ -68,7 +68,7 @@ def test_run_metadata_is_complete(default_run):
     assert run["fmi_versions"].split()[:2] == ["operator=2.0", "plant=2.0"]
     params = read(default_run).metadata["hapticfmu.parameters"]
     from hapticfmu.signals import parameter_signals
-    from orchestrator.build import BUILTIN_FMUS
+    from orchestrator.supply.build import BUILTIN_FMUS
 
     expected = sum(len(parameter_signals(BUILTIN_FMUS[key][1].Params)) for key in
                    ("operator", "plant", "wall", "controller", "dob", "zoh"))

@@ -24,7 +24,7 @@ import pytest
 
 from hapticfmu import models
 from hapticfmu.models import plant6_kernel, snapshot, state
-from orchestrator.build import BUILTIN_FMUS, compile_kernel
+from orchestrator.supply.build import BUILTIN_FMUS, compile_kernel
 
 H = 1e-3
 

@@ -156,7 +156,7 @@ def test_inspect_lists_each_channels_fields(run_cli, tmp_path):
 
 
 def test_scenarios_shows_a_builtin_to_copy(run_cli, tmp_path):
-    from orchestrator.scenario import BUILTIN_DIR
+    from orchestrator.core.scenario import BUILTIN_DIR
 
     proc = run_cli("scenarios", "--show", "paper-typical")
     assert proc.returncode == 0

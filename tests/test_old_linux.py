@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.build import cache_dir
+from orchestrator.supply.build import cache_dir
 
 TOOL = Path(__file__).parents[1] / "tools" / "old_linux.py"
 # Resolved at import, before the session's private FMU cache is set: the root outlives it.

@@ -8,8 +8,8 @@ import pytest
 from hapticfmu.models.axes import DisturbanceObserver6
 from hapticfmu.models.axis_names import HOME_DAMPING, HOME_MASS
 from orchestrator import prepare
+from orchestrator.core.master import simulate_to_arrays
 from orchestrator.errors import ScenarioError
-from orchestrator.master import simulate_to_arrays
 
 OFF_AXES = ("y", "z", "rx", "ry", "rz")
 STOP = 4.0

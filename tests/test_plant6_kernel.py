@@ -11,7 +11,7 @@ import pytest
 
 from hapticfmu.models import plant6_kernel
 from hapticfmu.models.plant6 import Plant6DOF, Plant6DOFParams
-from orchestrator.build import compile_kernel
+from orchestrator.supply.build import compile_kernel
 
 RNG = np.random.default_rng(11)
 WORKSPACE = np.array([0.02, 0.02, 0.02, 0.15, 0.15, 0.15])

@@ -67,9 +67,9 @@ def other_version_plant(other_version, tmp_path_factory) -> str:
     """HapticPlant.fmu built from the other version's sources, by its own build code."""
     cache = tmp_path_factory.mktemp("other-version-cache")
     env = {**os.environ, "PYTHONPATH": str(other_version / "src"), "HAPTICFMU_CACHE": str(cache)}
-    proc = subprocess.run([sys.executable, "-c", "from orchestrator.build import ensure_fmu; "
-                           "print(ensure_fmu('plant'))"], capture_output=True, text=True,
-                          env=env, timeout=300, check=True)
+    proc = subprocess.run([sys.executable, "-c", "from orchestrator.supply.build import "
+                           "ensure_fmu; print(ensure_fmu('plant'))"], capture_output=True,
+                          text=True, env=env, timeout=300, check=True)
     built = Path(proc.stdout.strip())
     assert str(built).startswith(str(cache))
     return str(shutil.copy2(built, tmp_path_factory.mktemp("other-plant") / built.name))

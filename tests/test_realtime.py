@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hapticfmu.results import read, summarize
-from orchestrator.pacing import Pacer
+from orchestrator.run_io.pacing import Pacer
 
 
 class VirtualClock:

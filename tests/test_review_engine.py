@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from orchestrator import McapRecorder, prepare, simulate
-from orchestrator import loop as loop_module
-from orchestrator.changes import Changes
+from orchestrator.core import plans as loop_module
+from orchestrator.core.changes import Changes
+from orchestrator.core.master import simulate_to_arrays
 from orchestrator.errors import ScenarioError
-from orchestrator.master import simulate_to_arrays
 
 MULTI_RATE = """extends = "paper-proposed"
 [experiment]

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from orchestrator import prepare
-from orchestrator.changes import Changes
-from orchestrator.scenario import load_scenario
+from orchestrator.core.changes import Changes
+from orchestrator.core.scenario import load_scenario
 
 
 def _result(base=()):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from orchestrator import prepare, simulate
+from orchestrator.core.roles import Role, roles
 from orchestrator.errors import ScenarioError
-from orchestrator.roles import Role, roles
 
 RENAMED = str(Path(__file__).parent / "data" / "renamed-proposed.toml")
 PAPER = "paper-proposed"

@@ -156,9 +156,9 @@ class _AskAtPoint:
 
 def test_a_tuning_on_continuing_equals_a_live_tuning_at_the_saved_point(fmus, tmp_path):
     from orchestrator import prepare, simulate
-    from orchestrator.master import ArrayRecorder
-    from orchestrator.run_state import continued, read, save_at
-    from orchestrator.tuning import Tuner
+    from orchestrator.core.master import ArrayRecorder
+    from orchestrator.run_io.run_state import continued, read, save_at
+    from orchestrator.run_io.tuning import Tuner
 
     system = prepare("paper-proposed", stop_time=2.0)
     live, source = ArrayRecorder(), _AskAtPoint(1000, {"wall.K": 500.0, "controller.Bc": 1.0})

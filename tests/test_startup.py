@@ -12,10 +12,10 @@ import zipfile
 
 from fmpy import read_model_description
 
-from orchestrator import descriptions
+from orchestrator.supply import description_cache
 
 # Modules a run of cached FMUs has no use for; lxml and pythonfmu read and build FMUs,
-# elftools checks what they were built into (orchestrator.glibc).
+# elftools checks what they were built into (orchestrator.supply.glibc).
 UNUSED_BY_RUN = ("scipy", "control", "matplotlib", "pandas", "dask", "lxml", "pythonfmu",
                  "mcap", "foxglove", "rich.table", "hapticfmu.analysis", "orchestrator.studies",
                  "elftools")
@@ -64,8 +64,8 @@ def test_a_description_is_parsed_once_per_file_version(fmus, tmp_path, monkeypat
         parsed.append(1)
         return read_model_description(str(fmu))
 
-    first = descriptions.description(fmu, parse)
-    again = descriptions.description(fmu, parse)
+    first = description_cache.description(fmu, parse)
+    again = description_cache.description(fmu, parse)
     assert len(parsed) == 1 and again.guid == first.guid
     assert [v.name for v in again.modelVariables] == [v.name for v in first.modelVariables]
     st = fmu.stat()
@@ -76,15 +76,15 @@ def test_a_description_is_parsed_once_per_file_version(fmus, tmp_path, monkeypat
                 data = data.replace(b'modelName="', b'modelName="X', 1)
             dst.writestr(item, data)
     os.utime(fmu, ns=(st.st_atime_ns, st.st_mtime_ns))
-    changed = descriptions.description(fmu, parse)
+    changed = description_cache.description(fmu, parse)
     assert len(parsed) == 2 and changed.modelName.startswith("X")
 
 
 def test_a_damaged_kept_description_is_parsed_again(fmus, tmp_path, monkeypatch):
     fmu = _cached_copy(fmus, tmp_path, monkeypatch)
-    descriptions.description(fmu, lambda: read_model_description(str(fmu)))
-    descriptions.entry(fmu).write_bytes(b"not a pickle")
-    md = descriptions.description(fmu, lambda: read_model_description(str(fmu)))
+    description_cache.description(fmu, lambda: read_model_description(str(fmu)))
+    description_cache.entry(fmu).write_bytes(b"not a pickle")
+    md = description_cache.description(fmu, lambda: read_model_description(str(fmu)))
     assert md.coSimulation.modelIdentifier == "HapticWall"
 
 
@@ -93,6 +93,6 @@ def test_an_fmu_outside_the_cache_is_parsed_in_every_process(fmus, tmp_path):
     fmu.write_bytes(fmus["wall"].read_bytes())
     parsed = []
     for _ in range(2):
-        descriptions.description(fmu, lambda: parsed.append(1) or read_model_description(
+        description_cache.description(fmu, lambda: parsed.append(1) or read_model_description(
             str(fmu)))
-    assert len(parsed) == 2 and not descriptions.entry(fmu).exists()
+    assert len(parsed) == 2 and not description_cache.entry(fmu).exists()

@@ -1,4 +1,4 @@
-"""The compiled stepper (orchestrator.stepper) makes the Python loop's calls: the same run bit
+"""The compiled stepper (orchestrator.core.stepper) makes the Python loop's calls: the same run bit
 for bit, the same errors, for every master, rate and size of loop."""
 
 from __future__ import annotations
@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator import prepare, simulate, stepper
+from orchestrator import prepare, simulate
+from orchestrator.core import stepper
+from orchestrator.core.master import RunResult, _instances, simulate_to_arrays
 from orchestrator.errors import FmuError
-from orchestrator.master import RunResult, _instances, simulate_to_arrays
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
                                 reason="the stepper needs a C compiler")

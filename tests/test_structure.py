@@ -84,3 +84,34 @@ def test_no_engine_function_is_over_60_lines():
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
             and node.end_lineno - node.lineno + 1 > 60]
     assert long == []
+
+
+# The engine's rooms, from the ground up: a module imports only from its own room or one below
+# (docs/architecture.md draws them). The package's face (orchestrator/__init__) stands on top.
+ENGINE_ROOMS = ("orchestrator.errors", "orchestrator.supply", "orchestrator.core",
+                "orchestrator.exchange", "orchestrator.runner", "orchestrator.run_io",
+                "orchestrator.studies", "orchestrator.cli")
+
+
+def _room(module: str) -> int | None:
+    for floor, room in enumerate(ENGINE_ROOMS):
+        if module == room or module.startswith(room + "."):
+            return floor
+    return None
+
+
+def test_every_engine_module_lives_in_a_room():
+    homeless = [m for m in MODULES if m.startswith("orchestrator.") and _room(m) is None]
+    assert homeless == []
+
+
+def test_no_engine_import_runs_back_up_a_room():
+    upward = [f"{module} -> {target}" for module, targets in _graph().items()
+              if (own := _room(module)) is not None
+              for target in targets if (floor := _room(target)) is not None and floor > own]
+    assert upward == []
+
+
+def test_the_room_check_sees_an_arrow_back_up():
+    assert _room("orchestrator.core.master") < _room("orchestrator.run_io.recorder")
+    assert _room("orchestrator.supply.build") < _room("orchestrator.core.system")

@@ -76,8 +76,8 @@ def _close_in_child(pool) -> None:
 
 def test_a_forked_copy_of_the_pool_leaves_the_owners_files(fmus):
     from orchestrator import prepare
-    from orchestrator.fmu import InstancePool
-    from orchestrator.master import simulate
+    from orchestrator.core.fmu import InstancePool
+    from orchestrator.core.master import simulate
 
     pool = InstancePool()
     try:
@@ -97,8 +97,8 @@ def test_a_forked_copy_of_the_pool_leaves_the_owners_files(fmus):
 
 def test_an_fmu_replaced_at_the_same_path_gets_a_new_instance(fmus, tmp_path):
     from orchestrator import prepare
-    from orchestrator.fmu import InstancePool
-    from orchestrator.master import simulate
+    from orchestrator.core.fmu import InstancePool
+    from orchestrator.core.master import simulate
 
     plant = tmp_path / "plant.fmu"
     shutil.copy2(fmus["plant"], plant)

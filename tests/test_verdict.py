@@ -142,8 +142,8 @@ def test_a_long_run_is_judged_over_its_last_window_and_keeps_a_bounded_trace(fmu
     """An open-ended paced run must not keep every velocity: past ``window`` points the
     watch trims its trace and judges the last ``window`` points, as growth() would."""
     from orchestrator import prepare, simulate
-    from orchestrator.master import ArrayRecorder
-    from orchestrator.verdict import StabilityWatch
+    from orchestrator.core.master import ArrayRecorder
+    from orchestrator.run_io.verdict import StabilityWatch
 
     watch, rec = StabilityWatch(window=1000), ArrayRecorder()
     result = simulate(prepare("paper-typical", stop_time=4.5), [watch, rec])
@@ -185,7 +185,7 @@ def test_where_both_agree_the_verdict_stands_and_the_model_is_beside_it(run_cli,
 
 
 def test_hunting_below_one_count_of_the_encoder_is_said_as_such():
-    from orchestrator.linear_verdict import hunting
+    from orchestrator.run_io.linear_verdict import hunting
 
     t = np.arange(4000) * 1e-3
     v = 2e-7 * np.sin(2 * np.pi * 7 * t)  # a limit cycle: it never decays

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-from orchestrator.build import build_all, cache_dir
+from orchestrator.supply.build import build_all, cache_dir
 
 SUITE = "bullseye"  # Debian 11
 PACKAGES = "python3,python3-venv,python3-pip"

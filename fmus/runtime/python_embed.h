@@ -50,7 +50,7 @@ int python_start(const char *builder_libpython, int builder_minor, PythonReport 
                  void *context);
 
 /* 1 if `path` is a directory. Not stat(): it needs GLIBC_2.33, above our 2.17 baseline
- * (src/orchestrator/glibc_baseline.h). */
+ * (src/orchestrator/supply/glibc_baseline.h). */
 int is_directory(const char *path);
 
 #endif

@@ -7,8 +7,8 @@ Python use::
     result = simulate(system, [McapRecorder("run.mcap")])
 """
 
-from .master import RunResult, simulate
-from .recorder import McapRecorder
+from .core.master import RunResult, simulate
+from .run_io.recorder import McapRecorder
 from .runner import prepare
 
 __all__ = ["McapRecorder", "RunResult", "prepare", "simulate"]

@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from .changes import Changes
-from .master import Observer, RunResult, simulate
-from .scenario import Scenario, load_scenario, with_changes
-from .ssp import load_ssp
-from .system import System, build_system
+from .core.changes import Changes
+from .core.master import Observer, RunResult, simulate
+from .core.scenario import Scenario, load_scenario, with_changes
+from .core.system import System, build_system
+from .exchange.ssp import load_ssp
 
 
 def load(scenario: str | Path | None) -> Scenario:

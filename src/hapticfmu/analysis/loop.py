@@ -73,7 +73,7 @@ class LoopParams:
         ----------
         values : mapping of str to number or text
             ``{"plant.m": 0.6576, "wall.K": 200.0, "controller.Bc": "3.0", ...}``: the keys
-            name each component by its role (``orchestrator.roles``), not by its name in the
+            name each component by its role (``orchestrator.core.roles``), not by its name in the
             scenario. The plant's ``m``, ``b`` and the wall's ``K``, ``B`` are required; a loop
             with no ``controller.*`` has no controller (Bc = Kc = 0), one with no ``dob.*``
             no DOB, one with ``hand.*`` a human hand on the handle.

@@ -1,7 +1,7 @@
 """The exact sampled-data loop as matrices, with numpy alone.
 
 ``loop_matrices`` gives (A, B, C) of the closed loop that ``admittance.sampled_data_loop``
-wraps as a python-control state space; the run's verdict (``orchestrator.verdict``) takes its
+wraps as a python-control state space; the run's verdict (``orchestrator.run_io.verdict``) takes its
 spectral radius here without importing python-control or scipy. Every matrix exponential goes
 through ``expm``: the analysis passes scipy's, the verdict this module's (scaling and
 squaring of a Taylor series: these matrices are tiny and well scaled).

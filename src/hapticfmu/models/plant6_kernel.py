@@ -1,6 +1,6 @@
 """The compiled 6-DOF plant (plant6_kernel.c) through ctypes: building it and calling it.
 
-The FMU build (orchestrator.build.compile_kernel) compiles the kernel next to this module
+The FMU build (orchestrator.supply.build.compile_kernel) compiles the kernel next to this module
 inside the FMU (``LIBRARY``), so the
 plant6 FMU runs its numerics in C and imports no numpy. Without the library the plant falls
 back to the numpy reference model in :mod:`.stewart`.

@@ -2,7 +2,7 @@
 
 One table for both sides of the live view: the recording process answers a client's
 ``setParameters`` at once with it (the validated value, or a refusal), and the run process
-checks it again before applying a change between two steps (``orchestrator.tuning``). Ranges
+checks it again before applying a change between two steps (``orchestrator.run_io.tuning``). Ranges
 are physical, not stability limits: a stiffness or a damping below 0 adds energy (an active
 element), which a run allows only when started with ``--allow-active``; the FMU's declared
 range always holds.

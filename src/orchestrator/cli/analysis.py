@@ -66,7 +66,7 @@ def sweep(
         points = grid_points(grid)
         first = [*(assignments or []), *points[0].assignments]
         if from_state is not None:
-            from ..run_state import continued, read
+            from ..run_io.run_state import continued, read
 
             saved = read(from_state)
             metric_signals(continued(saved, scenario, first, stop_time=stop_time,
@@ -249,7 +249,7 @@ def optimize(
     response; with a band weight, the band's Eq. 12 of a pulse response), each minimized with
     scipy, with how deep each minimum is: J_min/J(LOW), and the interval where J stays within
     10 % of J_min."""
-    from ..roles import Role, component
+    from ..core.roles import Role, component
     from ..runner import prepare
     from ..studies.measure import loop_of
     from ..studies.optimize import index_curves

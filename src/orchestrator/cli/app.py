@@ -258,7 +258,7 @@ def _is_number(text: str) -> bool:
 
 
 def _is_address(text: str) -> bool:
-    from ..live import looks_like_address
+    from ..run_io.live_requests import looks_like_address
 
     return looks_like_address(text)
 

@@ -74,11 +74,11 @@ def run(
 ) -> None:
     """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
     from ..errors import Interrupted
-    from ..live import parse_address
-    from ..pacing import Pacer, realtime_priority
-    from ..recorder import McapRecorder
+    from ..run_io.live_requests import parse_address
+    from ..run_io.pacing import Pacer, realtime_priority
+    from ..run_io.recorder import McapRecorder
+    from ..run_io.verdict import StabilityWatch
     from ..runner import prepare, run_system
-    from ..verdict import StabilityWatch
 
     with reported():
         pacer = Pacer(realtime) if realtime is not None else None
@@ -89,7 +89,7 @@ def run(
         stop_s = OPEN_ENDED_S if open_ended else stop_time
         saved, resume = None, None
         if from_state is not None:
-            from ..run_state import continued, read
+            from ..run_io.run_state import continued, read
 
             saved = read(from_state)
             system, resume = continued(saved, scenario, assignments or [], stop_time=stop_s,
@@ -128,7 +128,7 @@ def run(
 def _save_point(system, path, at, tuner, saved, resume):
     """The run's save point (None without --save-state); a live tuner of a continued run
     starts from the values in effect when it was saved."""
-    from ..run_state import save_at
+    from ..run_io.run_state import save_at
 
     if tuner is not None and saved is not None:
         tuner.values.update({k: float(v) for k, v in saved.manifest["tunables"].items()})
@@ -146,7 +146,7 @@ OPEN_ENDED_S = 1e7  # a paced run without --stop-time: ~116 days, i.e. until sto
 
 def _report_run(system, result, path: Path) -> None:
     """The run's one-line summary, final values, verdict and file."""
-    from ..roles import Role, signal
+    from ..core.roles import Role, signal
 
     exp = system.experiment
     began = exp.start_time + result.start_step * exp.step
@@ -202,7 +202,7 @@ def build(
         "--fmi", help="FMI version of the FMUs: 2 (FMI 2.0) or 3 (FMI 3.0).")] = Fmi.two,
 ) -> None:
     """Build every component FMU (cached: unchanged sources are not rebuilt)."""
-    from ..build import build_all
+    from ..supply.build import build_all
 
     with reported():
         for key, path in build_all(out_dir=output, fmi=int(fmi.value)).items():
@@ -215,7 +215,7 @@ def scenarios(
         "--show", help="Print this built-in scenario's TOML (to copy and edit).")] = None,
 ) -> None:
     """List the built-in scenarios, or print one."""
-    from ..scenario import builtin_names, load_scenario
+    from ..core.scenario import builtin_names, load_scenario
 
     with reported():
         if show is not None:
@@ -321,8 +321,8 @@ def export_ssp(
     fmi: Annotated[Optional[Fmi], typer.Option("--fmi", help=FMI_HELP)] = None,
 ) -> None:
     """Write a scenario as a standard SSP 1.0 archive (SystemStructure.ssd + the FMUs)."""
+    from ..exchange.ssp import export_ssp as write
     from ..runner import prepare
-    from ..ssp import export_ssp as write
 
     with reported():
         system = prepare(scenario, assignments or [], fmi=fmi_version(fmi))
@@ -344,7 +344,7 @@ def export_fmu(
                                                "an FMU of that version too.")] = None,
 ) -> None:
     """Write the whole closed loop as one co-simulation FMU (an FMU container, Jacobi)."""
-    from ..container import export_fmu as write
+    from ..exchange.container import export_fmu as write
     from ..runner import prepare
 
     with reported():

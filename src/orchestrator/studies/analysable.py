@@ -3,9 +3,9 @@ second to import, and sweep workers that do not analyse never do)."""
 
 from __future__ import annotations
 
+from ..core.roles import Role, by_role, is_six_dof
+from ..core.system import System
 from ..errors import ScenarioError
-from ..roles import Role, by_role, is_six_dof
-from ..system import System
 
 LOOP = (Role.PLANT, Role.WALL)  # what the linear loop analysis needs
 # and reads where the loop has them

@@ -11,10 +11,10 @@ import numpy as np
 from hapticfmu.analysis import settling_time
 from hapticfmu.models import Waveform
 
-from ..changes import Base, Changes, as_changes
+from ..core.changes import Base, Changes, as_changes
+from ..core.master import simulate_to_arrays
+from ..core.roles import Role, by_role
 from ..errors import ScenarioError
-from ..master import simulate_to_arrays
-from ..roles import Role, by_role
 from ..runner import prepare
 from .measure import loop_of, phasor
 

@@ -32,12 +32,12 @@ from hapticfmu.analysis.identification import fit_mass_damper, zoh_response
 from hapticfmu.models import Waveform
 from hapticfmu.models.axis_names import AXES
 
-from ..changes import Base, Changes, as_changes
+from ..core.changes import Base, Changes, as_changes
+from ..core.master import simulate_to_arrays
+from ..core.roles import Role, by_role, is_six_dof
+from ..core.system import System
 from ..errors import ScenarioError
-from ..master import simulate_to_arrays
-from ..roles import Role, by_role, is_six_dof
 from ..runner import prepare
-from ..system import System
 
 LOOP = (Role.PLANT, Role.WALL, Role.DOB, Role.CONTROLLER, Role.OPERATOR, Role.ZOH)
 
@@ -187,8 +187,8 @@ def write_nominal(result: Identification, scenario: str, path: Path,
 def _changed_tables(changes: list[Changes]) -> tuple[dict[str, dict], dict[str, object]]:
     """The components' tables and the experiment's settings ``changes`` amount to, in the
     scenario file's terms (a replaced component's table names its new ``fmu``, so the old
-    one's parameters go, as in ``orchestrator.scenario.with_changes``)."""
-    from ..build import BUILTIN_FMUS
+    one's parameters go, as in ``orchestrator.core.scenario.with_changes``)."""
+    from ..supply.build import BUILTIN_FMUS
 
     tables: dict[str, dict] = {}
     experiment: dict[str, object] = {}

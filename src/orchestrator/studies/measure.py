@@ -7,7 +7,7 @@ squares with sin, cos and a constant (which absorbs the constant load's offset).
 rather than a chirp: each frequency is then measured in steady state, with no leakage, so the
 comparison with the exact sampled-data Yt is limited by nothing but float round-off.
 
-Every function finds the loop's components by role (:mod:`orchestrator.roles`), so a scenario
+Every function finds the loop's components by role (:mod:`orchestrator.core.roles`), so a scenario
 may name them as it likes; one that lacks a role the measurement needs is refused in one line.
 """
 
@@ -21,12 +21,12 @@ import numpy as np
 from hapticfmu.analysis import LoopParams, settling_time
 from hapticfmu.models import Waveform
 
-from ..changes import Base, Changes, as_changes
+from ..core.changes import Base, Changes, as_changes
+from ..core.master import simulate_to_arrays
+from ..core.roles import Role, by_role, force_source, is_six_dof, role_parameters
+from ..core.system import System
 from ..errors import ScenarioError
-from ..master import simulate_to_arrays
-from ..roles import Role, by_role, force_source, is_six_dof, role_parameters
 from ..runner import prepare
-from ..system import System
 from .analysable import LOOP, LOOP_OPTIONAL, analysis_refusal
 
 

@@ -32,9 +32,9 @@ from hapticfmu.analysis.transparency import (
 )
 from hapticfmu.analysis.weight import Weight
 
-from ..changes import Base, Changes, as_changes
+from ..core.changes import Base, Changes, as_changes
+from ..core.roles import Role, component
 from ..errors import ScenarioError
-from ..roles import Role, component
 from ..runner import prepare
 from .measure import exponential_response, loop_params
 

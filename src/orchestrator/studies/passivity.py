@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..changes import Base, Changes, as_changes
+from ..core.changes import Base, Changes, as_changes
+from ..core.master import simulate_to_arrays
+from ..core.roles import Role, by_role, is_six_dof, role_parameters
 from ..errors import ScenarioError
-from ..master import simulate_to_arrays
-from ..roles import Role, by_role, is_six_dof, role_parameters
 from ..runner import prepare
 
 NEEDED = (Role.PLANT, Role.ZOH)

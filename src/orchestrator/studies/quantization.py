@@ -15,9 +15,9 @@ import numpy as np
 
 from hapticfmu.analysis.quantization import abbott_okamura_bound, hunting_push
 
-from ..changes import Base, Changes, as_changes
-from ..master import simulate_to_arrays
-from ..roles import Role, by_role, role_parameters
+from ..core.changes import Base, Changes, as_changes
+from ..core.master import simulate_to_arrays
+from ..core.roles import Role, by_role, role_parameters
 from ..runner import prepare
 
 

@@ -24,9 +24,9 @@ from hapticfmu.analysis.transparency import db_mismatch, index_time_domain, posi
 from hapticfmu.analysis.weight import Weight
 from hapticfmu.results import read
 
-from ..changes import Changes
-from ..master import simulate, simulate_to_arrays
-from ..recorder import McapRecorder
+from ..core.changes import Changes
+from ..core.master import simulate, simulate_to_arrays
+from ..run_io.recorder import McapRecorder
 from ..runner import prepare
 from .measure import loop_params, measure_admittance
 from .optimize import cosim_index

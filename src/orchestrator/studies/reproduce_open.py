@@ -15,7 +15,7 @@ from hapticfmu.analysis.passivity import colgate_schenkel_margin
 from hapticfmu.analysis.quantization import abbott_okamura_bound
 from hapticfmu.analysis.stability import pole_boundary
 
-from ..master import simulate_to_arrays
+from ..core.master import simulate_to_arrays
 from ..runner import prepare
 from .measure import loop_params
 from .quantization import hunting_test

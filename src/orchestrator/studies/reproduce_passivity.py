@@ -9,7 +9,7 @@ from dataclasses import replace
 
 from hapticfmu.analysis import LoopParams
 
-from ..changes import Changes
+from ..core.changes import Changes
 from .measure import loop_params
 from .report_text import markdown_table
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from hapticfmu.analysis import LoopParams
 
-from ..changes import Changes
+from ..core.changes import Changes
 from .optimize import depth
 from .report_text import markdown_table
 

@@ -13,8 +13,8 @@ from hapticfmu.analysis import LoopParams
 from hapticfmu.analysis.passivity import passivity_boundary
 from hapticfmu.analysis.stability import pole_boundary
 
-from ..changes import as_changes
-from ..roles import Role, component
+from ..core.changes import as_changes
+from ..core.roles import Role, component
 from ..runner import prepare
 from .sweep import Point, SweepJob, first_error, run_sweep
 from .zwidth import ZWidth, draw_zwidth

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..changes import parse_value
+from ..core.changes import parse_value
 from ..errors import ScenarioError
 from .sweep_point import Point
 

@@ -1,6 +1,6 @@
 """One point of a sweep: its co-simulation through the FMUs and its metrics.
 
-The metrics read the loop's components by role (orchestrator.roles): the plant's position and
+The metrics read the loop's components by role (orchestrator.core.roles): the plant's position and
 velocity, the wall's force and the operator's, on the x axis of a 6-DOF loop. Where the loop
 is the paper's linear 1-DOF loop, the point's parameters are also analysed
 (``analyse_point``: its peak admittance and J).
@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..changes import Changes, parse_value
+from ..core.changes import Changes, parse_value
+from ..core.master import StopRequest
+from ..core.roles import Role, by_role, force_source, is_six_dof, role_parameters
 from ..errors import DivergenceError, FmuError, ScenarioError
-from ..master import StopRequest
-from ..roles import Role, by_role, force_source, is_six_dof, role_parameters
-from ..verdict import StabilityWatch
+from ..run_io.verdict import StabilityWatch
 from .analysable import LOOP, LOOP_OPTIONAL, analysis_refusal
 
 METRICS = ("stable", "force_error_N", "overshoot", "peak_admittance", "J")
@@ -105,7 +105,7 @@ class SweepJob:
             grid = Changes.from_assignments(point.assignments, origin="--set-grid")
             return prepare(self.scenario, self.base, stop_time=self.stop_time,
                            changes=grid), None
-        from ..run_state import continued
+        from ..run_io.run_state import continued
 
         return continued(_saved(self.from_state), self.scenario,
                          [*self.base, *point.assignments], stop_time=self.stop_time,
@@ -118,7 +118,7 @@ class SweepJob:
         metrics to ``analyse_point`` (python-control is not imported); None computes them if
         this process has imported the analysis already. ``stop``: as in
         ``orchestrator.simulate`` (the point's run raises ``stop_reason()``)."""
-        from ..master import ArrayRecorder, simulate
+        from ..core.master import ArrayRecorder, simulate
 
         result = PointResult(point)
         try:
@@ -131,7 +131,7 @@ class SweepJob:
         rec, watch = ArrayRecorder(), StabilityWatch()
         observers: list = [rec, watch]
         if self.mcap_dir is not None:
-            from ..recorder import McapRecorder
+            from ..run_io.recorder import McapRecorder
 
             observers.append(McapRecorder(Path(self.mcap_dir) / point_file_name(point)))
         try:
@@ -167,8 +167,8 @@ class SweepJob:
 
 def _saved(path: str):
     """The state file, read once per version of it in this process."""
-    from ..archive import file_version
-    from ..run_state import read
+    from ..run_io.run_state import read
+    from ..supply.archive import file_version
 
     try:
         version = file_version(Path(path))
@@ -179,7 +179,7 @@ def _saved(path: str):
 
 @functools.lru_cache(maxsize=4)
 def _read_saved(path: str, *version: int):
-    from ..run_state import read
+    from ..run_io.run_state import read
 
     return read(path)
 
@@ -233,7 +233,7 @@ def process_pool():
     the free ones."""
     global _pool
     if _pool is None:
-        from ..fmu import InstancePool
+        from ..core.fmu import InstancePool
 
         _pool = InstancePool()
     return _pool

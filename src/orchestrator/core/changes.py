@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 Value = bool | int | float
 

@@ -30,10 +30,10 @@ from typing import Protocol
 
 import numpy as np
 
+from ..errors import outcome_of
 from . import checkpoint
-from .errors import outcome_of
 from .fmu import FmuInstance, InstancePool, RealPort
-from .loop import Loop
+from .plans import Loop
 from .stepper import BLOCK_FULL, KEPT, OUT_OF_BOUND, handover_for
 from .system import Component, System
 
@@ -56,7 +56,7 @@ class RunResult:
     loop_seconds: float = 0.0
     final: dict[str, float] = field(default_factory=dict)
     log: list[LogMessage] = field(default_factory=list)
-    verdict: str = ""  # "stable" or "unstable: ..." (orchestrator.verdict), "" if not judged
+    verdict: str = ""  # "stable" or "unstable: ..." (orchestrator.run_io.verdict), "" if not judged
     start_step: int = 0  # the point the run started from: 0, or the saved one it continued
     linear_verdict: str = ""  # the loop's linear model, where the analysis models it
 
@@ -94,7 +94,7 @@ class Observer(Protocol):
 
 
 class Pace(Protocol):
-    """Holds the loop to a clock (``orchestrator.pacing.Pacer``): ``begin`` before the first
+    """Holds the loop to a clock (``orchestrator.run_io.pacing.Pacer``): ``begin`` before the first
     point, ``wait(k)`` before resolving point k (False: a signal cut its wait short)."""
 
     def begin(self, step_ns: int) -> None: ...
@@ -103,7 +103,7 @@ class Pace(Protocol):
 
 
 class Tune(Protocol):
-    """Changes parameters between steps (``orchestrator.tuning.Tuner``)."""
+    """Changes parameters between steps (``orchestrator.run_io.tuning.Tuner``)."""
 
     def pending(self) -> bool: ...
 
@@ -144,8 +144,8 @@ def simulate(
     pool : InstancePool, optional
         The FMU instances come from it and go back to it (reset by the next run).
     pace, tune, save, resume : optional
-        ``orchestrator.pacing.Pacer`` releases each point on its wall-clock deadline (default:
-        as fast as possible); ``orchestrator.tuning.Tuner`` changes parameters between steps;
+        ``run_io.pacing.Pacer`` releases each point on its wall-clock deadline (default: as
+        fast as possible); ``run_io.tuning.Tuner`` changes parameters between steps;
         ``checkpoint.SavePoint`` takes the run's state at a point (``run_state.save_at``);
         ``checkpoint.Resume`` continues a saved run after its point (``run_state.continued``).
 

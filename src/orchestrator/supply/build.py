@@ -28,9 +28,9 @@ from typing import Any
 
 import hapticfmu
 
-from . import fmi3, glibc, model_description
+from ..errors import BuildError
+from . import fmi3, glibc, model_xml
 from .archive import file_version
-from .errors import BuildError
 
 # Built-in FMU key -> (slave script stem, model class name in hapticfmu.models). The key is
 # what scenarios name.
@@ -177,7 +177,7 @@ def fmu_sources_dir() -> Path:
     packaged = Path(str(importlib.resources.files("orchestrator"))) / "fmus"
     if packaged.is_dir():
         return packaged
-    checkout = Path(__file__).resolve().parents[2] / "fmus"
+    checkout = Path(__file__).resolve().parents[3] / "fmus"
     if checkout.is_dir():
         return checkout
     raise BuildError(f"FMU slave scripts not found (looked in {packaged} and {checkout})")
@@ -207,7 +207,7 @@ def _digest(key: str) -> str:
     script = fmu_sources_dir() / f"{_MODELS[key][0]}.py"
     runtime = (*RUNTIME_SOURCES, ENTRY_LAYERS[2], *RUNTIME_HEADERS, LOADER)
     parts = [script, fmu_sources_dir() / ADAPTER, *(fmu_sources_dir() / r for r in runtime),
-             Path(__file__), Path(model_description.__file__), Path(glibc.__file__),
+             Path(__file__), Path(model_xml.__file__), Path(glibc.__file__),
              glibc.HEADER]
     parts += [f for f, _ in _bundled_sources()]
     header = (f"pythonfmu {version('pythonfmu')}\npython {sys.version_info[:2]} libpython "
@@ -279,7 +279,7 @@ def _build_one(key: str, dest: Path, cache: Path) -> Path:
             for item in src.infolist():
                 data = src.read(item)
                 if item.filename == "modelDescription.xml":
-                    data = model_description.decorate(data, model_class, tool)
+                    data = model_xml.decorate(data, model_class, tool)
                 if item.filename == linux_binary and runtime is not None:
                     data = runtime.read_bytes()
                 _write_source(dst, item.filename, data)
@@ -307,7 +307,7 @@ def _write_source(archive: zipfile.ZipFile, name: str, data: bytes) -> None:
 
 
 def _digest3(key: str) -> str:
-    """An FMI 3 FMU is made from its FMI 2 twin (see orchestrator.fmi3), and its layer."""
+    """An FMI 3 FMU is made from its FMI 2 twin (see orchestrator.supply.fmi3), and its layer."""
     parts = (Path(fmi3.__file__), fmu_sources_dir() / ENTRY_LAYERS[3])
     return _hash_sources(f"fmi3 of {_digest(key)}\n", tuple(map(file_version, parts)))
 

@@ -4,7 +4,7 @@ Lifecycle: ``FmuInstance(component, workdir)`` extracts and loads the binary;
 ``initialize(start, stop)`` instantiates, applies parameters and start values and leaves
 initialization mode; then the master's hot path makes the raw calls of ``hot`` (FMI 2:
 ``fmi2SetReal``, ``fmi2GetReal``, ``fmi2DoStep``; FMI 3: ``fmi3SetFloat64``,
-``fmi3GetFloat64``, ``fmi3DoStep``) on ``real_port`` buffers (see :mod:`orchestrator.loop`),
+``fmi3GetFloat64``, ``fmi3DoStep``) on ``real_port`` buffers (see :mod:`orchestrator.core.plans`),
 turning a bad status into ``failure(...)``; ``close()`` terminates and frees, whatever state
 it is in. Every error names the component, the call, the status and the simulation time.
 FMI 2.0 and FMI 3.0 co-simulation FMUs both; the version is the model description's.
@@ -32,9 +32,9 @@ from fmpy.fmi2 import (
     fmi2ValueReference,
 )
 
+from ..errors import FmuError
+from ..supply.archive import file_version, safe_extract
 from . import stepper
-from .archive import file_version, safe_extract
-from .errors import FmuError
 from .system import Component
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")

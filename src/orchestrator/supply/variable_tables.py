@@ -1,12 +1,13 @@
 """The tables of FMU variables in docs/fmus.md, generated from the models' signal table.
 
-``python -m orchestrator.docs`` prints them; a test keeps the copy in docs/fmus.md identical.
+``python -m orchestrator.supply.variable_tables`` prints them; a test keeps the copy in
+docs/fmus.md identical.
 """
 
 from __future__ import annotations
 
 from .build import BUILTIN_FMUS, model_identifier
-from .model_description import signal_table
+from .model_xml import signal_table
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 

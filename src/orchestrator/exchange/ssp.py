@@ -26,11 +26,11 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from .archive import check_archive
-from .build import cache_dir
-from .errors import ScenarioError
-from .scenario import Scenario, ScenarioSpec
-from .system import System, kind
+from ..core.scenario import Scenario, ScenarioSpec
+from ..core.system import System, kind
+from ..errors import ScenarioError
+from ..supply.archive import check_archive
+from ..supply.build import cache_dir
 from .variants import is_ours, starts_of, with_start_values
 
 NS = {

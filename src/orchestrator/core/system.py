@@ -18,9 +18,9 @@ from pathlib import Path
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 
-from . import build, descriptions
-from .archive import check_archive, file_version
-from .errors import FmuError, ScenarioError, did_you_mean
+from ..errors import FmuError, ScenarioError, did_you_mean
+from ..supply import build, description_cache
+from ..supply.archive import check_archive, file_version
 from .scenario import Scenario, line_of
 
 # FMI 3 types -> the kind of value they carry, as FMI 2 (and SSP 1.0) name it
@@ -123,7 +123,7 @@ def _read_description(comp: str, path: Path) -> ModelDescription:
 def _parsed_description(path: str, mtime_ns: int, size: int, inode: int) -> ModelDescription:
     """Checked and parsed once per file version (a sweep builds a system per point, and the
     FMU cache keeps it for later processes); the result is shared, read only."""
-    return descriptions.description(Path(path), lambda: _parse_description(path))
+    return description_cache.description(Path(path), lambda: _parse_description(path))
 
 
 def _parse_description(path: str) -> ModelDescription:

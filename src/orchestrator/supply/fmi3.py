@@ -25,7 +25,7 @@ from pathlib import Path
 
 from hapticfmu.models.base import Component
 
-from .model_description import signal_table, unit_definitions
+from .model_xml import signal_table, unit_definitions
 
 PLATFORM = "x86_64-linux"  # FMI 3's name of the platform FMI 2 calls linux64
 TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}  # signal type -> FMI 3

@@ -27,8 +27,8 @@ from typing import Any, Callable, NamedTuple
 import numpy as np
 from fmpy.fmi2 import fmi2Real
 
+from ..errors import DivergenceError
 from . import stepper
-from .errors import DivergenceError
 from .fmu import FmuInstance, RealPort
 from .system import System, kind
 
@@ -101,7 +101,7 @@ class Loop:
             self.outputs[name] = inst.real_port(names[name], self.signals, offset)
             offset += self.outputs[name].n
         self.gauss_seidel, self.jacobi, self.steps = _plans(system, instances, self)
-        # The same calls made from C (orchestrator.stepper), None where it cannot be built.
+        # The same calls made from C (orchestrator.core.stepper), None where it cannot be built.
         self.stepper = stepper.for_plans(
             (v for plans in (self.gauss_seidel, self.jacobi, self.steps) for v in plans.by_residue),
             self.signals, self.now, self.run)

@@ -21,10 +21,10 @@ import numpy as np
 from hapticfmu.models.axis_names import AXES
 from hapticfmu.results.growth import growth
 
+from ..core.master import RunResult, Signals
+from ..core.roles import Role, is_six_dof, roles
+from ..core.system import System
 from .linear_verdict import combined, hunting, linear_verdict
-from .master import RunResult, Signals
-from .roles import Role, is_six_dof, roles
-from .system import System
 
 MIN_SAMPLES = 16  # fewer cannot show a trend
 WINDOW = 600_000  # points judged at most: 10 min at 1 kHz, 4.8 MB an axis (twice, before a trim)

@@ -15,9 +15,9 @@ from typing import Protocol
 
 from hapticfmu.results.tunables import Tunables, physical_range
 
-from .fmu import FmuInstance
-from .master import LogMessage
-from .system import System, kind
+from ..core.fmu import FmuInstance
+from ..core.master import LogMessage
+from ..core.system import System, kind
 
 
 def tunable_parameters(system: System) -> dict[str, float]:
@@ -50,7 +50,7 @@ def tunables(system: System, allow_active: bool = False) -> Tunables:
 
 
 class Source(Protocol):
-    """Where requested changes come from (``orchestrator.live.Requests``)."""
+    """Where requested changes come from (``orchestrator.run_io.live_requests.Requests``)."""
 
     def __bool__(self) -> bool: ...
 

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ScenarioError
-from .roles import Role, by_role, is_six_dof, role_parameters
-from .system import System
+from ..core.roles import Role, by_role, is_six_dof, role_parameters
+from ..core.system import System
+from ..errors import ScenarioError
 
 # What the loop analysis reads by role (orchestrator.studies.analysable takes the same)
 LOOP = (Role.PLANT, Role.WALL)

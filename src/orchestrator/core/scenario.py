@@ -4,7 +4,7 @@ A scenario names its components (an FMU each, built-in key or a path to a .fmu f
 parameter values), its connections (an output -> the inputs it drives) and the experiment
 (start/stop time, step, master algorithm). ``extends = "NAME-OR-PATH"`` starts from another
 scenario and overrides it table by table. Everything here is about the file; whether the
-variables exist is checked against the FMUs in :mod:`orchestrator.system`.
+variables exist is checked against the FMUs in :mod:`orchestrator.core.system`.
 """
 
 from __future__ import annotations
@@ -27,10 +27,10 @@ from pydantic import (
     ValidationError,
 )
 
+from ..errors import ScenarioError, did_you_mean
 from .changes import Changes, split_target
-from .errors import ScenarioError, did_you_mean
 
-BUILTIN_DIR = Path(__file__).parent / "scenarios"
+BUILTIN_DIR = Path(__file__).parents[1] / "scenarios"
 DEFAULT_SCENARIO = "paper-proposed"
 
 ParameterValue = StrictBool | StrictInt | StrictFloat
@@ -242,7 +242,7 @@ def with_changes(scenario: Scenario, changes: Changes) -> Scenario:
 def _replacement(origin: str, name: str, fmu: str) -> str:
     """A replacing FMU: a built-in key, or a path (a relative one is relative to the current
     directory, not to the scenario: the changes do not come from its file)."""
-    from .build import BUILTIN_FMUS
+    from ..supply.build import BUILTIN_FMUS
 
     if fmu in BUILTIN_FMUS:
         return fmu

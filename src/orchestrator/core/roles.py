@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from enum import Enum
 
-from .build import model_identifier
-from .errors import ScenarioError
+from ..errors import ScenarioError
+from ..supply.build import model_identifier
 from .system import System
 
 

@@ -24,12 +24,12 @@ from hapticfmu.results.schema import (
     TUNING_METADATA,
 )
 
-from .errors import ScenarioError
-from .live import LiveOptions, Requests, StderrTail
-from .master import RunResult, Signals
+from ..core.master import RunResult, Signals
+from ..core.stepper import RowTap
+from ..core.system import System
+from ..errors import ScenarioError
+from .live_requests import LiveOptions, Requests, StderrTail
 from .pacing import Pacer
-from .stepper import RowTap
-from .system import System
 from .tuning import Tuner, tunables
 
 
@@ -67,8 +67,9 @@ class McapRecorder:
         the points it completed; else a failed run leaves ``path`` as it was. ``timing``: the
         run's pacer, recorded on ``/timing`` at every recorded point and summarized in the
         metadata record ``hapticfmu.timing``. ``live``: also serve every channel to Foxglove
-        over WebSocket while the run goes on (see ``orchestrator.live``). ``continues_from``:
-        the state file a continued run started from, named in the metadata."""
+        over WebSocket while the run goes on (see ``orchestrator.run_io.live_requests``).
+        ``continues_from``: the state file a continued run started from, named in the
+        metadata."""
         if every < 1:
             raise ScenarioError(f"--record-every must be at least 1, got {every}")
         self.path = Path(path)

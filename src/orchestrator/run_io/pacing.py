@@ -27,7 +27,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Protocol
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 _CLOCK_MONOTONIC, _TIMER_ABSTIME, _PR_SET_TIMERSLACK, _EINTR = 1, 1, 29, 4
 SPIN_NS = 150_000  # wake this long before a deadline and wait for it awake

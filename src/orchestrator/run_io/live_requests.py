@@ -3,7 +3,7 @@
 The server itself runs in the recording process (``hapticfmu.results.live``), on the channels
 of the file. What a client asks to change comes back to the run process as request lines on
 that process's stdout; :class:`Requests` reads them on a thread and the loop takes them
-between two steps (``orchestrator.tuning``).
+between two steps (``orchestrator.run_io.tuning``).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import IO
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 DEFAULT_ADDRESS = "127.0.0.1:8765"
 _ADDRESS = re.compile(r"^(?:(?P<host>[\w.\-]+|\[[0-9a-fA-F:]+\]):)?(?P<port>\d{1,5})$")

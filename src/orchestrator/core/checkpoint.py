@@ -20,8 +20,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from .errors import FmuError, ScenarioError
-from .loop import Loop
+from ..errors import FmuError, ScenarioError
+from .plans import Loop
 from .system import System
 
 

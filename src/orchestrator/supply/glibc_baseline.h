@@ -1,6 +1,6 @@
 /* The glibc baseline of every binary hapticfmu compiles: glibc 2.17 (manylinux2014's).
  *
- * Force-included (`cc -include`, orchestrator.glibc) ahead of every source we compile: the
+ * Force-included (`cc -include`, orchestrator.supply.glibc) ahead of every source we compile: the
  * runtime in every FMU, the 6-DOF plant's kernel, the master's stepper. Linked on a newer
  * glibc, a reference binds to the newest version of its symbol (memcpy@GLIBC_2.14,
  * glob@GLIBC_2.27, exp@GLIBC_2.29, dlopen@GLIBC_2.34) and the binary then refuses to load on
@@ -8,7 +8,7 @@
  * symbols; each directive below binds our references to the old one, under gcc or clang, on
  * any glibc. What has no old version is kept out of our sources (stat, fstat, lstat are 2.33:
  * access() tells a directory from a file). The build reads every binary it made and warns of
- * any symbol that still needs more than 2.17 (orchestrator.glibc.check).
+ * any symbol that still needs more than 2.17 (orchestrator.supply.glibc.check).
  *
  * Why not a toolchain that targets an old glibc (zig cc -target x86_64-linux-gnu.2.17): the
  * FMUs are compiled on the user's machine by the user's compiler, which the runtime needs

@@ -5,7 +5,7 @@ from __future__ import annotations
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from .errors import FmuError
+from ..errors import FmuError
 
 
 def _escapes(member: str) -> bool:

@@ -30,10 +30,10 @@ import zipfile
 from collections import defaultdict
 from pathlib import Path
 
-from . import model_description
-from .build import model_identifier
-from .errors import ScenarioError
-from .system import Component, System, kind
+from ..core.system import Component, System, kind
+from ..errors import ScenarioError
+from ..supply import model_xml
+from ..supply.build import model_identifier
 from .variants import is_ours, starts_of, with_start_values
 
 OPERATORS = frozenset(model_identifier(key) for key in ("operator", "operator6"))
@@ -118,9 +118,9 @@ def _units(xml: bytes, system: System, inputs: dict[str, list[tuple[str, str]]],
     if fmi3 and cosimulation is not None:  # an FMI 2 attribute the toolbox writes in FMI 3 too
         cosimulation.attrib.pop("canNotUseMemoryManagementFunctions", None)
     if used:
-        known = [u for u in used if u in model_description.UNITS]
+        known = [u for u in used if u in model_xml.UNITS]
         position = [child.tag for child in root].index("CoSimulation") + 1
-        root.insert(position, model_description.unit_definitions(set(known)))
+        root.insert(position, model_xml.unit_definitions(set(known)))
     root.set("description", f"hapticfmu closed loop '{system.scenario.name}': "
              f"{', '.join(inside)} (FMU container, Jacobi)")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

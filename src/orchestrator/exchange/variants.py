@@ -18,8 +18,8 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-from .build import MANIFEST
-from .system import Component
+from ..core.system import Component
+from ..supply.build import MANIFEST
 
 START_VALUES = "resources/hapticfmu_start.json"  # the slave's START_VALUES, in the archive
 

@@ -37,12 +37,12 @@ from typing import Any
 
 import hapticfmu
 
-from .changes import Changes, Value
-from .checkpoint import MasterState, Resume, SavePoint
-from .errors import ScenarioError
-from .runner import load
-from .scenario import Scenario, with_changes
-from .system import System, build_system
+from ..core.changes import Changes, Value
+from ..core.checkpoint import MasterState, Resume, SavePoint
+from ..core.scenario import Scenario, with_changes
+from ..core.system import System, build_system
+from ..errors import ScenarioError
+from ..runner import load
 from .tuning import Tuner, tunable_parameters
 
 FORMAT = "hapticfmu-run-state"

@@ -1,7 +1,7 @@
 """The master's hot path compiled: a whole plan of FMI calls in one ctypes call (stepper.c).
 
-:meth:`Loop.run <orchestrator.loop.Loop.run>` makes a plan's calls from Python, one ctypes call
-and its argument conversion per FMI call, and copies each connection between ctypes arrays.
+:meth:`Loop.run <orchestrator.core.plans.Loop.run>` makes a plan's calls from Python, one ctypes
+call and its argument conversion per FMI call, and copies each connection between ctypes arrays.
 The stepper makes the same calls with the same arguments in the same order from C, so a 6-DOF
 point (17 FMI calls, ~50 copies) costs one ctypes call. It is compiled once into the build
 cache; without a C compiler, or with ``HAPTICFMU_NATIVE_LOOP=0``, the Python loop runs instead.
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-Plan = Sequence[Any]  # a tuple of orchestrator.loop.FmiCall
+Plan = Sequence[Any]  # a tuple of orchestrator.core.plans.FmiCall
 
 SOURCE = Path(__file__).with_name("stepper.c")
 _REAL = ctypes.sizeof(ctypes.c_double)
@@ -51,8 +51,8 @@ def enabled() -> bool:
 @functools.lru_cache(maxsize=1)
 def library() -> ctypes.CDLL | None:
     """The compiled stepper (built into the cache on first use), or None without a compiler."""
-    from . import glibc
-    from .build import cache_dir
+    from ..supply import glibc
+    from ..supply.build import cache_dir
 
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None or not SOURCE.is_file():

@@ -1,4 +1,4 @@
-/* The master's hot path in C: one plan of FMI calls (orchestrator.loop) per call from Python.
+/* The master's hot path in C: one plan of FMI calls (orchestrator.core.plans) per call from Python.
  *
  * From Python every FMI call is a ctypes call (~0.8 us of argument conversion and GIL
  * hand-over) and every connection a ctypes array copy; a 6-DOF point makes 17 calls and ~50
@@ -126,7 +126,7 @@ __attribute__((visibility("default"))) int hapticfmu_within(const double *values
     return within(values, n, bound);
 }
 
-/* The FMI logger the master gives its FMUs (orchestrator.fmu). A message is a printf format
+/* The FMI logger the master gives its FMUs (orchestrator.core.fmu). A message is a printf format
  * (FMI 2.0, 2.1.5) whose arguments a ctypes callback cannot read: formatted here, the text
  * goes on to the instance's own Python logger, which componentEnvironment is. */
 typedef void (*text_logger)(const char *instance, int status, const char *category,
