@@ -56,13 +56,17 @@ def fmus3(fmus) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="session")
-def run_cli(fmus):
-    """Run the real ``hapticfmu`` entry point in a subprocess."""
+def run_cli(fmus, tmp_path_factory):
+    """Run the real ``hapticfmu`` entry point in a subprocess, by default in a scratch
+    directory: a command's default output (``stability.png``, ``paper-proposed.mcap``) must
+    never land in the checkout."""
+    scratch = tmp_path_factory.mktemp("cli-cwd")
 
     def run(*args: str, cwd: Path | None = None, timeout: float = 1200):  # a hang guard
         return subprocess.run(
             [sys.executable, "-m", "orchestrator.cli", *args],
-            capture_output=True, text=True, cwd=cwd, timeout=timeout, env=os.environ.copy(),
+            capture_output=True, text=True, cwd=cwd or scratch, timeout=timeout,
+            env=os.environ.copy(),
         )
 
     return run
