@@ -1,16 +1,16 @@
-"""One error root for the orchestrator; each leaf also subclasses a builtin and names its culprit.
+"""The orchestrator's errors, under the one root ``hapticfmu.errors.HapticFmuError`` (defined
+in hapticfmu, whose models ship inside FMUs); each leaf also subclasses a builtin and names
+its culprit.
 
 The CLI maps each leaf to a documented exit code (see ``EXIT_CODES``).
 """
 
 from __future__ import annotations
 
+from hapticfmu.errors import HapticFmuError
 
-class HapticFmuError(Exception):
-    """Root of every error the orchestrator raises on purpose."""
-
-    exit_code = 1
-
+__all__ = ["EXIT_CODES", "BuildError", "DivergenceError", "FmuError", "HapticFmuError",
+           "Interrupted", "ScenarioError", "did_you_mean", "outcome_of"]
 
 class ScenarioError(HapticFmuError, ValueError):
     """The scenario (file, built-in name or --set override) is invalid."""

@@ -11,6 +11,8 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
+from ..errors import HapticFmuError
+
 SOURCE = Path(__file__).with_name("plant6_kernel.c")
 LIBRARY = Path(__file__).with_name("_plant6_kernel.so")
 
@@ -41,8 +43,11 @@ ERRORS = {1: "the mass matrix is not positive definite (or not a number)",
           2: "a leg length is zero or not a number"}
 
 
-class KernelError(RuntimeError):
-    pass
+class KernelError(HapticFmuError, RuntimeError):
+    """The compiled kernel does not match its source, or failed in a step (a mass matrix not
+    positive definite, a leg of zero length)."""
+
+    exit_code = 3
 
 
 class Kernel:

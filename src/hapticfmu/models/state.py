@@ -31,6 +31,8 @@ import zlib
 from collections import deque
 from typing import Any
 
+from ..errors import HapticFmuError
+
 SCALARS = {"d": struct.Struct("<d"), "q": struct.Struct("<q"), "?": struct.Struct("<?")}
 U8, U32 = struct.Struct("<B"), struct.Struct("<I")
 _CONTAINERS: dict[type, str] = {list: "L", tuple: "T", deque: "Q"}
@@ -40,8 +42,10 @@ KINDS = {"d": "a float", "q": "an integer", "?": "a boolean", "n": "None", "L": 
 _DECLARATIONS: dict[type, tuple[tuple[str, ...], int]] = {}
 
 
-class StateError(ValueError):
+class StateError(HapticFmuError, ValueError):
     """A state that cannot be read, or does not fit the object it is restored into."""
+
+    exit_code = 2
 
 
 def declaration(cls: type) -> tuple[tuple[str, ...], int]:

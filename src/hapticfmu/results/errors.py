@@ -1,8 +1,12 @@
 """The error of the results package (kept apart so the recording process imports little)."""
 
+from ..errors import HapticFmuError
 
-class ResultsFileError(ValueError):
+
+class ResultsFileError(HapticFmuError, ValueError):
     """The file is not a readable hapticfmu MCAP recording, or cannot be written."""
+
+    exit_code = 2
 
 
 class ResultsWriteError(ResultsFileError):

@@ -22,6 +22,7 @@ from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
+from ..errors import HapticFmuError
 from .errors import ResultsWriteError
 from .frames import APPLIED, BLOCK, FINISH, HEADER, LOG, READY, read_frame
 from .live import LiveServer
@@ -144,7 +145,9 @@ def run(path: Path, stream, ready=None) -> int:
 WRITE_FAILED = 5  # this process's exit status after a failed write (the CLI's exit code too)
 
 
-class _WriteFailed(Exception):
+class _WriteFailed(HapticFmuError):
+    """A write error already salvaged into a finalized file: ends the session."""
+
     def __init__(self, error: Exception) -> None:
         self.error = error
 

@@ -2,8 +2,8 @@
 
 An FMU is rebuilt only when something it is made of changes: its slave script, the adapter, the
 hapticfmu sources it bundles, this build code or the pythonfmu version. Each FMU bundles
-``hapticfmu/{__init__,signals}.py`` and ``hapticfmu/models`` so it runs wherever Python and numpy
-are present.
+``hapticfmu/{__init__,errors,signals}.py`` and ``hapticfmu/models`` so it runs wherever Python
+and numpy are present.
 """
 
 from __future__ import annotations
@@ -195,7 +195,8 @@ def _bundled_sources() -> list[tuple[Path, str]]:
     """(file, path inside the bundled package) for every hapticfmu file an FMU carries."""
     root = Path(hapticfmu.__file__).parent
     models_dir = root / "models"
-    files = [root / "__init__.py", root / "signals.py", *sorted(models_dir.glob("*.py")),
+    files = [root / "__init__.py", root / "errors.py", root / "signals.py",
+             *sorted(models_dir.glob("*.py")),
              *sorted(models_dir.glob("*.c"))]
     return [(f, f.relative_to(root).as_posix()) for f in files]
 
