@@ -15,6 +15,7 @@ __all__ = [
     "Plant6DOF",
     "PrescribedMotion",
     "VelocityEstimate",
+    "VelocityFeedback",
     "VirtualCoupling",
     "VirtualWall",
     "VirtualWall6",
@@ -25,7 +26,8 @@ __all__ = [
 
 # Each model is imported on first use: an FMU loads its own model only, a host that runs FMUs
 # none, and the 1-DOF models load without numpy (the 6-DOF ones need it).
-_LAZY = {"Component": "base", "VelocityEstimate": "base", "Controller": "controller",
+_LAZY = {"Component": "base", "VelocityEstimate": "base", "VelocityFeedback": "base",
+         "Controller": "controller",
          "VirtualCoupling": "coupling", "DisturbanceObserver": "dob", "Hand": "hand",
          "PrescribedMotion": "motion", "Operator": "operator", "Waveform": "operator",
          "Plant1DOF": "plant", "VirtualWall": "virtual_wall", "ZohDac": "zoh_dac",
@@ -34,7 +36,7 @@ _LAZY = {"Component": "base", "VelocityEstimate": "base", "Controller": "control
 
 if TYPE_CHECKING:
     from .axes import Controller6, DisturbanceObserver6, Operator6, VirtualWall6, ZohDac6
-    from .base import Component, VelocityEstimate
+    from .base import Component, VelocityEstimate, VelocityFeedback
     from .controller import Controller
     from .coupling import VirtualCoupling
     from .dob import DisturbanceObserver

@@ -1,4 +1,5 @@
-"""What every component model is, and the velocity estimate several of them share.
+"""What every component model is, the velocity estimate several of them share, and the
+velocity-feedback lifecycle of the wall and the controller.
 
 Lifecycle of a component::
 
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import ClassVar, Protocol
+from typing import ClassVar, Generic, Protocol, TypeVar
 
 from ..signals import Signal, param
 
@@ -102,3 +103,55 @@ class VelocityEstimate:
         self._filtered_prev = self.value(x, v_measured) if value is None else value
         self._x_prev = x
         self._dt_prev = dt
+
+
+class VelocityOptions(Protocol):
+    """The parameters a :class:`VelocityFeedback` model reads for its velocity estimate."""
+
+    @property
+    def velocity_from_position(self) -> bool: ...
+
+    @property
+    def velocity_cutoff(self) -> float: ...
+
+
+P = TypeVar("P", bound=VelocityOptions)
+
+
+class VelocityFeedback(Generic[P]):
+    """A sampled-data law on the handle's position x and velocity estimate v (the wall, the
+    transparency controller): the lifecycle of :mod:`.base` around one :class:`VelocityEstimate`,
+    whose state is the model's. A subclass gives ``Params``, its signals and :meth:`law`."""
+
+    STATE = ("_velocity",)
+
+    def __init__(self, params: P) -> None:
+        self.p = params
+        self._velocity = VelocityEstimate(params.velocity_from_position, params.velocity_cutoff)
+
+    def law(self, x: float, v: float, u: Sequence[float]) -> tuple[float, ...]:
+        """The outputs from the position x [m], the velocity estimate v [m/s] and the inputs."""
+        raise NotImplementedError
+
+    def reset(self, t0: float) -> None:
+        self._velocity.reset()
+
+    def retune(self, params: P) -> None:
+        """New gains from the next output on; the velocity estimate's state is kept."""
+        self.p = params
+
+    def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
+        return self.evaluate(t, u)[0]
+
+    def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], float]:
+        """The outputs, and the velocity estimate ``commit`` takes."""
+        x = u[0]
+        v = self._velocity.value(x, u[1])
+        return self.law(x, v, u), v
+
+    def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
+        self._velocity.commit(u[0], u[1], dt)
+
+    def commit(self, t: float, dt: float, u: Sequence[float], memo: float) -> None:
+        """``advance``, with the memo of ``evaluate`` at these inputs and this state."""
+        self._velocity.commit(u[0], u[1], dt, memo)

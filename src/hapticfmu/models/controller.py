@@ -9,7 +9,7 @@ from ..signals import Signal, param
 from .base import (
     SAMPLED_POSITION,
     SAMPLED_VELOCITY,
-    VelocityEstimate,
+    VelocityFeedback,
     velocity_cutoff_option,
     velocity_option,
 )
@@ -23,7 +23,7 @@ class ControllerParams:
     velocity_cutoff: float = velocity_cutoff_option()
 
 
-class Controller:
+class Controller(VelocityFeedback[ControllerParams]):
     """Adds F_c = -(Bc v + Kc x) to the wall's force: F = F_in + F_c (Fig. 7: V(s) + C(s))."""
 
     Params = ControllerParams
@@ -39,33 +39,7 @@ class Controller:
                depends_on=("x", "v")),
     )
 
-    STATE = ("_velocity",)
-
-    def __init__(self, params: ControllerParams) -> None:
-        self.p = params
-        self._velocity = VelocityEstimate(params.velocity_from_position, params.velocity_cutoff)
-
-    def retune(self, params: ControllerParams) -> None:
-        """A new Bc from the next output on; the velocity estimate's state is kept."""
-        self.p = params
-
-    def reset(self, t0: float) -> None:
-        self._velocity.reset()
-
-    def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
-        return self.evaluate(t, u)[0]
-
-    def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], float]:
-        """The outputs, and the velocity estimate ``commit`` takes (see :mod:`.base`)."""
-        x = u[0]
+    def law(self, x: float, v: float, u: Sequence[float]) -> tuple[float, ...]:
         p = self.p
-        v = self._velocity.value(x, u[1])
         f_c = -p.Bc * v - p.Kc * x
-        return (u[2] + f_c, f_c), v
-
-    def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
-        self._velocity.commit(u[0], u[1], dt)
-
-    def commit(self, t: float, dt: float, u: Sequence[float], memo: float) -> None:
-        """``advance``, with the memo of ``evaluate`` at these inputs and this state."""
-        self._velocity.commit(u[0], u[1], dt, memo)
+        return (u[2] + f_c, f_c)

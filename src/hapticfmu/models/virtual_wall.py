@@ -9,7 +9,7 @@ from ..signals import Signal, param
 from .base import (
     SAMPLED_POSITION,
     SAMPLED_VELOCITY,
-    VelocityEstimate,
+    VelocityFeedback,
     velocity_cutoff_option,
     velocity_option,
 )
@@ -25,7 +25,7 @@ class VirtualWallParams:
     velocity_cutoff: float = velocity_cutoff_option()
 
 
-class VirtualWall:
+class VirtualWall(VelocityFeedback[VirtualWallParams]):
     """F = -K (x - x_w) - B v; with ``unilateral`` only while the handle penetrates (x > x_w)."""
 
     Params = VirtualWallParams
@@ -38,35 +38,9 @@ class VirtualWall:
         Signal("F", "output", "N", "Wall force on the handle", depends_on=("x", "v")),
     )
 
-    STATE = ("_velocity",)
-
-    def __init__(self, params: VirtualWallParams) -> None:
-        self.p = params
-        self._velocity = VelocityEstimate(params.velocity_from_position, params.velocity_cutoff)
-
-    def reset(self, t0: float) -> None:
-        self._velocity.reset()
-
-    def retune(self, params: VirtualWallParams) -> None:
-        """New K and B from the next output on; the velocity estimate's state is kept."""
-        self.p = params
-
-    def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
-        return self.evaluate(t, u)[0]
-
-    def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], float]:
-        """The outputs, and the velocity estimate ``commit`` takes (see :mod:`.base`)."""
-        x = u[0]
+    def law(self, x: float, v: float, u: Sequence[float]) -> tuple[float, ...]:
         p = self.p
-        v = self._velocity.value(x, u[1])
         penetration = x - p.x_w
         if p.unilateral and penetration <= 0.0:
-            return (0.0,), v
-        return (-p.K * penetration - p.B * v,), v
-
-    def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
-        self._velocity.commit(u[0], u[1], dt)
-
-    def commit(self, t: float, dt: float, u: Sequence[float], memo: float) -> None:
-        """``advance``, with the memo of ``evaluate`` at these inputs and this state."""
-        self._velocity.commit(u[0], u[1], dt, memo)
+            return (0.0,)
+        return (-p.K * penetration - p.B * v,)
