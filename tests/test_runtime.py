@@ -172,7 +172,7 @@ def broken_fmu(fmus, tmp_path):
 def test_a_model_with_the_wrong_number_of_outputs_gets_fmi2error(broken_fmu):
     fmu, vr, callbacks, messages = broken_fmu(
         "wall", "hapticfmu/models/virtual_wall.py",
-        "- p.B * v,), v", "- p.B * v, 0.0), v")
+        "- p.B * v,)", "- p.B * v, 0.0)")
     fmu.instantiate(callbacks=callbacks)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
