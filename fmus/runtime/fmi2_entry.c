@@ -111,27 +111,11 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference r[], size_t 
     return (fmi2Status)instance_set_booleans(inst, "fmi2SetBoolean", r, n, v);
 }
 
-/* No String variables. */
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                         fmi2String v[]) {
-    (void)r;
-    (void)v;
-    return n ? (fmi2Status)instance_unsupported(c, "fmi2GetString") : fmi2OK;
-}
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                         const fmi2String v[]) {
-    (void)r;
-    (void)v;
-    return n ? (fmi2Status)instance_unsupported(c, "fmi2SetString") : fmi2OK;
-}
-
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet) {
     (void)noSet;
     LIVE(inst, c, "fmi2DoStep");
     return (fmi2Status)instance_step(inst, "fmi2DoStep", t, h);
 }
-
-#define UNSUPPORTED(c, call) return (fmi2Status)instance_unsupported(c, call)
 
 /* FMU state: the core's (the slave's declared, versioned bytes; see hapticfmu_runtime.c). */
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
@@ -161,63 +145,35 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n
                                                   (const char *)b, n, (SavedState **)s);
 }
 
-/* providesDirectionalDerivative and canInterpolateInputs are false in every model
- * description; asynchronous steps are unused. */
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
-                                        size_t nu, const fmi2ValueReference z[], size_t nz,
-                                        const fmi2Real dz[], fmi2Real du[]) {
-    (void)u;
-    (void)nu;
-    (void)z;
-    (void)nz;
-    (void)dz;
-    (void)du;
-    UNSUPPORTED(c, "fmi2GetDirectionalDerivative");
-}
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference r[], size_t n,
-                                       const fmi2Integer o[], const fmi2Real v[]) {
-    (void)r;
-    (void)n;
-    (void)o;
-    (void)v;
-    UNSUPPORTED(c, "fmi2SetRealInputDerivatives");
-}
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference r[],
-                                        size_t n, const fmi2Integer o[], fmi2Real v[]) {
-    (void)r;
-    (void)n;
-    (void)o;
-    (void)v;
-    UNSUPPORTED(c, "fmi2GetRealOutputDerivatives");
-}
-fmi2Status fmi2CancelStep(fmi2Component c) { UNSUPPORTED(c, "fmi2CancelStep"); }
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
-    (void)c;
-    (void)k;
-    (void)v;
-    return fmi2Discard; /* only defined after fmi2DoStep returned fmi2Pending: never */
-}
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
-    (void)c;
-    (void)k;
-    (void)v;
-    return fmi2Discard;
-}
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
-    (void)c;
-    (void)k;
-    (void)v;
-    return fmi2Discard;
-}
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
-    (void)c;
-    (void)k;
-    (void)v;
-    return fmi2Discard;
-}
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
-    (void)c;
-    (void)k;
-    (void)v;
-    return fmi2Discard;
-}
+/* Every call this FMU does not support, in one place: an fmi2Error that logs "CALL: not
+ * supported by this FMU". providesDirectionalDerivative and canInterpolateInputs are false in
+ * every model description and asynchronous steps are unused. There are no String variables
+ * (no values is fine). The status queries are defined only after fmi2DoStep returned
+ * fmi2Pending, which it never does: fmi2Discard. Their parameters go unused by nature. */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#define UNSUPPORTED(name, params) \
+    fmi2Status name params { return (fmi2Status)instance_unsupported(c, #name); }
+#define NO_VARIABLES(name, params) \
+    fmi2Status name params { return n ? (fmi2Status)instance_unsupported(c, #name) : fmi2OK; }
+#define NO_STATUS(name, type) \
+    fmi2Status name(fmi2Component c, const fmi2StatusKind k, type *v) { return fmi2Discard; }
+
+UNSUPPORTED(fmi2GetDirectionalDerivative,
+            (fmi2Component c, const fmi2ValueReference u[], size_t nu,
+             const fmi2ValueReference z[], size_t nz, const fmi2Real dz[], fmi2Real du[]))
+UNSUPPORTED(fmi2SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference r[],
+                                          size_t n, const fmi2Integer o[], const fmi2Real v[]))
+UNSUPPORTED(fmi2GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference r[],
+                                           size_t n, const fmi2Integer o[], fmi2Real v[]))
+UNSUPPORTED(fmi2CancelStep, (fmi2Component c))
+NO_VARIABLES(fmi2GetString,
+             (fmi2Component c, const fmi2ValueReference r[], size_t n, fmi2String v[]))
+NO_VARIABLES(fmi2SetString,
+             (fmi2Component c, const fmi2ValueReference r[], size_t n, const fmi2String v[]))
+NO_STATUS(fmi2GetStatus, fmi2Status)
+NO_STATUS(fmi2GetRealStatus, fmi2Real)
+NO_STATUS(fmi2GetIntegerStatus, fmi2Integer)
+NO_STATUS(fmi2GetBooleanStatus, fmi2Boolean)
+NO_STATUS(fmi2GetStringStatus, fmi2String)
+#pragma GCC diagnostic pop

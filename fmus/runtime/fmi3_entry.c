@@ -244,66 +244,6 @@ fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference r[], size_t n
     return (fmi3Status)status;
 }
 
-/* The types this FMU has no variable of: no values is fine, any value is an error. */
-static fmi3Status no_variables(fmi3Instance c, const char *call, size_t n) {
-    return n ? (fmi3Status)instance_unsupported(c, call) : fmi3OK;
-}
-#define NO_GETTER(Type, ctype)                                                          \
-    fmi3Status fmi3Get##Type(fmi3Instance c, const fmi3ValueReference r[], size_t n,     \
-                             ctype v[], size_t nv) {                                     \
-        (void)r;                                                                         \
-        (void)v;                                                                         \
-        (void)nv;                                                                        \
-        return no_variables(c, "fmi3Get" #Type, n);                                      \
-    }
-#define NO_SETTER(Type, ctype)                                                          \
-    fmi3Status fmi3Set##Type(fmi3Instance c, const fmi3ValueReference r[], size_t n,     \
-                             const ctype v[], size_t nv) {                               \
-        (void)r;                                                                         \
-        (void)v;                                                                         \
-        (void)nv;                                                                        \
-        return no_variables(c, "fmi3Set" #Type, n);                                      \
-    }
-#define NO_VARIABLES(Type, ctype) NO_GETTER(Type, ctype) NO_SETTER(Type, ctype)
-NO_VARIABLES(Float32, fmi3Float32)
-NO_VARIABLES(Int8, fmi3Int8)
-NO_VARIABLES(UInt8, fmi3UInt8)
-NO_VARIABLES(Int16, fmi3Int16)
-NO_VARIABLES(UInt16, fmi3UInt16)
-NO_VARIABLES(UInt32, fmi3UInt32)
-NO_VARIABLES(Int64, fmi3Int64)
-NO_VARIABLES(UInt64, fmi3UInt64)
-NO_VARIABLES(String, fmi3String)
-
-fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                         size_t sizes[], fmi3Binary v[], size_t nv) {
-    (void)r;
-    (void)sizes;
-    (void)v;
-    (void)nv;
-    return no_variables(c, "fmi3GetBinary", n);
-}
-fmi3Status fmi3SetBinary(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                         const size_t sizes[], const fmi3Binary v[], size_t nv) {
-    (void)r;
-    (void)sizes;
-    (void)v;
-    (void)nv;
-    return no_variables(c, "fmi3SetBinary", n);
-}
-fmi3Status fmi3GetClock(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                        fmi3Clock v[]) {
-    (void)r;
-    (void)v;
-    return no_variables(c, "fmi3GetClock", n);
-}
-fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                        const fmi3Clock v[]) {
-    (void)r;
-    (void)v;
-    return no_variables(c, "fmi3SetClock", n);
-}
-
 fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean noSet,
                       fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
                       fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
@@ -316,8 +256,6 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     if (lastSuccessfulTime) *lastSuccessfulTime = status <= STATUS_WARNING ? t + h : t;
     return (fmi3Status)status;
 }
-
-#define UNSUPPORTED(c, call) return (fmi3Status)instance_unsupported(c, call)
 
 /* FMU state: the core's, as for FMI 2 (the slave's declared, versioned bytes, its time among
  * them); canGetAndSetFMUState and canSerializeFMUState are true. */
@@ -349,169 +287,99 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte b[], size_t si
                                                   (const char *)b, size, (SavedState **)s);
 }
 
-/* No per-element dependencies, derivatives, configuration mode, clocks, events, Model
- * Exchange or Scheduled Execution (all declared absent). */
-fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference r,
-                                               size_t *n) {
-    (void)r;
-    (void)n;
-    UNSUPPORTED(c, "fmi3GetNumberOfVariableDependencies");
-}
-fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference dependent,
-                                       size_t elements[], fmi3ValueReference independents[],
-                                       size_t independentElements[],
-                                       fmi3DependencyKind kinds[], size_t n) {
-    (void)dependent;
-    (void)elements;
-    (void)independents;
-    (void)independentElements;
-    (void)kinds;
-    (void)n;
-    UNSUPPORTED(c, "fmi3GetVariableDependencies");
-}
-#define DERIVATIVE(name)                                                                 \
-    fmi3Status name(fmi3Instance c, const fmi3ValueReference unknowns[], size_t nUnknowns, \
-                    const fmi3ValueReference knowns[], size_t nKnowns,                   \
-                    const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],   \
-                    size_t nSensitivity) {                                               \
-        (void)unknowns;                                                                  \
-        (void)nUnknowns;                                                                 \
-        (void)knowns;                                                                    \
-        (void)nKnowns;                                                                   \
-        (void)seed;                                                                      \
-        (void)nSeed;                                                                     \
-        (void)sensitivity;                                                               \
-        (void)nSensitivity;                                                              \
-        UNSUPPORTED(c, #name);                                                           \
-    }
+/* Every call this FMU does not support, in one place: an fmi3Error that logs "CALL: not
+ * supported by this FMU". No per-element dependencies, derivatives, configuration mode,
+ * clocks, events, Model Exchange or Scheduled Execution (all declared absent); for the types
+ * it has no variable of, no values is fine. Their parameters go unused by nature. */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#define UNSUPPORTED(name, params) \
+    fmi3Status name params { return (fmi3Status)instance_unsupported(c, #name); }
+#define NO_VARIABLES(name, params) \
+    fmi3Status name params { return n ? (fmi3Status)instance_unsupported(c, #name) : fmi3OK; }
+#define NO_VALUES(Type, ctype)                                                          \
+    NO_VARIABLES(fmi3Get##Type, (fmi3Instance c, const fmi3ValueReference r[], size_t n, \
+                                 ctype v[], size_t nv))                                  \
+    NO_VARIABLES(fmi3Set##Type, (fmi3Instance c, const fmi3ValueReference r[], size_t n, \
+                                 const ctype v[], size_t nv))
+#define DERIVATIVE(name)                                                                   \
+    UNSUPPORTED(name, (fmi3Instance c, const fmi3ValueReference unknowns[], size_t nUnknowns, \
+                       const fmi3ValueReference knowns[], size_t nKnowns,                  \
+                       const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],  \
+                       size_t nSensitivity))
+#define STATE_VECTOR(name, qualifier) \
+    UNSUPPORTED(name, (fmi3Instance c, qualifier fmi3Float64 values[], size_t n))
+#define MODE_CHANGE(name) UNSUPPORTED(name, (fmi3Instance c))
+
+NO_VALUES(Float32, fmi3Float32)
+NO_VALUES(Int8, fmi3Int8)
+NO_VALUES(UInt8, fmi3UInt8)
+NO_VALUES(Int16, fmi3Int16)
+NO_VALUES(UInt16, fmi3UInt16)
+NO_VALUES(UInt32, fmi3UInt32)
+NO_VALUES(Int64, fmi3Int64)
+NO_VALUES(UInt64, fmi3UInt64)
+NO_VALUES(String, fmi3String)
+NO_VARIABLES(fmi3GetBinary, (fmi3Instance c, const fmi3ValueReference r[], size_t n,
+                             size_t sizes[], fmi3Binary v[], size_t nv))
+NO_VARIABLES(fmi3SetBinary, (fmi3Instance c, const fmi3ValueReference r[], size_t n,
+                             const size_t sizes[], const fmi3Binary v[], size_t nv))
+NO_VARIABLES(fmi3GetClock,
+             (fmi3Instance c, const fmi3ValueReference r[], size_t n, fmi3Clock v[]))
+NO_VARIABLES(fmi3SetClock,
+             (fmi3Instance c, const fmi3ValueReference r[], size_t n, const fmi3Clock v[]))
+
+UNSUPPORTED(fmi3GetNumberOfVariableDependencies,
+            (fmi3Instance c, fmi3ValueReference r, size_t *n))
+UNSUPPORTED(fmi3GetVariableDependencies,
+            (fmi3Instance c, fmi3ValueReference dependent, size_t elements[],
+             fmi3ValueReference independents[], size_t independentElements[],
+             fmi3DependencyKind kinds[], size_t n))
 DERIVATIVE(fmi3GetDirectionalDerivative)
 DERIVATIVE(fmi3GetAdjointDerivative)
-fmi3Status fmi3GetOutputDerivatives(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                                    const fmi3Int32 orders[], fmi3Float64 v[], size_t nv) {
-    (void)r;
-    (void)n;
-    (void)orders;
-    (void)v;
-    (void)nv;
-    UNSUPPORTED(c, "fmi3GetOutputDerivatives");
-}
-
-#define MODE_CHANGE(name) \
-    fmi3Status name(fmi3Instance c) { UNSUPPORTED(c, #name); }
+UNSUPPORTED(fmi3GetOutputDerivatives,
+            (fmi3Instance c, const fmi3ValueReference r[], size_t n, const fmi3Int32 orders[],
+             fmi3Float64 v[], size_t nv))
 MODE_CHANGE(fmi3EnterConfigurationMode)
 MODE_CHANGE(fmi3ExitConfigurationMode)
 MODE_CHANGE(fmi3EnterEventMode)
 MODE_CHANGE(fmi3EvaluateDiscreteStates)
 MODE_CHANGE(fmi3EnterContinuousTimeMode)
-
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                                  fmi3Float64 intervals[], fmi3IntervalQualifier q[]) {
-    (void)r;
-    (void)n;
-    (void)intervals;
-    (void)q;
-    UNSUPPORTED(c, "fmi3GetIntervalDecimal");
-}
-fmi3Status fmi3GetIntervalFraction(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                                   fmi3UInt64 counters[], fmi3UInt64 resolutions[],
-                                   fmi3IntervalQualifier q[]) {
-    (void)r;
-    (void)n;
-    (void)counters;
-    (void)resolutions;
-    (void)q;
-    UNSUPPORTED(c, "fmi3GetIntervalFraction");
-}
-fmi3Status fmi3GetShiftDecimal(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                               fmi3Float64 shifts[]) {
-    (void)r;
-    (void)n;
-    (void)shifts;
-    UNSUPPORTED(c, "fmi3GetShiftDecimal");
-}
-fmi3Status fmi3GetShiftFraction(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                                fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
-    (void)r;
-    (void)n;
-    (void)counters;
-    (void)resolutions;
-    UNSUPPORTED(c, "fmi3GetShiftFraction");
-}
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                                  const fmi3Float64 intervals[]) {
-    (void)r;
-    (void)n;
-    (void)intervals;
-    UNSUPPORTED(c, "fmi3SetIntervalDecimal");
-}
-fmi3Status fmi3SetIntervalFraction(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                                   const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
-    (void)r;
-    (void)n;
-    (void)counters;
-    (void)resolutions;
-    UNSUPPORTED(c, "fmi3SetIntervalFraction");
-}
-fmi3Status fmi3SetShiftDecimal(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                               const fmi3Float64 shifts[]) {
-    (void)r;
-    (void)n;
-    (void)shifts;
-    UNSUPPORTED(c, "fmi3SetShiftDecimal");
-}
-fmi3Status fmi3SetShiftFraction(fmi3Instance c, const fmi3ValueReference r[], size_t n,
-                                const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
-    (void)r;
-    (void)n;
-    (void)counters;
-    (void)resolutions;
-    UNSUPPORTED(c, "fmi3SetShiftFraction");
-}
-fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *needUpdate,
-                                    fmi3Boolean *terminate, fmi3Boolean *nominalsChanged,
-                                    fmi3Boolean *valuesChanged, fmi3Boolean *nextDefined,
-                                    fmi3Float64 *next) {
-    (void)needUpdate;
-    (void)terminate;
-    (void)nominalsChanged;
-    (void)valuesChanged;
-    (void)nextDefined;
-    (void)next;
-    UNSUPPORTED(c, "fmi3UpdateDiscreteStates");
-}
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noSet,
-                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminate) {
-    (void)noSet;
-    (void)enterEventMode;
-    (void)terminate;
-    UNSUPPORTED(c, "fmi3CompletedIntegratorStep");
-}
-fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 time) {
-    (void)time;
-    UNSUPPORTED(c, "fmi3SetTime");
-}
-#define STATE_VECTOR(name, qualifier)                                             \
-    fmi3Status name(fmi3Instance c, qualifier fmi3Float64 values[], size_t n) {   \
-        (void)values;                                                             \
-        (void)n;                                                                  \
-        UNSUPPORTED(c, #name);                                                    \
-    }
+UNSUPPORTED(fmi3GetIntervalDecimal,
+            (fmi3Instance c, const fmi3ValueReference r[], size_t n, fmi3Float64 intervals[],
+             fmi3IntervalQualifier q[]))
+UNSUPPORTED(fmi3GetIntervalFraction,
+            (fmi3Instance c, const fmi3ValueReference r[], size_t n, fmi3UInt64 counters[],
+             fmi3UInt64 resolutions[], fmi3IntervalQualifier q[]))
+UNSUPPORTED(fmi3GetShiftDecimal,
+            (fmi3Instance c, const fmi3ValueReference r[], size_t n, fmi3Float64 shifts[]))
+UNSUPPORTED(fmi3GetShiftFraction,
+            (fmi3Instance c, const fmi3ValueReference r[], size_t n, fmi3UInt64 counters[],
+             fmi3UInt64 resolutions[]))
+UNSUPPORTED(fmi3SetIntervalDecimal, (fmi3Instance c, const fmi3ValueReference r[], size_t n,
+                                     const fmi3Float64 intervals[]))
+UNSUPPORTED(fmi3SetIntervalFraction,
+            (fmi3Instance c, const fmi3ValueReference r[], size_t n,
+             const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]))
+UNSUPPORTED(fmi3SetShiftDecimal, (fmi3Instance c, const fmi3ValueReference r[], size_t n,
+                                  const fmi3Float64 shifts[]))
+UNSUPPORTED(fmi3SetShiftFraction,
+            (fmi3Instance c, const fmi3ValueReference r[], size_t n,
+             const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]))
+UNSUPPORTED(fmi3UpdateDiscreteStates,
+            (fmi3Instance c, fmi3Boolean *needUpdate, fmi3Boolean *terminate,
+             fmi3Boolean *nominalsChanged, fmi3Boolean *valuesChanged,
+             fmi3Boolean *nextDefined, fmi3Float64 *next))
+UNSUPPORTED(fmi3CompletedIntegratorStep, (fmi3Instance c, fmi3Boolean noSet,
+                                          fmi3Boolean *enterEventMode, fmi3Boolean *terminate))
+UNSUPPORTED(fmi3SetTime, (fmi3Instance c, fmi3Float64 time))
 STATE_VECTOR(fmi3SetContinuousStates, const)
 STATE_VECTOR(fmi3GetContinuousStateDerivatives, )
 STATE_VECTOR(fmi3GetEventIndicators, )
 STATE_VECTOR(fmi3GetContinuousStates, )
 STATE_VECTOR(fmi3GetNominalsOfContinuousStates, )
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) {
-    (void)n;
-    UNSUPPORTED(c, "fmi3GetNumberOfEventIndicators");
-}
-fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
-    (void)n;
-    UNSUPPORTED(c, "fmi3GetNumberOfContinuousStates");
-}
-fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clock,
-                                      fmi3Float64 activationTime) {
-    (void)clock;
-    (void)activationTime;
-    UNSUPPORTED(c, "fmi3ActivateModelPartition");
-}
+UNSUPPORTED(fmi3GetNumberOfEventIndicators, (fmi3Instance c, size_t *n))
+UNSUPPORTED(fmi3GetNumberOfContinuousStates, (fmi3Instance c, size_t *n))
+UNSUPPORTED(fmi3ActivateModelPartition,
+            (fmi3Instance c, fmi3ValueReference clock, fmi3Float64 activationTime))
+#pragma GCC diagnostic pop
