@@ -239,67 +239,62 @@ static int find_library(const char *builder_libpython, int builder_minor, Librar
     return 0;
 }
 
-/* Start the interpreter of `lib` with an explicit configuration; "" or why it failed. */
-static void initialize(const Library *lib, char *error, size_t size) {
-    int use_environment = getenv("HAPTICFMU_PYTHON_USE_ENVIRONMENT") &&
-                          strcmp(getenv("HAPTICFMU_PYTHON_USE_ENVIRONMENT"), "1") == 0;
-    char program[PATH_MAX + 32];
-    snprintf(program, sizeof program, "%s/bin/python3.%d", lib->home, lib->minor);
-    if (access(program, X_OK) != 0) program[0] = '\0';  /* sys.executable stays unknown */
-    error[0] = '\0';
-    void *h = lib->handle;
-#define SYMBOL(type, name) __typeof__((type)0) name = (type)dlsym(h, #name)
-    if (lib->minor >= 14) { /* PEP 741: options by name */
-        SYMBOL(void *(*)(void), PyInitConfig_Create);
-        SYMBOL(void (*)(void *), PyInitConfig_Free);
-        SYMBOL(int (*)(void *, const char *, long long), PyInitConfig_SetInt);
-        SYMBOL(int (*)(void *, const char *, const char *), PyInitConfig_SetStr);
-        SYMBOL(int (*)(void *, const char **), PyInitConfig_GetError);
-        SYMBOL(int (*)(void *), Py_InitializeFromInitConfig);
-        if (!PyInitConfig_Create || !PyInitConfig_Free || !PyInitConfig_SetInt ||
-            !PyInitConfig_SetStr || !PyInitConfig_GetError || !Py_InitializeFromInitConfig) {
-            snprintf(error, size, "Python %s lacks the PyInitConfig API", lib->version);
-            return;
-        }
-        void *config = PyInitConfig_Create();
-        if (!config) {
-            snprintf(error, size, "PyInitConfig_Create failed");
-            return;
-        }
-        int failed = PyInitConfig_SetStr(config, "home", lib->home) ||
-                     (program[0] && PyInitConfig_SetStr(config, "program_name", program)) ||
-                     PyInitConfig_SetInt(config, "install_signal_handlers", 0) ||
-                     PyInitConfig_SetInt(config, "utf8_mode", 1) ||
-                     (use_environment && (PyInitConfig_SetInt(config, "isolated", 0) ||
-                                          PyInitConfig_SetInt(config, "use_environment", 1) ||
-                                          PyInitConfig_SetInt(config, "user_site_directory",
-                                                              1))) ||
-                     Py_InitializeFromInitConfig(config) < 0;
-        const char *message = NULL;
-        if (failed && PyInitConfig_GetError(config, &message) && message)
-            snprintf(error, size, "%s", message);
-        else if (failed)
-            snprintf(error, size, "Py_InitializeFromInitConfig failed");
-        PyInitConfig_Free(config);
+/* A function of the loaded libpython, typed. */
+#define SYMBOL(type, name) __typeof__((type)0) name = (type)dlsym(lib->handle, #name)
+
+/* Python 3.14+: the configuration by name (PEP 741); "" or why it failed in `error`. */
+static void initialize_by_name(const Library *lib, const char *program, int use_environment,
+                               char *error, size_t size) {
+    SYMBOL(void *(*)(void), PyInitConfig_Create);
+    SYMBOL(void (*)(void *), PyInitConfig_Free);
+    SYMBOL(int (*)(void *, const char *, long long), PyInitConfig_SetInt);
+    SYMBOL(int (*)(void *, const char *, const char *), PyInitConfig_SetStr);
+    SYMBOL(int (*)(void *, const char **), PyInitConfig_GetError);
+    SYMBOL(int (*)(void *), Py_InitializeFromInitConfig);
+    if (!PyInitConfig_Create || !PyInitConfig_Free || !PyInitConfig_SetInt ||
+        !PyInitConfig_SetStr || !PyInitConfig_GetError || !Py_InitializeFromInitConfig) {
+        snprintf(error, size, "Python %s lacks the PyInitConfig API", lib->version);
         return;
     }
-    SYMBOL(void (*)(void *), PyConfig_InitIsolatedConfig);
-    SYMBOL(void (*)(void *), PyConfig_InitPythonConfig);
-    SYMBOL(PyStatus (*)(void *, void *, const char *), PyConfig_SetBytesString);
-    SYMBOL(PyStatus (*)(const void *), Py_InitializeFromConfig);
-    SYMBOL(void (*)(void *), PyConfig_Clear);
+    void *config = PyInitConfig_Create();
+    if (!config) {
+        snprintf(error, size, "PyInitConfig_Create failed");
+        return;
+    }
+    int failed = PyInitConfig_SetStr(config, "home", lib->home) ||
+                 (program[0] && PyInitConfig_SetStr(config, "program_name", program)) ||
+                 PyInitConfig_SetInt(config, "install_signal_handlers", 0) ||
+                 PyInitConfig_SetInt(config, "utf8_mode", 1) ||
+                 (use_environment && (PyInitConfig_SetInt(config, "isolated", 0) ||
+                                      PyInitConfig_SetInt(config, "use_environment", 1) ||
+                                      PyInitConfig_SetInt(config, "user_site_directory", 1))) ||
+                 Py_InitializeFromInitConfig(config) < 0;
+    const char *message = NULL;
+    if (failed && PyInitConfig_GetError(config, &message) && message)
+        snprintf(error, size, "%s", message);
+    else if (failed)
+        snprintf(error, size, "Py_InitializeFromInitConfig failed");
+    PyInitConfig_Free(config);
+}
+
+/* A failed PyStatus as "func: message" in `error`; whether it failed. */
+static int status_failed(PyStatus status, char *error, size_t size) {
+    if (status.type)
+        snprintf(error, size, "%s%s%s", status.func ? status.func : "", status.func ? ": " : "",
+                 status.err_msg ? status.err_msg : "failed");
+    return status.type != 0;
+}
+
+/* UTF-8 mode: paths and text are UTF-8 whatever the host's locale (a C host that never
+ * called setlocale would otherwise give Python an ASCII file system encoding). */
+static int preinitialize(const Library *lib, int use_environment, char *error, size_t size) {
     SYMBOL(void (*)(void *), PyPreConfig_InitIsolatedConfig);
     SYMBOL(void (*)(void *), PyPreConfig_InitPythonConfig);
     SYMBOL(PyStatus (*)(const void *), Py_PreInitialize);
-#undef SYMBOL
-    if (!PyConfig_InitIsolatedConfig || !PyConfig_InitPythonConfig ||
-        !PyConfig_SetBytesString || !Py_InitializeFromConfig || !PyConfig_Clear ||
-        !PyPreConfig_InitIsolatedConfig || !PyPreConfig_InitPythonConfig || !Py_PreInitialize) {
+    if (!PyPreConfig_InitIsolatedConfig || !PyPreConfig_InitPythonConfig || !Py_PreInitialize) {
         snprintf(error, size, "Python %s lacks the PyConfig API", lib->version);
-        return;
+        return 0;
     }
-    /* UTF-8 mode: paths and text are UTF-8 whatever the host's locale (a C host that never
-     * called setlocale would otherwise give Python an ASCII file system encoding). */
     union {
         char bytes[PYPRECONFIG_SIZE];
         int align;
@@ -308,12 +303,23 @@ static void initialize(const Library *lib, char *error, size_t size) {
     if (use_environment) PyPreConfig_InitPythonConfig(pre.bytes);
     else PyPreConfig_InitIsolatedConfig(pre.bytes);
     *(int *)(pre.bytes + PYPRECONFIG_UTF8_MODE) = 1;
-    PyStatus started = Py_PreInitialize(pre.bytes);
-    if (started.type) {
-        snprintf(error, size, "%s%s%s", started.func ? started.func : "",
-                 started.func ? ": " : "", started.err_msg ? started.err_msg : "failed");
+    return !status_failed(Py_PreInitialize(pre.bytes), error, size);
+}
+
+/* Python 3.9-3.13: the PyConfig struct, by the offsets of its version; "" or why it failed. */
+static void initialize_by_layout(const Library *lib, const char *program, int use_environment,
+                                 char *error, size_t size) {
+    SYMBOL(void (*)(void *), PyConfig_InitIsolatedConfig);
+    SYMBOL(void (*)(void *), PyConfig_InitPythonConfig);
+    SYMBOL(PyStatus (*)(void *, void *, const char *), PyConfig_SetBytesString);
+    SYMBOL(PyStatus (*)(const void *), Py_InitializeFromConfig);
+    SYMBOL(void (*)(void *), PyConfig_Clear);
+    if (!PyConfig_InitIsolatedConfig || !PyConfig_InitPythonConfig ||
+        !PyConfig_SetBytesString || !Py_InitializeFromConfig || !PyConfig_Clear) {
+        snprintf(error, size, "Python %s lacks the PyConfig API", lib->version);
         return;
     }
+    if (!preinitialize(lib, use_environment, error, size)) return;
     union {
         char bytes[PYCONFIG_SIZE];
         long double align;
@@ -331,10 +337,23 @@ static void initialize(const Library *lib, char *error, size_t size) {
     if (!status.type && program[0])
         status = PyConfig_SetBytesString(config.bytes, config.bytes + program_name, program);
     if (!status.type) status = Py_InitializeFromConfig(config.bytes);
-    if (status.type)
-        snprintf(error, size, "%s%s%s", status.func ? status.func : "",
-                 status.func ? ": " : "", status.err_msg ? status.err_msg : "failed");
+    status_failed(status, error, size);
     PyConfig_Clear(config.bytes);
+}
+#undef SYMBOL
+
+/* Start the interpreter of `lib` with an explicit configuration; "" or why it failed. */
+static void initialize(const Library *lib, char *error, size_t size) {
+    int use_environment = getenv("HAPTICFMU_PYTHON_USE_ENVIRONMENT") &&
+                          strcmp(getenv("HAPTICFMU_PYTHON_USE_ENVIRONMENT"), "1") == 0;
+    char program[PATH_MAX + 32];
+    snprintf(program, sizeof program, "%s/bin/python3.%d", lib->home, lib->minor);
+    if (access(program, X_OK) != 0) program[0] = '\0';  /* sys.executable stays unknown */
+    error[0] = '\0';
+    if (lib->minor >= 14)
+        initialize_by_name(lib, program, use_environment, error, size);
+    else
+        initialize_by_layout(lib, program, use_environment, error, size);
 }
 
 /* The API table from `handle`; the name of the first missing function, or NULL. */
