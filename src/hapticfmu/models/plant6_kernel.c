@@ -49,9 +49,13 @@ static void neg_skew_times(const double v[3], const double E[3][3], double out[3
     }
 }
 
-/* Eq. 2's terms at (q, qd): M, V, G, the leg Jacobian J, lengths and length rates. */
-int hf6_terms(const Device *d, const double q[6], const double qd[6], double M[6][6],
-              double V[6], double G[6], double J[6][6], double lengths[6], double rates[6]) {
+/* The platform's orientation at (q, qd): rotation R, angle-rate map E, angular velocity w
+ * and the part of its acceleration that does not depend on the angle accelerations. */
+typedef struct {
+    double R[3][3], E[3][3], w[3], w_dot0[3];
+} Orientation;
+
+static void orientation(const double q[6], const double qd[6], Orientation *o) {
     double ca = cos(q[3]), sa = sin(q[3]), cb = cos(q[4]), sb = sin(q[4]), cg = cos(q[5]),
            sg = sin(q[5]);
     double R[3][3] = {{cb * cg, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa},
@@ -59,91 +63,116 @@ int hf6_terms(const Device *d, const double q[6], const double qd[6], double M[6
                       {-sb, cb * sa, cb * ca}};
     double E[3][3] = {{cb * cg, -sg, 0.0}, {cb * sg, cg, 0.0}, {-sb, 0.0, 1.0}};
     double da = qd[3], db = qd[4], dg = qd[5];
-    double w[3], w_dot0[3] = {(-sb * db * cg - cb * sg * dg) * da - cg * dg * db,
-                              (-sb * db * sg + cb * cg * dg) * da - sg * dg * db,
-                              -cb * db * da};
-    for (int j = 0; j < 3; j++) w[j] = E[j][0] * da + E[j][1] * db + E[j][2] * dg;
-    const double *g = d->gravity;
+    memcpy(o->R, R, sizeof R);
+    memcpy(o->E, E, sizeof E);
+    o->w_dot0[0] = (-sb * db * cg - cb * sg * dg) * da - cg * dg * db;
+    o->w_dot0[1] = (-sb * db * sg + cb * cg * dg) * da - sg * dg * db;
+    o->w_dot0[2] = -cb * db * da;
+    for (int j = 0; j < 3; j++) o->w[j] = E[j][0] * da + E[j][1] * db + E[j][2] * dg;
+}
+
+/* One leg's motion: platform joint r (world frame, from p), unit direction u, length L, the
+ * map A from angle rates to the joint's velocity, the joint's acceleration without q'' and
+ * the leg length's velocity and acceleration without q''. */
+typedef struct {
+    double r[3], u[3], A[3][3], P_dot[3], P_acc0[3], L, l_dot, l_acc0;
+} Leg;
+
+/* Leg i's motion and its row of J; DEGENERATE_LEG for a leg of no length. */
+static int leg_motion(const Device *d, int i, const Orientation *o, const double q[6],
+                      const double qd[6], Leg *leg, double J_row[6]) {
+    double s[3], wxr[3], tmp[3], c[3], *r = leg->r, *u = leg->u;
+    for (int j = 0; j < 3; j++)
+        r[j] = o->R[j][0] * d->anchor[i][0] + o->R[j][1] * d->anchor[i][1] +
+               o->R[j][2] * d->anchor[i][2];
+    for (int j = 0; j < 3; j++) s[j] = q[j] + r[j] - d->base[i][j];
+    s[2] += d->home_height;
+    double L = sqrt(dot(s, s));
+    if (!(L > 0.0)) return DEGENERATE_LEG;
+    for (int j = 0; j < 3; j++) u[j] = s[j] / L;
+    neg_skew_times(r, o->E, leg->A);
+    cross(o->w, r, wxr);
+    cross(o->w_dot0, r, leg->P_acc0);
+    cross(o->w, wxr, tmp);
+    for (int j = 0; j < 3; j++) {
+        leg->P_dot[j] = qd[j] + wxr[j];
+        leg->P_acc0[j] += tmp[j];
+    }
+    cross(r, u, c);
+    for (int j = 0; j < 3; j++) {
+        J_row[j] = u[j];
+        J_row[3 + j] = c[0] * o->E[0][j] + c[1] * o->E[1][j] + c[2] * o->E[2][j];
+    }
+    leg->l_dot = dot(u, leg->P_dot);
+    leg->l_acc0 = dot(u, leg->P_acc0) + (dot(leg->P_dot, leg->P_dot) - leg->l_dot * leg->l_dot) / L;
+    leg->L = L;
+    return OK;
+}
+
+/* What the six legs add up to: the blocks of M and the inertial and gravity forces and
+ * torques at the platform joints. */
+typedef struct {
+    double Mpp[3][3], Mpr[3][3], Mrr[3][3];
+    double f_in[3], f_g[3], t_in[3], t_g[3];
+} LegSums;
+
+/* The leg's cylinder at B_i + c u_i; W the 3x3 mass the joint P_i sees (piston + cylinder). */
+static void add_leg_mass(const Device *d, const Leg *leg, LegSums *sums) {
+    const double *g = d->gravity, *u = leg->u, L = leg->L, l_dot = leg->l_dot;
     double mp = d->piston_mass, mc = d->cylinder_mass, c_off = d->cylinder_offset;
-
-    double Mpp[3][3] = {{0}}, Mpr[3][3] = {{0}}, Mrr[3][3] = {{0}};
-    double f_in_sum[3] = {0}, f_g_sum[3] = {0}, t_in_sum[3] = {0}, t_g_sum[3] = {0};
-    double l_acc0[6];
-    for (int i = 0; i < 6; i++) {
-        double r[3], s[3], u[3], wxr[3], P_dot[3], P_acc0[3], tmp[3], c[3];
-        for (int j = 0; j < 3; j++)
-            r[j] = R[j][0] * d->anchor[i][0] + R[j][1] * d->anchor[i][1] +
-                   R[j][2] * d->anchor[i][2];
-        for (int j = 0; j < 3; j++) s[j] = q[j] + r[j] - d->base[i][j];
-        s[2] += d->home_height;
-        double L = sqrt(dot(s, s));
-        if (!(L > 0.0)) return DEGENERATE_LEG;
-        for (int j = 0; j < 3; j++) u[j] = s[j] / L;
-        double A[3][3];
-        neg_skew_times(r, E, A);
-        cross(w, r, wxr);
-        cross(w_dot0, r, P_acc0);
-        cross(w, wxr, tmp);
-        for (int j = 0; j < 3; j++) {
-            P_dot[j] = qd[j] + wxr[j];
-            P_acc0[j] += tmp[j];
-        }
-        cross(r, u, c);
-        for (int j = 0; j < 3; j++) {
-            J[i][j] = u[j];
-            J[i][3 + j] = c[0] * E[0][j] + c[1] * E[1][j] + c[2] * E[2][j];
-        }
-        double l_dot = dot(u, P_dot);
-        l_acc0[i] = dot(u, P_acc0) + (dot(P_dot, P_dot) - l_dot * l_dot) / L;
-        lengths[i] = L;
-        rates[i] = l_dot;
-
-        /* Cylinder at B_i + c u_i; W the 3x3 mass the joint P_i sees (piston + cylinder). */
-        double k = c_off / L, wc = mc * k * k;
-        double u_dot[3], u_acc0[3], W[3][3], WA[3][3];
-        for (int j = 0; j < 3; j++) {
-            u_dot[j] = (P_dot[j] - u[j] * l_dot) / L;
-            u_acc0[j] = (P_acc0[j] - u[j] * l_acc0[i] - 2.0 * u_dot[j] * l_dot) / L;
-        }
-        for (int a = 0; a < 3; a++)
-            for (int b = 0; b < 3; b++) W[a][b] = (a == b ? mp + wc : 0.0) - wc * u[a] * u[b];
-        for (int a = 0; a < 3; a++)
-            for (int b = 0; b < 3; b++) WA[a][b] = W[a][0] * A[0][b] + W[a][1] * A[1][b] +
-                                                   W[a][2] * A[2][b];
-        for (int a = 0; a < 3; a++)
-            for (int b = 0; b < 3; b++) {
-                Mpp[a][b] += W[a][b];
-                Mpr[a][b] += WA[a][b];
-                Mrr[a][b] += A[0][a] * WA[0][b] + A[1][a] * WA[1][b] + A[2][a] * WA[2][b];
-            }
-        double v[3], f_in[3], f_g[3], ug = dot(u, g);
-        for (int j = 0; j < 3; j++) v[j] = c_off * u_acc0[j];
-        double uv = dot(u, v);
-        for (int j = 0; j < 3; j++) {
-            f_in[j] = mp * P_acc0[j] + mc * k * (v[j] - u[j] * uv);
-            f_g[j] = mp * g[j] + mc * k * (g[j] - u[j] * ug);
-            f_in_sum[j] += f_in[j];
-            f_g_sum[j] += f_g[j];
-        }
-        cross(r, f_in, tmp);
-        for (int j = 0; j < 3; j++) t_in_sum[j] += tmp[j];
-        cross(r, f_g, tmp);
-        for (int j = 0; j < 3; j++) t_g_sum[j] += tmp[j];
+    double k = c_off / L, wc = mc * k * k;
+    double u_dot[3], u_acc0[3], W[3][3], WA[3][3], tmp[3];
+    for (int j = 0; j < 3; j++) {
+        u_dot[j] = (leg->P_dot[j] - u[j] * l_dot) / L;
+        u_acc0[j] = (leg->P_acc0[j] - u[j] * leg->l_acc0 - 2.0 * u_dot[j] * l_dot) / L;
     }
-    double Qg[6];
-    for (int a = 0; a < 3; a++) {
-        V[a] = f_in_sum[a];
-        Qg[a] = f_g_sum[a];
-        V[3 + a] = E[0][a] * t_in_sum[0] + E[1][a] * t_in_sum[1] + E[2][a] * t_in_sum[2];
-        Qg[3 + a] = E[0][a] * t_g_sum[0] + E[1][a] * t_g_sum[1] + E[2][a] * t_g_sum[2];
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++) W[a][b] = (a == b ? mp + wc : 0.0) - wc * u[a] * u[b];
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++) WA[a][b] = W[a][0] * leg->A[0][b] + W[a][1] * leg->A[1][b] +
+                                               W[a][2] * leg->A[2][b];
+    for (int a = 0; a < 3; a++)
         for (int b = 0; b < 3; b++) {
-            M[a][b] = Mpp[a][b];
-            M[a][3 + b] = Mpr[a][b];
-            M[3 + b][a] = Mpr[a][b];
-            M[3 + a][3 + b] = Mrr[a][b];
+            sums->Mpp[a][b] += W[a][b];
+            sums->Mpr[a][b] += WA[a][b];
+            sums->Mrr[a][b] += leg->A[0][a] * WA[0][b] + leg->A[1][a] * WA[1][b] +
+                               leg->A[2][a] * WA[2][b];
+        }
+    double v[3], f_in[3], f_g[3], ug = dot(u, g);
+    for (int j = 0; j < 3; j++) v[j] = c_off * u_acc0[j];
+    double uv = dot(u, v);
+    for (int j = 0; j < 3; j++) {
+        f_in[j] = mp * leg->P_acc0[j] + mc * k * (v[j] - u[j] * uv);
+        f_g[j] = mp * g[j] + mc * k * (g[j] - u[j] * ug);
+        sums->f_in[j] += f_in[j];
+        sums->f_g[j] += f_g[j];
+    }
+    cross(leg->r, f_in, tmp);
+    for (int j = 0; j < 3; j++) sums->t_in[j] += tmp[j];
+    cross(leg->r, f_g, tmp);
+    for (int j = 0; j < 3; j++) sums->t_g[j] += tmp[j];
+}
+
+/* M, V and the generalized gravity Qg of the legs, from their sums. */
+static void legs_terms(const LegSums *sums, const double E[3][3], double M[6][6], double V[6],
+                       double Qg[6]) {
+    for (int a = 0; a < 3; a++) {
+        V[a] = sums->f_in[a];
+        Qg[a] = sums->f_g[a];
+        V[3 + a] = E[0][a] * sums->t_in[0] + E[1][a] * sums->t_in[1] + E[2][a] * sums->t_in[2];
+        Qg[3 + a] = E[0][a] * sums->t_g[0] + E[1][a] * sums->t_g[1] + E[2][a] * sums->t_g[2];
+        for (int b = 0; b < 3; b++) {
+            M[a][b] = sums->Mpp[a][b];
+            M[a][3 + b] = sums->Mpr[a][b];
+            M[3 + b][a] = sums->Mpr[a][b];
+            M[3 + a][3 + b] = sums->Mrr[a][b];
         }
     }
-    /* Actuator reflected inertia along each leg. */
+}
+
+/* Actuator reflected inertia along each leg. */
+static void add_actuators(const Device *d, const double J[6][6], const double l_acc0[6],
+                          double M[6][6], double V[6]) {
     double ma = d->actuator_mass;
     for (int a = 0; a < 6; a++) {
         double va = 0.0;
@@ -155,7 +184,13 @@ int hf6_terms(const Device *d, const double q[6], const double qd[6], double M[6
             M[a][b] += ma * jj;
         }
     }
-    /* Platform: centre of mass p + R c_b, and rotation about it. */
+}
+
+/* Platform: centre of mass p + R c_b, and rotation about it. */
+static void add_platform(const Device *d, const Orientation *o, double M[6][6], double V[6],
+                         double Qg[6]) {
+    const double *g = d->gravity, *w = o->w, *w_dot0 = o->w_dot0;
+    const double(*R)[3] = o->R, (*E)[3] = o->E;
     double m = d->platform_mass, rc[3], Ac[3][3], ac0[3], tmp[3], Iw[3][3], IE[3][3];
     for (int j = 0; j < 3; j++)
         rc[j] = R[j][0] * d->com[0] + R[j][1] * d->com[1] + R[j][2] * d->com[2];
@@ -197,6 +232,27 @@ int hf6_terms(const Device *d, const double q[6], const double qd[6], double M[6
                     E[2][a] * (Iwd[2] + wIw[2]);
         Qg[3 + a] += m * (Ac[0][a] * g[0] + Ac[1][a] * g[1] + Ac[2][a] * g[2]);
     }
+}
+
+/* Eq. 2's terms at (q, qd): M, V, G, the leg Jacobian J, lengths and length rates. */
+int hf6_terms(const Device *d, const double q[6], const double qd[6], double M[6][6],
+              double V[6], double G[6], double J[6][6], double lengths[6], double rates[6]) {
+    Orientation o;
+    orientation(q, qd, &o);
+    LegSums sums;
+    memset(&sums, 0, sizeof sums);
+    double l_acc0[6], Qg[6];
+    for (int i = 0; i < 6; i++) {
+        Leg leg;
+        if (leg_motion(d, i, &o, q, qd, &leg, J[i]) != OK) return DEGENERATE_LEG;
+        l_acc0[i] = leg.l_acc0;
+        lengths[i] = leg.L;
+        rates[i] = leg.l_dot;
+        add_leg_mass(d, &leg, &sums);
+    }
+    legs_terms(&sums, o.E, M, V, Qg);
+    add_actuators(d, (const double(*)[6])J, l_acc0, M, V);
+    add_platform(d, &o, M, V, Qg);
     for (int a = 0; a < 6; a++) G[a] = -Qg[a];
     return OK;
 }
