@@ -68,6 +68,92 @@ def _any_outputs(r: Sequence[Any]) -> tuple[float, ...]:
     return tuple(chain.from_iterable(zip(*(y for y, _ in r))))  # signal-major, as OUTPUTS
 
 
+_INTERLEAVE = {1: _one_output, 2: _two_outputs}
+
+
+class _SixAxis:
+    """Six channels of one 1-DOF model, one per axis (a class of :func:`six_axis` gives
+    ``MODEL`` and the signals)."""
+
+    MODEL: Any
+    Params: type
+    DESCRIPTION: str
+    INPUTS: tuple[Signal, ...]
+    OUTPUTS: tuple[Signal, ...]
+    STATE = ("channels",)  # each channel declares its own
+
+    def __init__(self, params: Any) -> None:
+        model = self.MODEL
+        self.p = params
+        self.channels = [model(self._axis_params(params, a)) for a in AXES]
+        self._interleave = _INTERLEAVE.get(len(model.OUTPUTS), _any_outputs)
+        self._has_inputs = bool(model.INPUTS)
+        self._evaluate = tuple(c.evaluate for c in self.channels)
+        self._commit = tuple(c.commit for c in self.channels)
+        self._advance = tuple(c.advance for c in self.channels)
+        self._bound: object = None
+        self._views: tuple = ()
+
+    @classmethod
+    def _axis_params(cls, params: Any, a: str) -> Any:
+        fields = dataclasses.fields(cls.MODEL.Params)
+        return cls.MODEL.Params(**{f.name: getattr(params, f"{f.name}_{a}") for f in fields})
+
+    def bind_inputs(self, u: array) -> None:
+        """Take ``u``, which the caller passes on every call and never resizes, through
+        a strided view per axis instead of a copy per call."""
+        view = memoryview(u)
+        self._bound = u
+        self._views = tuple(view[k::6] for k in range(6))
+
+    def _axes(self, u: Sequence[float]) -> tuple:
+        if u is self._bound:
+            return self._views
+        if not self._has_inputs:  # nothing to split; Operator ignores its (empty) inputs
+            return (u, u, u, u, u, u)
+        return (u[0::6], u[1::6], u[2::6], u[3::6], u[4::6], u[5::6])
+
+    def reset(self, t0: float) -> None:
+        for c in self.channels:
+            c.reset(t0)
+
+    def retune(self, params: Any) -> None:
+        self.p = params
+        for a, c in zip(AXES, self.channels):
+            c.retune(self._axis_params(params, a))
+
+    def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
+        return self.evaluate(t, u)[0]
+
+    def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], tuple]:
+        """The outputs, and the axes' memos ``commit`` takes (see :mod:`.base`)."""
+        u0, u1, u2, u3, u4, u5 = self._axes(u)
+        e0, e1, e2, e3, e4, e5 = self._evaluate
+        r = (e0(t, u0), e1(t, u1), e2(t, u2), e3(t, u3), e4(t, u4), e5(t, u5))
+        return self._interleave(r), r
+
+    def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
+        u0, u1, u2, u3, u4, u5 = self._axes(u)
+        a0, a1, a2, a3, a4, a5 = self._advance
+        a0(t, dt, u0)
+        a1(t, dt, u1)
+        a2(t, dt, u2)
+        a3(t, dt, u3)
+        a4(t, dt, u4)
+        a5(t, dt, u5)
+
+    def commit(self, t: float, dt: float, u: Sequence[float], r: tuple) -> None:
+        """``advance``, with the memos of ``evaluate`` at these inputs and this state."""
+        u0, u1, u2, u3, u4, u5 = self._axes(u)
+        c0, c1, c2, c3, c4, c5 = self._commit
+        c0(t, dt, u0, r[0][1])
+        c1(t, dt, u1, r[1][1])
+        c2(t, dt, u2, r[2][1])
+        c3(t, dt, u3, r[3][1])
+        c4(t, dt, u4, r[4][1])
+        c5(t, dt, u5, r[5][1])
+
+
 def six_axis(model: Any, name: str, description: str,
              defaults: Mapping[str, Mapping[str, Any]] | None = None) -> type:
     """A component class running six instances of ``model``, one per axis.
@@ -87,87 +173,10 @@ def six_axis(model: Any, name: str, description: str,
     type
         The component: its inputs of axis k are ``u[k::6]``, its outputs signal-major.
     """
-    params_type = _params_type(model, name, defaults or {})
-    fields = dataclasses.fields(model.Params)
-    interleave = {1: _one_output, 2: _two_outputs}.get(len(model.OUTPUTS), _any_outputs)
-    has_inputs = bool(model.INPUTS)
-
-    def axis_params(params: Any, a: str) -> Any:
-        return model.Params(**{f.name: getattr(params, f"{f.name}_{a}") for f in fields})
-
-    class SixAxis:
-        Params = params_type
-        DESCRIPTION = description
-        INPUTS = _signals(model.INPUTS)
-        OUTPUTS = _signals(model.OUTPUTS)
-        STATE = ("channels",)  # each channel declares its own
-
-        def __init__(self, params) -> None:
-            self.p = params
-            self.channels = [model(axis_params(params, a)) for a in AXES]
-            self._evaluate = tuple(c.evaluate for c in self.channels)
-            self._commit = tuple(c.commit for c in self.channels)
-            self._advance = tuple(c.advance for c in self.channels)
-            self._bound: object = None
-            self._views: tuple = ()
-
-        def bind_inputs(self, u: array) -> None:
-            """Take ``u``, which the caller passes on every call and never resizes, through
-            a strided view per axis instead of a copy per call."""
-            view = memoryview(u)
-            self._bound = u
-            self._views = tuple(view[k::6] for k in range(6))
-
-        def _axes(self, u: Sequence[float]) -> tuple:
-            if u is self._bound:
-                return self._views
-            if not has_inputs:  # nothing to split; Operator ignores its (empty) inputs
-                return (u, u, u, u, u, u)
-            return (u[0::6], u[1::6], u[2::6], u[3::6], u[4::6], u[5::6])
-
-        def reset(self, t0: float) -> None:
-            for c in self.channels:
-                c.reset(t0)
-
-        def retune(self, params) -> None:
-            self.p = params
-            for a, c in zip(AXES, self.channels):
-                c.retune(axis_params(params, a))
-
-        def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
-            return self.evaluate(t, u)[0]
-
-        def evaluate(self, t: float, u: Sequence[float]) -> tuple[tuple[float, ...], tuple]:
-            """The outputs, and the axes' memos ``commit`` takes (see :mod:`.base`)."""
-            u0, u1, u2, u3, u4, u5 = self._axes(u)
-            e0, e1, e2, e3, e4, e5 = self._evaluate
-            r = (e0(t, u0), e1(t, u1), e2(t, u2), e3(t, u3), e4(t, u4), e5(t, u5))
-            return interleave(r), r
-
-        def advance(self, t: float, dt: float, u: Sequence[float]) -> None:
-            u0, u1, u2, u3, u4, u5 = self._axes(u)
-            a0, a1, a2, a3, a4, a5 = self._advance
-            a0(t, dt, u0)
-            a1(t, dt, u1)
-            a2(t, dt, u2)
-            a3(t, dt, u3)
-            a4(t, dt, u4)
-            a5(t, dt, u5)
-
-        def commit(self, t: float, dt: float, u: Sequence[float], r: tuple) -> None:
-            """``advance``, with the memos of ``evaluate`` at these inputs and this state."""
-            u0, u1, u2, u3, u4, u5 = self._axes(u)
-            c0, c1, c2, c3, c4, c5 = self._commit
-            c0(t, dt, u0, r[0][1])
-            c1(t, dt, u1, r[1][1])
-            c2(t, dt, u2, r[2][1])
-            c3(t, dt, u3, r[3][1])
-            c4(t, dt, u4, r[4][1])
-            c5(t, dt, u5, r[5][1])
-
-    SixAxis.__name__ = SixAxis.__qualname__ = name
-    SixAxis.__module__ = __name__
-    return SixAxis
+    return type(name, (_SixAxis,), {
+        "MODEL": model, "Params": _params_type(model, name, defaults or {}),
+        "DESCRIPTION": description, "INPUTS": _signals(model.INPUTS),
+        "OUTPUTS": _signals(model.OUTPUTS), "__module__": __name__, "__qualname__": name})
 
 
 def _per_axis(x: object, others: object, rotational: object | None = None) -> dict[str, object]:

@@ -185,12 +185,18 @@ class StewartGough:
         M += mp.actuator_mass * (J.T @ J)
         V += mp.actuator_mass * (J.T @ l_acc0)
 
-        # Platform: centre of mass c = p + R c_b, and rotation about it.
+        self._add_platform(M, V, Qg, R, E, w, w_dot0)
+        return Terms(M=M, V=V, G=-Qg, J=J, lengths=lengths, length_rates=l_dot)
+
+    def _add_platform(self, M: np.ndarray, V: np.ndarray, Qg: np.ndarray, R: np.ndarray,
+                      E: np.ndarray, w: np.ndarray, w_dot0: np.ndarray) -> None:
+        """The platform's terms added in place: its centre of mass c = p + R c_b, and its
+        rotation about it."""
         rc = R @ self._com_body
         Ac = -_skew(rc) @ E
         ac0 = _cross3(w_dot0, rc) + _cross3(w, _cross3(w, rc))
         Iw = R @ self._inertia_body @ R.T
-        m = mp.platform_mass
+        m = self.masses.platform_mass
         M[:3, :3] += m * np.eye(3)
         M[:3, 3:] += m * Ac
         M[3:, :3] += m * Ac.T
@@ -199,7 +205,6 @@ class StewartGough:
         V[3:] += m * (Ac.T @ ac0) + E.T @ (Iw @ w_dot0 + _cross3(w, Iw @ w))
         Qg[:3] += m * self.gravity
         Qg[3:] += m * (Ac.T @ self.gravity)
-        return Terms(M=M, V=V, G=-Qg, J=J, lengths=lengths, length_rates=l_dot)
 
     def energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """Kinetic plus gravitational potential energy (zero potential at the home pose)."""
