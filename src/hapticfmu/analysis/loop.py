@@ -92,18 +92,7 @@ class LoopParams:
         """
         g = {k: _number(v) for k, v in values.items() if not isinstance(v, bool)}
         g.update({k: float(v) for k, v in values.items() if isinstance(v, bool)})
-        missing = [k for k in ("plant.m", "plant.b", "wall.K", "wall.B") if k not in g]
-        if missing:
-            raise KeyError(f"the loop analysis needs {', '.join(missing)}")
-        if g.get("wall.unilateral", 0.0):
-            raise NotImplementedError("the linear loop analysis does not model wall.unilateral")
-        if g.get("zoh.bits", 0.0) or g.get("zoh.limit", 0.0) or g.get("zoh.Ts", 0.0) > T:
-            raise NotImplementedError("the linear loop analysis models an ideal DAC at T")
-        for key, what in (("plant.f_coulomb", "Coulomb friction"),
-                          ("plant.resolution", "an encoder's quantization")):
-            if g.get(key, 0.0):
-                raise NotImplementedError(f"the linear loop analysis does not model {what} "
-                                          f"({key} = {g[key]:g})")
+        _check_modelled_parameters(g, T)
         base = cls()
         dob = "dob.enabled" in g
 
@@ -128,6 +117,23 @@ class LoopParams:
         if refusal:
             raise NotImplementedError(refusal)
         return loop
+
+
+def _check_modelled_parameters(g: Mapping[str, float], T: float) -> None:
+    """Raise KeyError for a missing required parameter, NotImplementedError for one the
+    linear analysis does not model (see :meth:`LoopParams.from_parameters`)."""
+    missing = [k for k in ("plant.m", "plant.b", "wall.K", "wall.B") if k not in g]
+    if missing:
+        raise KeyError(f"the loop analysis needs {', '.join(missing)}")
+    if g.get("wall.unilateral", 0.0):
+        raise NotImplementedError("the linear loop analysis does not model wall.unilateral")
+    if g.get("zoh.bits", 0.0) or g.get("zoh.limit", 0.0) or g.get("zoh.Ts", 0.0) > T:
+        raise NotImplementedError("the linear loop analysis models an ideal DAC at T")
+    for key, what in (("plant.f_coulomb", "Coulomb friction"),
+                      ("plant.resolution", "an encoder's quantization")):
+        if g.get(key, 0.0):
+            raise NotImplementedError(f"the linear loop analysis does not model {what} "
+                                      f"({key} = {g[key]:g})")
 
 
 def _not_modelled(p: LoopParams) -> str:

@@ -70,31 +70,46 @@ def loop_matrices(p: LoopParams, command_input: bool = False, expm: Expm = expm)
         if command_input:
             raise NotImplementedError("the Jacobi loop is modelled without a command input")
         return _jacobi_loop(p, expm)
-    Ad, Bd = plant_step(p, expm)
-    n = p.order
-    size = 8 + n + p.delay
-    commands = [8 + n + i for i in range(p.delay)]  # the DAC's pending c_{k-1}..c_{k-d}
-    iv_prev, iu_prev, ix_prev = 2 + n, 3 + n, 4 + n
-    filtered_prev = {"wall": 5 + n, "controller": 6 + n, "dob": 7 + n}  # each v^_{k-1}
-    sampled_v = np.zeros(size)
+    return _gauss_seidel_loop(p, command_input, expm)
+
+
+class _Layout:
+    """Where each memory sits in the Gauss-Seidel loop's state: x, v, the DOB's n filter
+    sections, its previous velocity and force, the previous position, each component's
+    filtered velocity v^_{k-1}, then the DAC's pending commands c_{k-1}..c_{k-d}."""
+
+    def __init__(self, p: LoopParams) -> None:
+        n = p.order
+        self.size = 8 + n + p.delay
+        self.commands = [8 + n + i for i in range(p.delay)]
+        self.iv_prev, self.iu_prev, self.ix_prev = 2 + n, 3 + n, 4 + n
+        self.filtered_prev = {"wall": 5 + n, "controller": 6 + n, "dob": 7 + n}
+
+
+def _velocity_rows(p: LoopParams, at: _Layout) -> dict[str, np.ndarray]:
+    """Per role, the row giving the velocity the component uses at t_k (models/base.py)."""
+    sampled_v = np.zeros(at.size)
     sampled_v[1] = 1.0
-    difference_v = np.zeros(size)
-    difference_v[0], difference_v[ix_prev] = 1.0 / p.T, -1.0 / p.T
+    difference_v = np.zeros(at.size)
+    difference_v[0], difference_v[at.ix_prev] = 1.0 / p.T, -1.0 / p.T
 
     def velocity(backward_difference: bool, cutoff_hz: float, role: str) -> np.ndarray:
-        """The row giving the velocity a component uses at t_k (see models/base.py)."""
         raw = difference_v if backward_difference else sampled_v
         if cutoff_hz <= 0.0:
             return raw
         a = math.exp(-2.0 * math.pi * cutoff_hz * p.T)
         row = (1.0 - a) * raw
-        row[filtered_prev[role]] += a
+        row[at.filtered_prev[role]] += a
         return row
 
-    v_wall = velocity(p.wall_bd, p.wall_fc, "wall")
-    v_ctrl = velocity(p.controller_bd, p.controller_fc, "controller")
-    v_dob = velocity(p.dob_bd, p.dob_fc, "dob")
-    # DOB raw estimate of the disturbance over the previous interval (see models/dob.py)
+    return {"wall": velocity(p.wall_bd, p.wall_fc, "wall"),
+            "controller": velocity(p.controller_bd, p.controller_fc, "controller"),
+            "dob": velocity(p.dob_bd, p.dob_fc, "dob")}
+
+
+def _dob_sections(p: LoopParams, at: _Layout, v_dob: np.ndarray) -> list[np.ndarray]:
+    """The rows of the DOB's filter sections; the last is d_hat (see models/dob.py): the raw
+    estimate of the disturbance over the previous interval, low-passed n times."""
     if p.B_n > 0.0:
         a = math.exp(-p.B_n * p.T / p.M_n)
         c = p.B_n / -math.expm1(-p.B_n * p.T / p.M_n)
@@ -102,49 +117,61 @@ def loop_matrices(p: LoopParams, command_input: bool = False, expm: Expm = expm)
         a, c = 1.0, p.M_n / p.T
     aq = math.exp(-p.T * 2.0 * math.pi * p.cutoff)
     raw = c * v_dob
-    raw[iv_prev] -= c * a
-    raw[iu_prev] -= 1.0
+    raw[at.iv_prev] -= c * a
+    raw[at.iu_prev] -= 1.0
     sections = []
     s = raw
-    for i in range(n):
-        q_row = np.zeros(size)
+    for i in range(p.order):
+        q_row = np.zeros(at.size)
         q_row[2 + i] = aq
         s = q_row + (1.0 - aq) * s
         sections.append(s)
+    return sections
+
+
+def _input_matrix(p: LoopParams, at: _Layout, Bd: np.ndarray, command_input: bool) -> np.ndarray:
+    B = np.zeros((at.size, 2 if command_input else 1))
+    B[0:2, 0] = Bd
+    B[at.iu_prev, 0] = 1.0
+    if command_input:  # enters as the command does: into the DAC (or its queue) and the DOB
+        B[at.iu_prev, 1] = 1.0
+        if p.delay:
+            B[at.commands[0], 1] = 1.0
+        else:
+            B[0:2, 1] = Bd
+    return B
+
+
+def _gauss_seidel_loop(p: LoopParams, command_input: bool, expm: Expm) -> Matrices:
+    Ad, Bd = plant_step(p, expm)
+    at = _Layout(p)
+    v = _velocity_rows(p, at)
+    sections = _dob_sections(p, at, v["dob"])
     d_hat = sections[-1]
-    command = -p.B * v_wall - p.Bc * v_ctrl
+    command = -p.B * v["wall"] - p.Bc * v["controller"]
     command[0] -= p.K + p.Kc
     force = command - d_hat if p.dob else command
     applied = force
     if p.delay:
-        applied = np.zeros(size)
-        applied[commands[-1]] = 1.0
-    A = np.zeros((size, size))
+        applied = np.zeros(at.size)
+        applied[at.commands[-1]] = 1.0
+    A = np.zeros((at.size, at.size))
     A[0:2, 0:2] = Ad
     A[0:2, :] += np.outer(Bd, applied)
     if p.delay:
-        A[commands[0]] = force
-        for newer, older in zip(commands, commands[1:]):
+        A[at.commands[0]] = force
+        for newer, older in zip(at.commands, at.commands[1:]):
             A[older, newer] = 1.0
     for i, row in enumerate(sections):
         A[2 + i] = row
-    A[iv_prev] = v_dob
-    A[iu_prev] = force
-    A[ix_prev, 0] = 1.0
-    for role, row in (("wall", v_wall), ("controller", v_ctrl), ("dob", v_dob)):
-        A[filtered_prev[role]] = row
-    B = np.zeros((size, 2 if command_input else 1))
-    B[0:2, 0] = Bd
-    B[iu_prev, 0] = 1.0
-    if command_input:  # enters as the command does: into the DAC (or its queue) and the DOB
-        B[iu_prev, 1] = 1.0
-        if p.delay:
-            B[commands[0], 1] = 1.0
-        else:
-            B[0:2, 1] = Bd
-    C = np.zeros((2, size))
+    A[at.iv_prev] = v["dob"]
+    A[at.iu_prev] = force
+    A[at.ix_prev, 0] = 1.0
+    for role, row in v.items():
+        A[at.filtered_prev[role]] = row
+    C = np.zeros((2, at.size))
     C[0, 0], C[1, 1] = 1.0, 1.0
-    return A, B, C
+    return A, _input_matrix(p, at, Bd, command_input), C
 
 
 def _jacobi_loop(p: LoopParams, expm: Expm) -> Matrices:
