@@ -18,12 +18,14 @@ linearly interpolated (to within the grid's step).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
 from hapticfmu.analysis import index_frequency_domain, index_parseval, settling_time
+from hapticfmu.analysis.loop import LoopParams
 from hapticfmu.analysis.transparency import (
     band_index_discrete,
     band_index_measured,
@@ -119,31 +121,12 @@ def index_curves(scenario: str, param: str, span: tuple[float, float], *, points
     curves = IndexCurves()
     base = as_changes(base)
     w1 = weight or Weight()
-    loop = loop_params(scenario, base)
-    if loop.hand is not None:
-        raise ScenarioError(f"optimize: scenario '{scenario}' has a human hand: these readings "
-                            "of J are for a force source on the handle; J as the hand feels it "
-                            "is hapticfmu.analysis.hand.hand_index (and a sweep's J column)")
-    if loop.coupling is not None:
-        raise ScenarioError(f"optimize: scenario '{scenario}' has a virtual coupling, which "
-                            "Eq. 10 does not model; a sweep's J column is Eq. 12 on the exact "
-                            "loop behind it (hapticfmu sweep --set-grid controller.Bc=0:10:11)")
+    _refuse_what_eq10_does_not_model(scenario, loop_params(scenario, base))
 
     def at(value: float) -> list[Changes]:
         return [*base, Changes({param: float(value)}, origin=f"optimize {param}")]
 
-    def theory(value: float, model: str) -> float:
-        return index_frequency_domain(loop_params(scenario, at(value)), reading=reading,
-                                      weight=w1, model=model)
-
-    def mismatch(value: float) -> float:
-        return db_mismatch(loop_params(scenario, at(value)), db_band, points=DB_POINTS,
-                           reading=reading)
-
-    theories = {"Eq. 12 (continuous Yt)": ("J Eq.12 continuous",
-                                           lambda v: theory(v, "continuous")),
-                "Eq. 12 (sampled-data Yt)": ("J Eq.12 sampled", lambda v: theory(v, "sampled")),
-                "dB mismatch": ("dB mismatch", mismatch)}
+    theories = _theories(scenario, at, reading, w1, db_band)
     objectives = dict(theories)
     if cosim:
         objectives["Eq. 11 (co-simulation)"] = ("J Eq.11 co-sim", lambda v: cosim_index(
@@ -161,6 +144,33 @@ def index_curves(scenario: str, param: str, span: tuple[float, float], *, points
         curves.minima[label], curves.notes[label] = _minimum(objective, span, curve)
         curves.depths[label] = depth(curve, curves.minima[label])
     return curves
+
+
+def _refuse_what_eq10_does_not_model(scenario: str, loop: LoopParams) -> None:
+    if loop.hand is not None:
+        raise ScenarioError(f"optimize: scenario '{scenario}' has a human hand: these readings "
+                            "of J are for a force source on the handle; J as the hand feels it "
+                            "is hapticfmu.analysis.hand.hand_index (and a sweep's J column)")
+    if loop.coupling is not None:
+        raise ScenarioError(f"optimize: scenario '{scenario}' has a virtual coupling, which "
+                            "Eq. 10 does not model; a sweep's J column is Eq. 12 on the exact "
+                            "loop behind it (hapticfmu sweep --set-grid controller.Bc=0:10:11)")
+
+
+def _theories(scenario: str, at: Callable[[float], list[Changes]], reading: str, w1: Weight,
+              db_band: tuple[float, float]) -> dict[str, tuple[str, Callable[[float], float]]]:
+    """The theory's objectives of one parameter's value: label -> (column, J(value))."""
+    def theory(value: float, model: str) -> float:
+        return index_frequency_domain(loop_params(scenario, at(value)), reading=reading,
+                                      weight=w1, model=model)
+
+    def mismatch(value: float) -> float:
+        return db_mismatch(loop_params(scenario, at(value)), db_band, points=DB_POINTS,
+                           reading=reading)
+
+    return {"Eq. 12 (continuous Yt)": ("J Eq.12 continuous", lambda v: theory(v, "continuous")),
+            "Eq. 12 (sampled-data Yt)": ("J Eq.12 sampled", lambda v: theory(v, "sampled")),
+            "dB mismatch": ("dB mismatch", mismatch)}
 
 
 def depth(curve: list[tuple[float, float]], minimum: tuple[float, float],

@@ -73,19 +73,7 @@ def energy_test(scenario: str, omegas: Sequence[float], base: Base = (),
         raise ScenarioError(f"energy_test: scenario '{system.scenario.name}' is a 6-DOF loop; "
                             "the energy test moves the handle of a 1-DOF loop")
     b = float(role_parameters(system, {Role.PLANT: plant})["plant.b"])
-    settle = _filter_settling(system)
-    if by_role(system, "energy_test", (), (Role.COUPLING,)):  # the virtual tool starts up too
-        from hapticfmu.analysis.coupling import tool_settling
-
-        from .measure import loop_of
-
-        settle = max(settle, tool_settling(loop_of(system, "energy_test")))
-        if settle > MAX_SETTLE:
-            raise ScenarioError(f"energy_test: scenario '{system.scenario.name}': the virtual "
-                                "tool and wall behind the coupling " + (
-                                    "are unstable" if math.isinf(settle) else
-                                    f"take {settle:.0f} s to settle") + ": no steady state "
-                                "to measure in reasonable time")
+    settle = _start_up(system)
     quiet: dict[str, bool | float] = {}
     if Role.DOB in roles:
         quiet[f"{roles[Role.DOB]}.enabled"] = False
@@ -113,6 +101,25 @@ def energy_test(scenario: str, omegas: Sequence[float], base: Base = (),
         results.append(EnergyResult(omega, (damping - work) * per_cycle,
                                     (least - work) * per_cycle))
     return results
+
+
+def _start_up(system) -> float:
+    """How long the loop takes to forget its start [s]: its velocity filters and a virtual
+    tool's; a ScenarioError when that is too long to wait."""
+    settle = _filter_settling(system)
+    if by_role(system, "energy_test", (), (Role.COUPLING,)):  # the virtual tool starts up too
+        from hapticfmu.analysis.coupling import tool_settling
+
+        from .measure import loop_of
+
+        settle = max(settle, tool_settling(loop_of(system, "energy_test")))
+        if settle > MAX_SETTLE:
+            raise ScenarioError(f"energy_test: scenario '{system.scenario.name}': the virtual "
+                                "tool and wall behind the coupling " + (
+                                    "are unstable" if math.isinf(settle) else
+                                    f"take {settle:.0f} s to settle") + ": no steady state "
+                                "to measure in reasonable time")
+    return settle
 
 
 def _filter_settling(system) -> float:

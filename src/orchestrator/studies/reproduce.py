@@ -240,6 +240,16 @@ def _report(recs, params, measured, curves, minima, passivity: str) -> str:
               "parallel-structured Haptic Device*. Experiment: m = 0.6576 kg, b = 1.566 N s/m, "
               "K = 200 N/m, B = 1 N s/m, 2 N step in +x, T = 1 ms; our load = -0.5 N stands for "
               "gravity.", ""]
+    lines += _responses_section(recs)
+    lines += _admittance_section(params, measured)
+    lines += _index_section(params, curves, minima, passivity)
+    lines += _files_section()
+    return "\n".join(lines) + "\n"
+
+
+def _responses_section(recs) -> list[str]:
+    """Figs. 10, 11 and 13: the step responses through the FMUs."""
+    lines: list[str] = []
     lines += ["## Responses (Figs. 10, 11, 13) — co-simulated through the FMUs", ""]
     paper = {"paper-typical": "1.5", "paper-dob": "2.0", "paper-proposed": "2.0"}
     rows = []
@@ -251,6 +261,12 @@ def _report(recs, params, measured, curves, minima, passivity: str) -> str:
                              "final x [mm]", "overshoot"], rows)
     lines += ["", "The DOB removes the gravity load (1.5 N becomes 2.0 N, as the paper reports); "
               "Bc = 3 damps the oscillation but does not remove it.", ""]
+    return lines
+
+
+def _admittance_section(params, measured) -> list[str]:
+    """Figs. 9 and 14: the resonance peaks and the co-simulation against the exact Yt."""
+    lines: list[str] = []
     lines += ["## Admittance (Figs. 9, 14)", ""]
     rows = []
     for scheme, p in params.items():
@@ -267,6 +283,12 @@ def _report(recs, params, measured, curves, minima, passivity: str) -> str:
               f"{(1.566 + 1.0) / (2 * math.sqrt(200 * 0.6576)):.3f}); we report what the formula "
               "gives. With Bc = 3 the peak stays at the same frequency, lower.", "",
               _peak_remains(params["paper-proposed"]), ""]
+    return lines
+
+
+def _index_section(params, curves, minima, passivity: str) -> list[str]:
+    """Fig. 12: the index J against Bc, its minima, and passivity."""
+    lines: list[str] = []
     lines += ["## The index J and Bc (Fig. 12)", ""]
     lines += markdown_table(
         ["reading", "J at Bc = 0", "J at Bc = 3", "J at Bc = 10", "minimum over Bc in 0..10"],
@@ -292,10 +314,16 @@ def _report(recs, params, measured, curves, minima, passivity: str) -> str:
               *(f"- {label}" for label in interior or ["none"]), "",
               "At an end of the range:", "", *(f"- {label}" for label in at_end or ["none"]), "",
               passivity_of_bc(p), "", passivity, ""]
+    return lines
+
+
+def _files_section() -> list[str]:
+    """What reproduce wrote."""
+    lines: list[str] = []
     lines += ["## Files", ""]
     lines += [f"- `{name}`" for name in (
         "fig9_admittance_typical.png", "fig10_typical_response.png", "fig11_dob_response.png",
         "fig12_index.png", "fig13_proposed_response.png", "fig14_admittance_proposed.png",
         "zwidth.png",
         *(f"{s}.mcap" for s in SCHEMES))]
-    return "\n".join(lines) + "\n"
+    return lines

@@ -79,12 +79,7 @@ def run_sweep(job: SweepJob, points: Sequence[Point], *, jobs: int = 1,
         A point that is invalid, whose FMU fails or whose worker process dies is a result
         with an ``error`` (see ``first_error``); the others still run.
     """
-    if job.mcap_dir is not None:
-        try:
-            Path(job.mcap_dir).mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ScenarioError(f"--mcap-dir {job.mcap_dir}: cannot create: {exc.strerror}") \
-                from None
+    _make_mcap_dir(job)
     control = SweepControl(on_done, stop or threading.Event(), stop_reason or KeyboardInterrupt)
     if executor == "dask":
         from .sweep_dask import run_dask
@@ -100,17 +95,32 @@ def run_sweep(job: SweepJob, points: Sequence[Point], *, jobs: int = 1,
         import hapticfmu.analysis  # noqa: F401 - loads scipy's BLAS, for the limit to see
 
         with threadpool_limits(1):
-            for point in points:
-                if control.stop.is_set():
-                    raise control.stopped()
-                results[point] = job(point, stop=control.stop, stop_reason=control.stopped)
-                control.done(results[point])
+            _run_serial(job, points, results, control)
     else:
         with threadpool_limits(1):
             from .sweep_local import run_local
 
             run_local(job, points, jobs, results, control)
     return [results[p] for p in points]
+
+
+def _make_mcap_dir(job: SweepJob) -> None:
+    if job.mcap_dir is not None:
+        try:
+            Path(job.mcap_dir).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ScenarioError(f"--mcap-dir {job.mcap_dir}: cannot create: {exc.strerror}") \
+                from None
+
+
+def _run_serial(job: SweepJob, points: Sequence[Point], results: dict[Point, PointResult],
+                control: SweepControl) -> None:
+    """Every point in this process, in order, until the control says stop."""
+    for point in points:
+        if control.stop.is_set():
+            raise control.stopped()
+        results[point] = job(point, stop=control.stop, stop_reason=control.stopped)
+        control.done(results[point])
 
 
 def first_error(results: Sequence[PointResult]) -> HapticFmuError | None:

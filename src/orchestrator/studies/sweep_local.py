@@ -42,97 +42,115 @@ def run_local(job: SweepJob, points: Sequence[Point], jobs: int,
     (a fresh process imports it after the fork, while they compute) only simulate; this
     process analyses their points.
     """
-    pending = collections.deque(points)
-    worker_task = functools.partial(_in_worker, job)
-    stop, stopped = control.stop, control.stopped
-    workers = [_local_workers(jobs - 1)]
-    queued: dict = {}
-    unanalysed: list[PointResult] = []
-    importer: threading.Thread | None = None
+    _LocalSweep(job, points, jobs, results, control).run()
 
-    def record(result: PointResult, analyse: bool = True) -> None:
+
+class _LocalSweep:
+    """One local sweep's bookkeeping: the points pending, those queued to the workers, those
+    simulated while python-control was importing (analysed once it is)."""
+
+    def __init__(self, job: SweepJob, points: Sequence[Point], jobs: int,
+                 results: dict[Point, PointResult], control: SweepControl) -> None:
+        self.job, self.points, self.jobs, self.results = job, points, jobs, results
+        self.control, self.stop, self.stopped = control, control.stop, control.stopped
+        self.pending = collections.deque(points)
+        self.worker_task = functools.partial(_in_worker, job)
+        self.workers = _local_workers(jobs - 1)
+        self.queued: dict = {}
+        self.unanalysed: list[PointResult] = []
+        self.importer: threading.Thread | None = None
+
+    def run(self) -> None:
+        try:
+            self.top_up()  # (the first sweep forks the workers here, before this one runs a point)
+            if ANALYSIS_MODULE not in sys.modules:
+                self.import_analysis_while_feeding()
+            with threadpool_limits(1):  # again: scipy's BLAS is loaded now
+                for result in self.unanalysed:
+                    self.deliver(result)
+                while self.pending:
+                    point = self.pending.popleft()
+                    self.deliver(self.job(point, stop=self.stop, stop_reason=self.stopped))
+                    self.harvest()
+                    self.top_up()
+                while self.queued:
+                    self.harvest(timeout=0.1)
+        except BaseException:
+            self.keep_finished()
+            raise
+
+    def import_analysis_while_feeding(self) -> None:
+        """A fresh process: ~1 s importing python-control, after the fork (the workers need
+        none of it), in a thread while this one keeps the workers fed."""
+        self.importer = threading.Thread(target=importlib.import_module,
+                                         args=(ANALYSIS_MODULE,), daemon=True)
+        self.importer.start()
+        while self.importer.is_alive() and self.queued:
+            self.harvest(timeout=0.05)
+            self.top_up()
+        self.importer.join()
+
+    def keep_finished(self) -> None:
+        """An interrupt, or a bug: no worker is left running a point nobody waits for, and the
+        points finished before it are kept (those simulated while python-control was
+        importing unanalysed: no J)."""
+        finished = [f.result() for f in self.queued if f.done() and f.exception() is None]
+        stop_workers(interrupt=True)  # their points stop at the end of a step, files finalized
+        for result in [*self.unanalysed, *finished]:
+            if result.point not in self.results:
+                self.record(result, analyse=self.importer is None or not self.importer.is_alive())
+
+    def record(self, result: PointResult, analyse: bool = True) -> None:
         if analyse:
             analyse_point(result)  # a worker's that only simulated (the others are analysed)
-        results[result.point] = result
-        control.done(result)
+        self.results[result.point] = result
+        self.control.done(result)
 
-    def deliver(result: PointResult) -> None:
-        if importer is not None and importer.is_alive():
-            unanalysed.append(result)  # analysed once python-control is imported
+    def deliver(self, result: PointResult) -> None:
+        if self.importer is not None and self.importer.is_alive():
+            self.unanalysed.append(result)  # analysed once python-control is imported
         else:
-            record(result)
+            self.record(result)
 
-    def top_up() -> None:
+    def top_up(self) -> None:
         # Feed the workers while more points remain than wait in their queues: at the end
         # this process keeps as many as they hold, so all finish together.
+        jobs, queued, pending = self.jobs, self.queued, self.pending
         while len(queued) < 2 * (jobs - 1) and len(pending) > len(queued) // (jobs - 1):
             point = pending.popleft()
             try:
-                queued[workers[0].submit(worker_task, point)] = point
+                queued[self.workers.submit(self.worker_task, point)] = point
             except BrokenProcessPool:  # a worker died before its futures said so
                 pending.appendleft(point)
-                replace_workers()
+                self.replace_workers()
 
-    def harvest(timeout: float | None = 0.0) -> None:
+    def harvest(self, timeout: float | None = 0.0) -> None:
         """Deliver the workers' finished points (waiting up to ``timeout`` for one)."""
-        done, _ = wait(queued, timeout=timeout, return_when=FIRST_COMPLETED)
+        done, _ = wait(self.queued, timeout=timeout, return_when=FIRST_COMPLETED)
         broken = [f for f in done if isinstance(f.exception(), BrokenProcessPool)]
         for future in done:
             if future not in broken:
-                del queued[future]
-                deliver(future.result())
+                del self.queued[future]
+                self.deliver(future.result())
         if broken:
-            replace_workers()
-        if stop.is_set():
-            raise stopped()
+            self.replace_workers()
+        if self.stop.is_set():
+            raise self.stopped()
 
-    def replace_workers() -> None:
+    def replace_workers(self) -> None:
         """A worker died (an FMU that crashes its process), and every point queued to the
         workers failed with it: each runs again in a process of its own, which names the one
         that kills its process, and new workers take the rest."""
-        orphans = sorted(queued.values(), key=points.index)
-        queued.clear()
-        if importer is not None:
-            importer.join()  # a fork while it holds the import lock would deadlock
+        orphans = sorted(self.queued.values(), key=self.points.index)
+        self.queued.clear()
+        if self.importer is not None:
+            self.importer.join()  # a fork while it holds the import lock would deadlock
         stop_workers()
         for point in orphans:
-            if stop.is_set():
-                raise stopped()
-            deliver(_run_isolated(worker_task, point, control))
-        workers[0] = _local_workers(jobs - 1)
-
-    try:
-        top_up()  # (the first sweep forks the workers here, before this process runs a point)
-        if ANALYSIS_MODULE not in sys.modules:
-            # A fresh process: ~1 s importing python-control, after the fork (the workers
-            # need none of it), in a thread while this one keeps the workers fed.
-            importer = threading.Thread(target=importlib.import_module,
-                                        args=(ANALYSIS_MODULE,), daemon=True)
-            importer.start()
-            while importer.is_alive() and queued:
-                harvest(timeout=0.05)
-                top_up()
-            importer.join()
-        with threadpool_limits(1):  # again: scipy's BLAS is loaded now
-            for result in unanalysed:
-                deliver(result)
-            while pending:
-                point = pending.popleft()
-                deliver(job(point, stop=stop, stop_reason=stopped))
-                harvest()
-                top_up()
-            while queued:
-                harvest(timeout=0.1)
-    except BaseException:
-        # An interrupt, or a bug: no worker is left running a point nobody waits for, and the
-        # points finished before it are kept (those simulated while python-control was
-        # importing unanalysed: no J)
-        finished = [f.result() for f in queued if f.done() and f.exception() is None]
-        stop_workers(interrupt=True)  # their points stop at the end of a step, files finalized
-        for result in [*unanalysed, *finished]:
-            if result.point not in results:
-                record(result, analyse=importer is None or not importer.is_alive())
-        raise
+            if self.stop.is_set():
+                raise self.stopped()
+            self.deliver(_run_isolated(self.worker_task, point, self.control))
+        self.workers = _local_workers(self.jobs - 1)
 
 
 def _run_isolated(task: Callable[[Point], PointResult], point: Point,
