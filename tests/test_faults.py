@@ -268,14 +268,12 @@ def test_guid_mismatch_is_refused_by_the_fmu(run_cli, fmus, tmp_path):
     _one_line(proc, 3, "component 'wall'", "fmi2Instantiate", "GUID mismatch")
 
 
-@pytest.mark.parametrize("path", ["sum", "numpy", "native"])
+@pytest.mark.parametrize("path", ["python", "native"])
 def test_divergence_check_names_the_culprit_and_passes_large_but_bounded_values(path):
-    """The fast test (sum of |values|, numpy's max or the stepper's C loop) only gates the
-    exact one."""
+    """The one check in Python (Loop.check, the reference) and its C twin (a point of no
+    calls): NaN, inf and a value beyond the bound fail, large values within it pass."""
     import ctypes
     import types
-
-    import numpy as np
 
     from orchestrator.core import stepper
     from orchestrator.core.plans import Loop
@@ -285,23 +283,28 @@ def test_divergence_check_names_the_culprit_and_passes_large_but_bounded_values(
     if path == "native" and lib is None:
         pytest.skip("no C compiler for the stepper")
 
-    def loop(values):
-        view = np.array(values, dtype=float)
-        port = types.SimpleNamespace(names=[f"y{i}" for i in range(len(values))], values=view)
-        native = None
-        if path == "native":
-            native = types.SimpleNamespace(within=lambda b: bool(lib.hapticfmu_within(
-                view.ctypes.data_as(ctypes.c_void_p), len(view), b)))
-        return types.SimpleNamespace(_few_signals=path == "sum", _signal_memory=view.data,
-                                     _signal_view=view, checked=[("c", port)], bounds=[],
-                                     stepper=native, blame=lambda t, b: Loop.blame(fake, t, b),
-                                     check_bounds=lambda t: Loop.check_bounds(fake, t))
+    def check(values):
+        signals = (ctypes.c_double * len(values))(*values)
+        port = types.SimpleNamespace(names=[f"y{i}" for i in range(len(values))],
+                                     values=signals)
+        fake = types.SimpleNamespace(_signal_memory=memoryview(signals).cast("B").cast("d"),
+                                     checked=[("c", port)], bounds=[])
+        fake.blame = lambda t, b: Loop.blame(fake, t, b)  # type: ignore[attr-defined]
+        fake.check_bounds = lambda t: Loop.check_bounds(fake, t)  # type: ignore[attr-defined]
+        fake.diverged = lambda t, b: Loop.diverged(fake, t, b)  # type: ignore[attr-defined]
+        if path == "python":
+            Loop.check(fake, 0.5, 1e6)  # type: ignore[arg-type]
+            return
+        points = stepper.CPoints(lib, [], [], signals, 1e6, [], [])
+        code = points.resolve(points.resolve_handle, 0.5, 0)
+        if code != stepper.KEPT:
+            assert code == stepper.OUT_OF_BOUND
+            points.failed(code, 0.5, lambda t: fake.diverged(t, 1e6))
 
     for values, culprit in (([0.6e6] * 14, None), ([1.0, float("nan")], "y1"),
                             ([1.0, -2e6, 3.0], "y1"), ([float("inf")], "y0")):
-        fake = loop(values)
         if culprit is None:
-            Loop.check(fake, 0.5, 1e6)  # sum of |values| 8.4e6 > bound, each within it
+            check(values)  # sum of |values| 8.4e6 > bound, each within it
         else:
             with pytest.raises(DivergenceError, match=rf"component 'c': output '{culprit}'"):
-                Loop.check(fake, 0.5, 1e6)
+                check(values)

@@ -56,13 +56,15 @@ def test_the_stepper_runs_the_python_loop_bit_for_bit(fmus, monkeypatch, tmp_pat
 
 
 def test_the_loop_uses_the_stepper_where_it_can_be_built(fmus, monkeypatch):
+    from orchestrator.core import hot_path
+
     monkeypatch.setenv("HAPTICFMU_NATIVE_LOOP", "1")
     system = prepare("paper-proposed", stop_time=0.01)
     with _instances(system, None, RunResult(0, 0, "")) as (loop, _):
-        assert loop.stepper is not None and loop.fast_run == loop.stepper.run
+        assert isinstance(hot_path.points(loop, "jacobi", 1e6, []), stepper.CPoints)
     monkeypatch.setenv("HAPTICFMU_NATIVE_LOOP", "0")
     with _instances(system, None, RunResult(0, 0, "")) as (loop, _):
-        assert loop.stepper is None and loop.fast_run == loop.run
+        assert isinstance(hot_path.points(loop, "jacobi", 1e6, []), hot_path.ReferencePoints)
     assert stepper.library() is not None
 
 

@@ -19,102 +19,35 @@ Time is the integer step index k; floats appear only at the FMI boundary.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import math
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 
 from ..errors import outcome_of
-from . import checkpoint
-from .fmu import FmuInstance, InstancePool, RealPort
+from . import checkpoint, hot_path
+from .fmu import FmuInstance, InstancePool
+from .observers import (
+    ArrayRecorder,
+    Channel,
+    LogMessage,
+    Observer,
+    Pace,
+    RunResult,
+    Signals,
+    StopRequest,
+    Tune,
+)
 from .plans import Loop
-from .stepper import BLOCK_FULL, KEPT, OUT_OF_BOUND, handover_for
+from .stepper import BLOCK_FULL, KEPT
 from .system import Component, System
 
-
-@dataclass
-class LogMessage:
-    component: str
-    status: int
-    category: str
-    message: str
-    time_ns: int
-
-
-@dataclass
-class RunResult:
-    steps: int  # base steps completed: points t_0 .. t_steps were resolved and recorded
-    end_time_ns: int  # time of the last recorded point
-    outcome: str  # "completed", or "KIND: message" for what stopped the run
-    wall_seconds: float = 0.0
-    loop_seconds: float = 0.0
-    final: dict[str, float] = field(default_factory=dict)
-    log: list[LogMessage] = field(default_factory=list)
-    verdict: str = ""  # "stable" or "unstable: ..." (orchestrator.run_io.verdict), "" if not judged
-    start_step: int = 0  # the point the run started from: 0, or the saved one it continued
-    linear_verdict: str = ""  # the loop's linear model, where the analysis models it
-
-
-@dataclass(frozen=True)
-class Channel:
-    component: str
-    port: RealPort  # the component's Real outputs, refreshed at every communication point
-    offset: int  # where they start in Signals.values
-
-
-@dataclass(frozen=True)
-class Signals:
-    """Every Real output of every component, in one contiguous array the FMUs write into.
-
-    ``values`` holds the point just resolved; ``channels`` say which slice is whose; ``log``
-    grows as FMUs log messages.
-    """
-
-    values: ctypes.Array
-    channels: tuple[Channel, ...]
-    log: list[LogMessage]
-    start_ns: int
-    step_ns: int
-
-
-class Observer(Protocol):
-    """Sees every resolved communication point. Lifecycle: start, record..., finish."""
-
-    def start(self, system: System, signals: Signals) -> None: ...
-
-    def record(self, k: int, time_ns: int) -> None: ...
-
-    def finish(self, result: RunResult) -> None: ...
-
-
-class Pace(Protocol):
-    """Holds the loop to a clock (``orchestrator.run_io.pacing.Pacer``): ``begin`` before the first
-    point, ``wait(k)`` before resolving point k (False: a signal cut its wait short)."""
-
-    def begin(self, step_ns: int) -> None: ...
-
-    def wait(self, k: int) -> bool: ...
-
-
-class Tune(Protocol):
-    """Changes parameters between steps (``orchestrator.run_io.tuning.Tuner``)."""
-
-    def pending(self) -> bool: ...
-
-    def apply(self, instances: dict[str, FmuInstance], time_ns: int,
-              log: list[LogMessage]) -> None: ...
-
-
-class StopRequest(Protocol):
-    """What tells a run to stop at the end of the current step (a threading.Event fits)."""
-
-    def is_set(self) -> bool: ...
+# the names the public API has taken from here
+__all__ = ["ArrayRecorder", "LogMessage", "Observer", "Pace", "RunResult", "Signals",
+           "StopRequest", "Tune", "simulate", "simulate_to_arrays"]
 
 
 def simulate(
@@ -247,26 +180,24 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
                 current_ns: list[int], *, stop: StopRequest | None,
                 stop_reason: Callable[[], BaseException], pace: Pace | None,
                 tune: Tune | None, first: int) -> None:
-    """Resolve, check, record and step every point t_first .. t_N (time: the step k)."""
+    """Resolve, check, record and step every point t_first .. t_N (time: the step k), through
+    the one hot path (``hot_path.points``: C, or its Python reference)."""
     exp = system.experiment
     step_ns, start_ns = round(exp.step * 1e9), round(exp.start_time * 1e9)
     n_steps = math.floor((exp.stop_time - exp.start_time) / exp.step + 1e-9)
-    h, bound, now = exp.step, exp.divergence_bound, loop.now
-    resolve = loop.jacobi if exp.master == "jacobi" else loop.gauss_seidel
-    one_rate = resolve.period == loop.steps.period == 1
-    resolve_all, step_all = resolve.at(0), loop.steps.at(0)
-    run, check = loop.fast_run, loop.check
+    h, now = exp.step, loop.now
+    tapped = hot_path.handovers(observers, loop.signals)
+    taps = [tap for _, tap in tapped]
+    points = hot_path.points(loop, exp.master, exp.divergence_bound, taps)
+    resolve, resolve_handle = points.resolve, points.resolve_handle
+    step, step_handle = points.step, points.step_handle
+    per_point = [obs for obs in observers if all(obs is not o for o, _ in tapped)]
     wait = pace.wait if pace is not None else None
-    points, tapped, tap = _from_c(system, loop, resolve, observers)
-    if points is not None:
-        point, address = points.function, points.address
-        address_all = address(resolve_all) if one_rate else 0
-    per_point = [obs for obs in observers if obs is not tapped]
     log, logs_seen = result.log, len(result.log)
     if pace is not None:
         pace.begin(step_ns)
     loop_start = time.perf_counter()
-    k = first
+    k, completed = first, False
     try:
         while True:
             if wait is not None:
@@ -274,32 +205,30 @@ def _run_points(system: System, loop: Loop, observers: Sequence[Observer], resul
             t = exp.start_time + k * h
             now.value = t
             current_ns[0] = time_ns = start_ns + k * step_ns
-            plan = resolve_all if one_rate else resolve.at(k)
-            if points is None:
-                run(plan)
-                check(t, bound)
-            else:
-                code = point(address_all if one_rate else address(plan), t, k)
-                if code != KEPT and code != BLOCK_FULL:
-                    _point_failed(loop, points, plan, code, t, bound)
-                if loop.bounds:  # the divergence bound was tested in C
-                    loop.check_bounds(t)
+            code = resolve(resolve_handle, t, k)
+            if code != KEPT and code != BLOCK_FULL:
+                points.failed(code, t, lambda t: loop.diverged(t, exp.divergence_bound))
             for obs in per_point:
                 obs.record(k, time_ns)
-            if tap is not None and (len(log) != logs_seen or code == BLOCK_FULL):
-                logs_seen = tap.after(k, len(log) != logs_seen, len(log))
+            if taps and (len(log) != logs_seen or code == BLOCK_FULL):
+                for tap in taps:
+                    tap.after(k, len(log) != logs_seen)
+                logs_seen = len(log)
             result.steps, result.end_time_ns = k, time_ns
             if k == n_steps:
+                completed = True
                 break
             if stop is not None and stop.is_set():
                 raise stop_reason()
             if tune is not None and tune.pending():  # after t_k is recorded, before its step
                 tune.apply(loop.instances, time_ns + step_ns, result.log)
-            run(step_all if one_rate else loop.steps.at(k))
+            failed = step(step_handle, t, k)
+            if failed >= 0:
+                points.step_failed(failed, t)
             k += 1
     finally:
-        if tap is not None:
-            tap.close(result.steps)
+        for tap in taps:
+            tap.close(result.steps, completed)
     result.loop_seconds = time.perf_counter() - loop_start
     result.final = _final_outputs(loop)
 
@@ -319,7 +248,7 @@ def _resumed(system: System, loop: Loop, resume: checkpoint.Resume, result: RunR
                                      f"{(current_ns[0] + step_ns) * 1e-9:.9g} s (the saved "
                                      "run continued)", current_ns[0] + step_ns))
     loop.now.value = exp.start_time + k * exp.step
-    loop.fast_run(loop.steps.at(k))
+    loop.run(loop.steps.at(k))  # (the Python reference: one step)
     result.start_step = result.steps = k
     result.end_time_ns = current_ns[0]
     return k + 1
@@ -340,25 +269,6 @@ def _final_outputs(loop: Loop) -> dict[str, float]:
             for n, v in zip(port.names, port.values)}
 
 
-def _from_c(system: System, loop: Loop, resolve, observers: Sequence[Observer]):
-    """(points, the tapped observer, its Handover): points resolved from C, with the
-    divergence test and the first observer's row tap in the same call; Nones where the plans
-    do not all run from C (the tap also where per-output bounds are checked in Python)."""
-    if loop.stepper is None or not resolve.by_residue:
-        return None, None, None
-    tapped, tap = handover_for(observers, loop.signals) if not system.bounds else (None, None)
-    points = loop.stepper.points(system.experiment.divergence_bound,
-                                 tap.tap if tap is not None else None)
-    return points, tapped, tap
-
-
-def _point_failed(loop: Loop, points, plan, code: int, t: float, bound: float) -> None:
-    """Raise what stopped point t: an output out of bound, or an FMU's failing call."""
-    if code == OUT_OF_BOUND:
-        loop.blame(t, bound)
-    points.raise_failure(plan, code, t)
-
-
 def _finish(observers: Sequence[Observer], result: RunResult, raise_errors: bool = False) -> None:
     """Finish every observer; an observer's own error surfaces only if the run succeeded."""
     first: BaseException | None = None
@@ -369,28 +279,6 @@ def _finish(observers: Sequence[Observer], result: RunResult, raise_errors: bool
             first = first or exc
     if first is not None and raise_errors:
         raise first
-
-
-class ArrayRecorder:
-    """Keeps every resolved point in memory: ``arrays()`` gives ``{"comp.var": ndarray}``."""
-
-    def start(self, system: System, signals: Signals) -> None:
-        self._signals = signals
-        self._channels = list(signals.channels)
-        self._rows: list[tuple[float, ...]] = []
-        self.time_ns: list[int] = []
-
-    def record(self, k: int, time_ns: int) -> None:
-        self.time_ns.append(time_ns)
-        self._rows.append(tuple(self._signals.values))
-
-    def finish(self, result: RunResult) -> None:
-        pass
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        keys = [f"{ch.component}.{n}" for ch in self._channels for n in ch.port.names]
-        table = np.array(self._rows, dtype=float).reshape(len(self._rows), len(keys))
-        return {key: table[:, i].copy() for i, key in enumerate(keys)}
 
 
 def simulate_to_arrays(system: System) -> tuple[dict[str, np.ndarray], np.ndarray]:

@@ -1,4 +1,5 @@
-"""The master's hot path: the FMI calls of one run, planned once, made with one check.
+"""The master's plans: the FMI calls of one run, planned once, made with one check (the
+Python reference of the hot path; ``orchestrator.core.stepper`` makes the same calls from C).
 
 A run is a few plans, each a tuple of :class:`FmiCall`: the raw ctypes function, its arguments
 bound once (the instance's handle, the value references and values of a pre-built port), and
@@ -9,7 +10,8 @@ checked and turned into the FMU's error. Time reaches the step calls through one
 version's (``FmuInstance.hot``), with its version's arguments.
 
 Multi-rate: a component with decimation n is resolved and stepped (by n h) only at base steps
-k with k % n == 0, and its outputs hold in between. So each plan has a version for every
+k with k % n == 0, and its outputs hold in between. The C stepper tests ``k % n`` per call;
+in Python each plan has a version for every
 residue of k modulo the decimations' least common multiple (``Plans.at(k)``); with one rate
 there is one, and the hot path computes no modulo. Coprime decimations make that period huge
 (2.9, 3.1, 3.7 and 4.1 ms on a 0.1 ms base: 1.36 M versions), so above ``PERIOD_CAP`` the
@@ -24,15 +26,12 @@ import math
 from collections.abc import Sequence
 from typing import Any, Callable, NamedTuple
 
-import numpy as np
 from fmpy.fmi2 import fmi2Real
 
 from ..errors import DivergenceError
-from . import stepper
 from .fmu import FmuInstance, RealPort
+from .stepper import WARNING
 from .system import System, kind
-
-WARNING = 1  # fmi2Warning, fmi3Warning: a status above it stops the run
 
 
 class Copy(NamedTuple):
@@ -92,20 +91,15 @@ class Loop:
         self.instances = instances
         names = {name: _reals(system, name) for name in instances}
         self.signals = (fmi2Real * sum(len(n) for n in names.values()))()
-        self._signal_view = np.frombuffer(self.signals, dtype=float)
-        self._signal_memory = self._signal_view.data
-        self._few_signals = len(self.signals) < 50
+        self._signal_memory = memoryview(self.signals).cast("B").cast("d")
         self.outputs: dict[str, RealPort] = {}
+        self.offsets: dict[str, int] = {}  # where each one's outputs start in signals
         offset = 0
         for name, inst in instances.items():
             self.outputs[name] = inst.real_port(names[name], self.signals, offset)
+            self.offsets[name] = offset
             offset += self.outputs[name].n
         self.gauss_seidel, self.jacobi, self.steps = _plans(system, instances, self)
-        # The same calls made from C (orchestrator.core.stepper), None where it cannot be built.
-        self.stepper = stepper.for_plans(
-            (v for plans in (self.gauss_seidel, self.jacobi, self.steps) for v in plans.by_residue),
-            self.signals, self.now, self.run)
-        self.fast_run = self.stepper.run if self.stepper is not None else self.run
         self._fmi3 = any(inst.fmi == 3 for inst in instances.values())  # see run
         # checked in evaluation order, so a NaN is blamed on the component that produced it
         self.checked = [(name, self.outputs[name]) for name in system.evaluation_order]
@@ -113,6 +107,8 @@ class Loop:
             (comp, var, limit, self.outputs[comp].values, self.outputs[comp].names.index(var))
             for comp, var, limit in system.bounds
         ]
+        # the same bounds as indices into signals, for the C side
+        self.limits = [(self.offsets[comp] + j, limit) for comp, _, limit, _, j in self.bounds]
 
     def run(self, plan: Sequence[FmiCall]) -> None:
         """Make the calls of ``plan``, each after its copies; a status worse than a warning,
@@ -128,18 +124,17 @@ class Loop:
                 raise instance.failure(name, status, self.now.value)  # terminateSimulation
 
     def check(self, t: float, bound: float) -> None:
-        """Raise DivergenceError if an output is non-finite or beyond its bound at t."""
-        # One test over every output, NaN failing <=; the culprit is named in blame. Below
-        # ~50 signals a sum of |values| (<= bound implies each is) beats numpy's call overhead.
-        if self.stepper is not None:
-            ok = self.stepper.within(bound)
-        elif self._few_signals:
-            ok = sum(map(abs, self._signal_memory)) <= bound
-        else:
-            ok = np.abs(self._signal_view).max(initial=0.0) <= bound
-        if not ok:
-            self.blame(t, bound)
+        """Raise DivergenceError if an output is non-finite or beyond ``bound`` or its own
+        bound at t: the Python reference of stepper.c's test (NaN fails ``<=``)."""
+        if not (all(abs(v) <= bound for v in self._signal_memory)
+                and all(not abs(values[j]) > limit for _, _, limit, values, j in self.bounds)):
+            self.diverged(t, bound)
+
+    def diverged(self, t: float, bound: float) -> None:
+        """Raise the DivergenceError of point t, naming the first output out of its bound."""
+        self.blame(t, bound)
         self.check_bounds(t)
+        raise DivergenceError(f"an output beyond its bound at t = {t:.9g} s")  # (not reached)
 
     def check_bounds(self, t: float) -> None:
         """Raise DivergenceError if an output is beyond its own bound (``System.bounds``)."""

@@ -2,8 +2,10 @@
  *
  * From Python every FMI call is a ctypes call (~0.8 us of argument conversion and GIL
  * hand-over) and every connection a ctypes array copy; a 6-DOF point makes 17 calls and ~50
- * copies. Here a whole plan is one ctypes call. The calls, their order, their arguments and
- * the status check are the Python loop's (Loop.run), which stays the reference and fallback.
+ * copies. Here a whole plan is one ctypes call: a point's resolve with its divergence test and
+ * the recorders' rows, or the steps. The calls, their order, their arguments and the checks
+ * are the Python reference's (orchestrator.core.hot_path), the fallback without a compiler.
+ * A component of decimation n is called at the points k % n == 0.
  * A call is of FMI 2 or FMI 3 (its kind): the same calls with FMI 3's extra arguments.
  */
 #include <math.h>
@@ -40,6 +42,7 @@ typedef struct {
     int kind;
     bool *event, *terminate, *early; /* STEP3: fmi3DoStep's outputs */
     double *last;
+    long long every; /* the component's decimation: the call is made at points k % every == 0 */
 } Call;
 
 static int call(const Call *c, double t) {
@@ -56,16 +59,17 @@ static int call(const Call *c, double t) {
     }
 }
 
-#define WARNING 1 /* fmi2Warning: a status above it stops the run */
+enum { WARNING = 1 }; /* fmi2Warning, fmi3Warning: a status above it stops the run */
 
-/* Make calls[0 .. n), each after its copies, at time t. Returns -1, or the index of the
- * first call whose status exceeded fmi2Warning or that asked to terminate the simulation
- * (fmi3DoStep's terminateSimulation), the status in *status; no call after it. */
-__attribute__((visibility("default"))) long hapticfmu_run(const Call *calls, size_t n,
-                                                          const Copy *copies, double t,
-                                                          int *status) {
+/* Make the calls of calls[0 .. n) due at point k (each after its copies) at time t. Returns
+ * -1, or the index of the first call whose status exceeded a warning or that asked to
+ * terminate the simulation (fmi3DoStep's terminateSimulation), the status in *status; no
+ * call after it. */
+static long run(const Call *calls, size_t n, const Copy *copies, double t, long long k,
+                int *status) {
     for (size_t i = 0; i < n; i++) {
         const Call *c = &calls[i];
+        if (c->every != 1 && k % c->every) continue;
         for (size_t j = c->first_copy; j < c->first_copy + c->n_copies; j++)
             *copies[j].destination = *copies[j].source;
         int s = call(c, t);
@@ -77,15 +81,23 @@ __attribute__((visibility("default"))) long hapticfmu_run(const Call *calls, siz
     return -1;
 }
 
-/* A recorder's block, filled a row [k, signals...] per point kept. */
+/* A recorder's block, filled a row [k, signals..., extra...] at every point k % every == 0. */
 typedef struct {
     double *block;
-    size_t width; /* 1 + n_signals */
+    size_t width; /* 1 + n_signals + n_extra */
     size_t count; /* rows in the block */
     size_t rows;  /* rows filled */
+    long long every;
+    const double *extra; /* copied after the signals (the pacer's values), n_extra of them */
+    size_t n_extra;
 } Tap;
 
-/* One point's resolve plan, its divergence test and, optionally, the row kept. */
+typedef struct {
+    size_t index; /* into the signals */
+    double limit; /* |signals[index]| <= limit */
+} Limit;
+
+/* One plan (a resolve or the steps), the divergence tests and the taps its points fill. */
 typedef struct {
     const Call *calls;
     size_t n;
@@ -93,37 +105,82 @@ typedef struct {
     const double *signals;
     size_t n_signals;
     double bound;
-    Tap *tap; /* NULL: no row kept */
+    const Limit *limits; /* an output's own bound (System.bounds) */
+    size_t n_limits;
+    Tap *const *taps;
+    size_t n_taps;
     int status;
 } Point;
 
 enum { KEPT = -1, OUT_OF_BOUND = -2, BLOCK_FULL = -3 };
 
-static int within(const double *values, size_t n, double bound) {
-    for (size_t i = 0; i < n; i++)
-        if (!(fabs(values[i]) <= bound)) return 0;
+static int within(const Point *p) {
+    for (size_t i = 0; i < p->n_signals; i++)
+        if (!(fabs(p->signals[i]) <= p->bound)) return 0;
+    for (size_t i = 0; i < p->n_limits; i++)
+        if (fabs(p->signals[p->limits[i].index]) > p->limits[i].limit) return 0;
     return 1;
 }
 
-/* Resolve point k at time t: the plan, then every output finite and within the bound, then
- * its row into the tap. Returns KEPT, OUT_OF_BOUND (no row kept), BLOCK_FULL (kept, and the
- * tap's last row filled), or the index of the failing call (its status in p->status). */
-__attribute__((visibility("default"))) long hapticfmu_point(Point *p, double t, double k) {
-    long failed = hapticfmu_run(p->calls, p->n, p->copies, t, &p->status);
+/* Resolve point k at time t: the plan's calls due, then every output finite and within its
+ * bounds, then its row into each tap that keeps it. Returns KEPT, OUT_OF_BOUND (no row
+ * kept), BLOCK_FULL (kept, and a tap's last row filled), or the index of the failing call
+ * (its status in p->status). */
+__attribute__((visibility("default"))) long hapticfmu_point(Point *p, double t, long long k) {
+    long failed = run(p->calls, p->n, p->copies, t, k, &p->status);
     if (failed >= 0) return failed;
-    if (!within(p->signals, p->n_signals, p->bound)) return OUT_OF_BOUND;
-    Tap *tap = p->tap;
-    if (!tap) return KEPT;
-    double *row = tap->block + tap->rows * tap->width;
-    row[0] = k;
-    memcpy(row + 1, p->signals, p->n_signals * sizeof *p->signals);
-    return ++tap->rows == tap->count ? BLOCK_FULL : KEPT;
+    if (!within(p)) return OUT_OF_BOUND;
+    long outcome = KEPT;
+    for (size_t i = 0; i < p->n_taps; i++) {
+        Tap *tap = p->taps[i];
+        if (tap->every != 1 && k % tap->every) continue;
+        double *row = tap->block + tap->rows * tap->width;
+        row[0] = (double)k;
+        memcpy(row + 1, p->signals, p->n_signals * sizeof *p->signals);
+        if (tap->n_extra)
+            memcpy(row + 1 + p->n_signals, tap->extra, tap->n_extra * sizeof *tap->extra);
+        if (++tap->rows == tap->count) outcome = BLOCK_FULL;
+    }
+    return outcome;
 }
 
-/* 1 if every value is finite and |value| <= bound (NaN fails), else 0. */
-__attribute__((visibility("default"))) int hapticfmu_within(const double *values, size_t n,
-                                                            double bound) {
-    return within(values, n, bound);
+/* Step from point k at time t: the plan's calls due. Returns -1 or the failing call's index
+ * (its status in p->status). */
+__attribute__((visibility("default"))) long hapticfmu_step(Point *p, double t, long long k) {
+    return run(p->calls, p->n, p->copies, t, k, &p->status);
+}
+
+/* The layout of every struct above and the constants, which stepper.py checks its ctypes
+ * mirror against when it loads this library: sizes, offsets and values by name. */
+typedef struct {
+    const char *name;
+    long long value;
+} Layout;
+
+#define SIZE(type) {#type, (long long)sizeof(type)}
+#define FIELD(type, field) {#type "." #field, (long long)offsetof(type, field)}
+#define CONSTANT(name) {#name, (long long)(name)}
+
+static const Layout layout[] = {
+    SIZE(Copy), FIELD(Copy, destination), FIELD(Copy, source),
+    SIZE(Call), FIELD(Call, function), FIELD(Call, handle), FIELD(Call, vr), FIELD(Call, n),
+    FIELD(Call, values), FIELD(Call, step), FIELD(Call, first_copy), FIELD(Call, n_copies),
+    FIELD(Call, kind), FIELD(Call, event), FIELD(Call, terminate), FIELD(Call, early),
+    FIELD(Call, last), FIELD(Call, every),
+    SIZE(Tap), FIELD(Tap, block), FIELD(Tap, width), FIELD(Tap, count), FIELD(Tap, rows),
+    FIELD(Tap, every), FIELD(Tap, extra), FIELD(Tap, n_extra),
+    SIZE(Limit), FIELD(Limit, index), FIELD(Limit, limit),
+    SIZE(Point), FIELD(Point, calls), FIELD(Point, n), FIELD(Point, copies),
+    FIELD(Point, signals), FIELD(Point, n_signals), FIELD(Point, bound), FIELD(Point, limits),
+    FIELD(Point, n_limits), FIELD(Point, taps), FIELD(Point, n_taps), FIELD(Point, status),
+    CONSTANT(VALUES2), CONSTANT(STEP2), CONSTANT(VALUES3), CONSTANT(STEP3),
+    CONSTANT(WARNING), CONSTANT(KEPT), CONSTANT(OUT_OF_BOUND), CONSTANT(BLOCK_FULL),
+};
+
+/* The layout table and, in *n, its length. */
+__attribute__((visibility("default"))) const Layout *hapticfmu_layout(size_t *n) {
+    *n = sizeof layout / sizeof layout[0];
+    return layout;
 }
 
 /* The FMI logger the master gives its FMUs (orchestrator.core.fmu). A message is a printf format

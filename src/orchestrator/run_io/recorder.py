@@ -24,8 +24,7 @@ from hapticfmu.results.schema import (
     TUNING_METADATA,
 )
 
-from ..core.master import RunResult, Signals
-from ..core.stepper import RowTap
+from ..core.observers import RowTap, RunResult, Signals
 from ..core.system import System
 from ..errors import ScenarioError
 from .live_requests import LiveOptions, Requests, StderrTail
@@ -187,20 +186,8 @@ class McapRecorder:
         width = 1 + len(signals.values) + len(self._extra_fields())
         self._width_bytes = width * 8
         self._block = (ctypes.c_double * (self.ROWS_PER_BLOCK * width))()
-        # memoryviews of doubles: a slice assignment copies a row in ~0.2 us, a quarter of
-        # what a ctypes.memmove call costs
-        self._view = memoryview(self._block).cast("B").cast("d")
-        self._signals_view = memoryview(signals.values).cast("B").cast("d")
-        self._signals_end = 1 + len(signals.values)
         self._width = width
-        self._extra = memoryview(self.timing.values).cast("B").cast("d") \
-            if self.timing is not None else None
-        # each row's slices, made once: a record is then two slice copies (~0.3 us a row)
-        rows = [width * r for r in range(self.ROWS_PER_BLOCK)]
-        self._row_signals = [self._view[b + 1:b + self._signals_end] for b in rows]
-        self._row_extra = [self._view[b + self._signals_end:b + width] for b in rows]
         self._rows = 0
-        self._last_k = -1
         self._logs_sent = 0
 
     def _wait_ready(self) -> bytes:
@@ -261,33 +248,21 @@ class McapRecorder:
             self._logs_sent = len(log)
             self._send(frames.encode_json(frames.LOG, entries))
 
-    def row_tap(self) -> RowTap | None:
-        """Our block, for the master to fill from C: every point, no pacer fields."""
-        if self.every != 1 or self._extra is not None:
-            return None
-        return RowTap(self._block, self._width, self._rows_per_block, self._filled)
+    def row_tap(self) -> RowTap:
+        """Our block, which the master fills: every ``every``-th point and a completed run's
+        last, each row its k, the signals, and the pacer's values if paced."""
+        extra = self.timing.values if self.timing is not None else None
+        return RowTap(self._block, self._width, self._rows_per_block, self._filled,
+                      every=self.every, extra=extra)
 
     def _filled(self, rows: int, last_k: int) -> None:
         self._rows = rows
-        if rows:
-            self._last_k = last_k
         self._flush()
         self._send_logs()
 
     def record(self, k: int, time_ns: int) -> None:
-        if k % self.every:
-            return
-        if len(self._signals.log) > self._logs_sent:
-            self._send_logs()
-        rows = self._rows
-        self._view[rows * self._width] = k
-        self._row_signals[rows][:] = self._signals_view
-        if self._extra is not None:  # the pacer's lateness and wall time, after the signals
-            self._row_extra[rows][:] = self._extra
-        self._last_k = k
-        self._rows = rows + 1
-        if rows + 1 == self._rows_per_block:
-            self._flush()
+        """Not called: the master writes this recorder's rows through its ``row_tap``."""
+        raise TypeError("McapRecorder records through its row tap (the master calls row_tap)")
 
     def _metadata(self, result: RunResult) -> dict[str, str]:
         """The ``hapticfmu.run`` record: what ran, how it ended, with what."""
@@ -335,10 +310,6 @@ class McapRecorder:
         if self._proc is None:
             return
         completed = result.outcome == "completed"
-        if completed and self._last_k != result.steps:
-            self.every, every = 1, self.every
-            self.record(result.steps, result.end_time_ns)  # the final point, always
-            self.every = every
         self._flush()
         self._send_logs()
         if not self._ready:

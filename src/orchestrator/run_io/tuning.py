@@ -16,7 +16,7 @@ from typing import Protocol
 from hapticfmu.results.tunables import Tunables, physical_range
 
 from ..core.fmu import FmuInstance
-from ..core.master import LogMessage
+from ..core.observers import LogMessage
 from ..core.system import System, kind
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from hapticfmu.models.axis_names import AXES
 from hapticfmu.results.growth import growth
 
-from ..core.master import RunResult, Signals
+from ..core.observers import RunResult, Signals
 from ..core.roles import Role, is_six_dof, roles
 from ..core.system import System
 from .linear_verdict import combined, hunting, linear_verdict
