@@ -51,8 +51,9 @@ def cases(scenarios: list[str], workdir: Path) -> dict[str, list[str]]:
     runs["fmi3-6dof"] = ["paper6-proposed", "--fmi", "3", "--stop-time", "0.5"]
     runs["every7"] = ["paper-proposed", "--record-every", "7"]
     runs["every7-6dof"] = ["paper6-dob", "--record-every", "7", "--stop-time", "0.5"]
-    runs["paced"] = ["paper-proposed", "--realtime", "50"]
-    runs["paced-every3"] = ["paper-typical", "--realtime", "50", "--record-every", "3"]
+    runs["paced"] = ["paper-proposed", "--realtime", "50", "--stop-time", "5"]
+    runs["paced-every3"] = ["paper-typical", "--realtime", "50", "--record-every", "3",
+                            "--stop-time", "5"]
     runs["multi-rate"] = [str(multi)]
     runs["multi-rate-jacobi"] = [str(multi), "--master", "jacobi", "--record-every", "4"]
     return runs
