@@ -7,7 +7,7 @@ Usage:
 ``record`` runs every built-in scenario (``hapticfmu scenarios``) for its own stop time (the
 6-DOF ones, long, for 1 s), and the paths a run may take besides: Jacobi, FMI 3.0, recording
 decimation (--record-every 7), paced (--realtime 50), multi-rate (the wall, controller, DOB and
-DAC on a 0.3 ms grid, the plant on 0.1 ms), each with ``HAPTICFMU_NATIVE_LOOP`` 1 and 0 (the C
+DAC on a 3 ms grid, the plant on 1 ms), each with ``HAPTICFMU_NATIVE_LOOP`` 1 and 0 (the C
 stepper and the Python reference). Run it with each revision's ``hapticfmu`` (``--hapticfmu
 /path/to/venv/bin/hapticfmu``), into two directories, then ``compare`` reads every channel of
 every file with ``hapticfmu.results.read`` and compares them with numpy, exactly (NaN equal to
@@ -28,13 +28,13 @@ SIX_DOF_STOP = "1"
 MULTI_RATE = """extends = "paper-proposed"
 name = "multi-rate"
 [components.wall]
-step = 0.0003
+step = 0.003
 [components.controller]
-step = 0.0003
+step = 0.003
 [components.dob]
-step = 0.0003
+step = 0.003
 [components.zoh]
-step = 0.0003
+step = 0.003
 """
 
 

@@ -44,9 +44,12 @@ class Handover:
     def keep(self, k: int) -> bool:
         """Keep point k's row if the tap asks for it (the Python reference of stepper.c's);
         True if the block is now full."""
-        tap = self.tap
-        if tap.every != 1 and k % tap.every:
+        if self.tap.every != 1 and k % self.tap.every:
             return False
+        return self._row(k)
+
+    def _row(self, k: int) -> bool:
+        tap = self.tap
         base, n = tap.rows * tap.width, len(self._signals)
         self._view[base] = k
         self._view[base + 1:base + 1 + n] = self._signals
@@ -83,7 +86,7 @@ class Handover:
         if not self._closed:
             self._closed = True
             if completed and self.tap.every != 1 and last_k % self.tap.every:
-                self.keep(last_k)
+                self._row(last_k)
             self.handover(last_k)
 
 
