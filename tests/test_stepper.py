@@ -97,6 +97,7 @@ def test_the_recorders_rows_from_c_are_the_file_the_python_loop_writes(
     order, with FMU log messages between the rows they came between, and a partial file."""
     from orchestrator import McapRecorder
     from orchestrator.errors import DivergenceError
+    from orchestrator.run_io.recorder import Selection
 
     mode, every = {"warnings mid-run": (7, 1), "divergence": (3, 1),
                    "every 3rd point": (7, 3)}[case]
@@ -105,7 +106,7 @@ def test_the_recorders_rows_from_c_are_the_file_the_python_loop_writes(
         monkeypatch.setenv("HAPTICFMU_NATIVE_LOOP", native)
         system = prepare(str(fault_scenario(mode, 0.3001)))
         out = tmp_path / f"{native}.mcap"
-        recorder = McapRecorder(out, every=every, keep_partial=True)
+        recorder = McapRecorder(out, Selection(every=every), keep_partial=True)
         if mode == 3:
             with pytest.raises(DivergenceError, match="output 'y' = nan at t = 0.302 s"):
                 simulate(system, [recorder])

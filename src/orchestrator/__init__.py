@@ -8,7 +8,7 @@ Python use::
 """
 
 from .core.master import RunResult, simulate
-from .run_io.recorder import McapRecorder
+from .run_io.recorder import McapRecorder, Selection
 from .runner import prepare
 
-__all__ = ["McapRecorder", "RunResult", "prepare", "simulate"]
+__all__ = ["McapRecorder", "RunResult", "Selection", "prepare", "simulate"]

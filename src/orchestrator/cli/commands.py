@@ -76,7 +76,7 @@ def run(
     from ..errors import Interrupted
     from ..run_io.live_requests import parse_address
     from ..run_io.pacing import Pacer, realtime_priority
-    from ..run_io.recorder import McapRecorder
+    from ..run_io.recorder import McapRecorder, Selection
     from ..run_io.verdict import StabilityWatch
     from ..runner import prepare, run_system
 
@@ -102,9 +102,9 @@ def run(
         path = output or Path(f"{system.scenario.name}{'-continued' if saved else ''}.mcap")
         try:
             with stop_on_signals() as (stop, reason):
-                recorder = McapRecorder(path, keep_partial=keep_partial, record=record,
-                                        every=record_every, timing=pacer, live=streaming,
-                                        continues_from=from_state)
+                recorder = McapRecorder(path, Selection(record or ["*"], record_every),
+                                        timing=pacer, live=streaming,
+                                        continues_from=from_state, keep_partial=keep_partial)
                 tuner = recorder.make_tuner(system, allow_active) if streaming else None
                 save = _save_point(system, save_state, at, tuner, saved, resume)
                 with realtime_priority(pacer) if pacer else contextlib.nullcontext():

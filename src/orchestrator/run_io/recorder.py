@@ -10,6 +10,7 @@ import subprocess
 import sys
 import zipfile
 from collections.abc import Sequence
+from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 from typing import IO
@@ -46,37 +47,54 @@ def _enlarge_pipe(fd: int) -> None:
         pass  # not Linux, or above /proc/sys/fs/pipe-max-size: the default size works, slower
 
 
+@dataclass(frozen=True)
+class Selection:
+    """What a recording keeps: the outputs matching ``record`` (fnmatch patterns of
+    ``component.variable``, comma separated or repeated, e.g. ``plant.*``; default all), at
+    every ``every``-th point (the master's row tap keeps them; a completed run's last point
+    always)."""
+
+    record: Sequence[str] = ("*",)
+    every: int = 1
+
+    def __post_init__(self) -> None:
+        if self.every < 1:
+            raise ScenarioError(f"--record-every must be at least 1, got {self.every}")
+
+    @property
+    def patterns(self) -> list[str]:
+        return [p.strip() for item in (self.record or ["*"]) for p in item.split(",")
+                if p.strip()]
+
+
 class McapRecorder:
     """Records each component's outputs on channel ``/<component>`` (see hapticfmu.results).
 
-    The run process only copies the signal vector into a block per point; a recording process
-    (``hapticfmu.results.sink``) writes the MCAP file on the other core, and serves it live.
-    ``record``: patterns of ``component.variable`` to keep (fnmatch, e.g. ``plant.*``; default
-    all); ``every``: record every N-th point (the last point of a completed run always).
+    A row source and a file sink: the master keeps the rows ``selection`` asks for in this
+    recorder's block (its ``row_tap``, from C), and a recording process
+    (``hapticfmu.results.sink``) writes them to the MCAP file on the other core, and serves it
+    live.
     """
 
     ROWS_PER_BLOCK = 256
 
-    def __init__(self, path: str | Path, command_line: Sequence[str] | None = None,
-                 keep_partial: bool = True, record: Sequence[str] | None = None,
-                 every: int = 1, timing: Pacer | None = None,
-                 live: LiveOptions | None = None,
-                 continues_from: str | Path | None = None) -> None:
-        """``keep_partial``: a run that fails still replaces ``path`` with the finalized file of
-        the points it completed; else a failed run leaves ``path`` as it was. ``timing``: the
-        run's pacer, recorded on ``/timing`` at every recorded point and summarized in the
-        metadata record ``hapticfmu.timing``. ``live``: also serve every channel to Foxglove
-        over WebSocket while the run goes on (see ``orchestrator.run_io.live_requests``).
-        ``continues_from``: the state file a continued run started from, named in the
-        metadata."""
-        if every < 1:
-            raise ScenarioError(f"--record-every must be at least 1, got {every}")
+    def __init__(self, path: str | Path, selection: Selection = Selection(), *,
+                 timing: Pacer | None = None, live: LiveOptions | None = None,
+                 continues_from: str | Path | None = None, keep_partial: bool = True,
+                 command_line: Sequence[str] | None = None) -> None:
+        """``timing``: the run's pacer, recorded on ``/timing`` at every recorded point and
+        summarized in the metadata record ``hapticfmu.timing``. ``live``: also serve every
+        channel to Foxglove over WebSocket while the run goes on (see
+        ``orchestrator.run_io.live_requests``). ``continues_from``: the state file a continued
+        run started from, named in the metadata. ``keep_partial``: a run that fails still
+        replaces ``path`` with the finalized file of the points it completed; else a failed
+        run leaves ``path`` as it was. ``command_line``: recorded (default: ``sys.argv``)."""
         self.path = Path(path)
         self.command_line = list(command_line if command_line is not None else sys.argv)
         self.keep_partial = keep_partial
-        self.patterns = [p.strip() for item in (record or ["*"]) for p in item.split(",")
-                         if p.strip()]
-        self.every = every
+        self.selection = selection
+        self.patterns = selection.patterns
+        self.every = selection.every
         self.timing = timing
         self.live = live
         self.continues_from = continues_from
