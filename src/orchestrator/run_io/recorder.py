@@ -10,6 +10,7 @@ import subprocess
 import sys
 import zipfile
 from collections.abc import Sequence
+from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 from typing import IO
@@ -24,8 +25,7 @@ from hapticfmu.results.schema import (
     TUNING_METADATA,
 )
 
-from ..core.master import RunResult, Signals
-from ..core.stepper import RowTap
+from ..core.observers import RowTap, RunResult, Signals
 from ..core.system import System
 from ..errors import ScenarioError
 from .live_requests import LiveOptions, Requests, StderrTail
@@ -47,37 +47,54 @@ def _enlarge_pipe(fd: int) -> None:
         pass  # not Linux, or above /proc/sys/fs/pipe-max-size: the default size works, slower
 
 
+@dataclass(frozen=True)
+class Selection:
+    """What a recording keeps: the outputs matching ``record`` (fnmatch patterns of
+    ``component.variable``, comma separated or repeated, e.g. ``plant.*``; default all), at
+    every ``every``-th point (the master's row tap keeps them; a completed run's last point
+    always)."""
+
+    record: Sequence[str] = ("*",)
+    every: int = 1
+
+    def __post_init__(self) -> None:
+        if self.every < 1:
+            raise ScenarioError(f"--record-every must be at least 1, got {self.every}")
+
+    @property
+    def patterns(self) -> list[str]:
+        return [p.strip() for item in (self.record or ["*"]) for p in item.split(",")
+                if p.strip()]
+
+
 class McapRecorder:
     """Records each component's outputs on channel ``/<component>`` (see hapticfmu.results).
 
-    The run process only copies the signal vector into a block per point; a recording process
-    (``hapticfmu.results.sink``) writes the MCAP file on the other core, and serves it live.
-    ``record``: patterns of ``component.variable`` to keep (fnmatch, e.g. ``plant.*``; default
-    all); ``every``: record every N-th point (the last point of a completed run always).
+    A row source and a file sink: the master keeps the rows ``selection`` asks for in this
+    recorder's block (its ``row_tap``, from C), and a recording process
+    (``hapticfmu.results.sink``) writes them to the MCAP file on the other core, and serves it
+    live.
     """
 
     ROWS_PER_BLOCK = 256
 
-    def __init__(self, path: str | Path, command_line: Sequence[str] | None = None,
-                 keep_partial: bool = True, record: Sequence[str] | None = None,
-                 every: int = 1, timing: Pacer | None = None,
-                 live: LiveOptions | None = None,
-                 continues_from: str | Path | None = None) -> None:
-        """``keep_partial``: a run that fails still replaces ``path`` with the finalized file of
-        the points it completed; else a failed run leaves ``path`` as it was. ``timing``: the
-        run's pacer, recorded on ``/timing`` at every recorded point and summarized in the
-        metadata record ``hapticfmu.timing``. ``live``: also serve every channel to Foxglove
-        over WebSocket while the run goes on (see ``orchestrator.run_io.live_requests``).
-        ``continues_from``: the state file a continued run started from, named in the
-        metadata."""
-        if every < 1:
-            raise ScenarioError(f"--record-every must be at least 1, got {every}")
+    def __init__(self, path: str | Path, selection: Selection = Selection(), *,
+                 timing: Pacer | None = None, live: LiveOptions | None = None,
+                 continues_from: str | Path | None = None, keep_partial: bool = True,
+                 command_line: Sequence[str] | None = None) -> None:
+        """``timing``: the run's pacer, recorded on ``/timing`` at every recorded point and
+        summarized in the metadata record ``hapticfmu.timing``. ``live``: also serve every
+        channel to Foxglove over WebSocket while the run goes on (see
+        ``orchestrator.run_io.live_requests``). ``continues_from``: the state file a continued
+        run started from, named in the metadata. ``keep_partial``: a run that fails still
+        replaces ``path`` with the finalized file of the points it completed; else a failed
+        run leaves ``path`` as it was. ``command_line``: recorded (default: ``sys.argv``)."""
         self.path = Path(path)
         self.command_line = list(command_line if command_line is not None else sys.argv)
         self.keep_partial = keep_partial
-        self.patterns = [p.strip() for item in (record or ["*"]) for p in item.split(",")
-                         if p.strip()]
-        self.every = every
+        self.selection = selection
+        self.patterns = selection.patterns
+        self.every = selection.every
         self.timing = timing
         self.live = live
         self.continues_from = continues_from
@@ -187,20 +204,8 @@ class McapRecorder:
         width = 1 + len(signals.values) + len(self._extra_fields())
         self._width_bytes = width * 8
         self._block = (ctypes.c_double * (self.ROWS_PER_BLOCK * width))()
-        # memoryviews of doubles: a slice assignment copies a row in ~0.2 us, a quarter of
-        # what a ctypes.memmove call costs
-        self._view = memoryview(self._block).cast("B").cast("d")
-        self._signals_view = memoryview(signals.values).cast("B").cast("d")
-        self._signals_end = 1 + len(signals.values)
         self._width = width
-        self._extra = memoryview(self.timing.values).cast("B").cast("d") \
-            if self.timing is not None else None
-        # each row's slices, made once: a record is then two slice copies (~0.3 us a row)
-        rows = [width * r for r in range(self.ROWS_PER_BLOCK)]
-        self._row_signals = [self._view[b + 1:b + self._signals_end] for b in rows]
-        self._row_extra = [self._view[b + self._signals_end:b + width] for b in rows]
         self._rows = 0
-        self._last_k = -1
         self._logs_sent = 0
 
     def _wait_ready(self) -> bytes:
@@ -261,33 +266,21 @@ class McapRecorder:
             self._logs_sent = len(log)
             self._send(frames.encode_json(frames.LOG, entries))
 
-    def row_tap(self) -> RowTap | None:
-        """Our block, for the master to fill from C: every point, no pacer fields."""
-        if self.every != 1 or self._extra is not None:
-            return None
-        return RowTap(self._block, self._width, self._rows_per_block, self._filled)
+    def row_tap(self) -> RowTap:
+        """Our block, which the master fills: every ``every``-th point and a completed run's
+        last, each row its k, the signals, and the pacer's values if paced."""
+        extra = self.timing.values if self.timing is not None else None
+        return RowTap(self._block, self._width, self._rows_per_block, self._filled,
+                      every=self.every, extra=extra)
 
     def _filled(self, rows: int, last_k: int) -> None:
         self._rows = rows
-        if rows:
-            self._last_k = last_k
         self._flush()
         self._send_logs()
 
     def record(self, k: int, time_ns: int) -> None:
-        if k % self.every:
-            return
-        if len(self._signals.log) > self._logs_sent:
-            self._send_logs()
-        rows = self._rows
-        self._view[rows * self._width] = k
-        self._row_signals[rows][:] = self._signals_view
-        if self._extra is not None:  # the pacer's lateness and wall time, after the signals
-            self._row_extra[rows][:] = self._extra
-        self._last_k = k
-        self._rows = rows + 1
-        if rows + 1 == self._rows_per_block:
-            self._flush()
+        """Not called: the master writes this recorder's rows through its ``row_tap``."""
+        raise TypeError("McapRecorder records through its row tap (the master calls row_tap)")
 
     def _metadata(self, result: RunResult) -> dict[str, str]:
         """The ``hapticfmu.run`` record: what ran, how it ended, with what."""
@@ -335,10 +328,6 @@ class McapRecorder:
         if self._proc is None:
             return
         completed = result.outcome == "completed"
-        if completed and self._last_k != result.steps:
-            self.every, every = 1, self.every
-            self.record(result.steps, result.end_time_ns)  # the final point, always
-            self.every = every
         self._flush()
         self._send_logs()
         if not self._ready:
