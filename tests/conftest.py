@@ -2,12 +2,38 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+
+from helpers import TESTS
+from helpers.pages import PageRunner, reproduce_block
+
+# What makes a test slow, whatever its folder: the whole command line in a subprocess (each
+# start imports the stack, ~1 s), the docs' examples and the README tour (reproduce), a C host
+# or the TypeScript reader built here, a test-only FMU built by pythonfmu's command line. Tests
+# slow for another reason (a venv, a foreign engine, a long co-simulation) say so themselves.
+SLOW_FIXTURES = frozenset({"run_cli", "page_runner", "reproduced", "mcap_js", "c_host",
+                           "threads_host", "faulty_fmu"})
+# The docs' pages run their blocks in order in one directory: under pytest-xdist, one worker
+# takes every test of them (--dist loadgroup), so the README tour and reproduce run once.
+PAGES_FIXTURES = frozenset({"page_runner", "reproduced"})
+
+
+def pytest_collection_modifyitems(config, items):
+    parallel = config.pluginmanager.hasplugin("xdist")
+    for item in items:
+        needs = set(getattr(item, "fixturenames", ()))
+        if needs & SLOW_FIXTURES:
+            item.add_marker(pytest.mark.slow)
+        if parallel and needs & PAGES_FIXTURES:
+            item.add_marker(pytest.mark.xdist_group("pages"))
 
 
 def pytest_sessionfinish(session, exitstatus):
@@ -32,10 +58,31 @@ def pytest_unconfigure(config):
 _EXIT_STATUS = pytest.StashKey[int]()
 
 
+def _shared_temp(tmp_path_factory) -> Path:
+    """This run's temporary root: under pytest-xdist the one all workers share (each worker's
+    own basetemp is a folder in it), else the session's basetemp."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+@contextlib.contextmanager
+def _one_worker_at_a_time(lock: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``lock`` (flock): the other workers wait for it."""
+    with open(lock, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 @pytest.fixture(scope="session", autouse=True)
 def fmu_cache(tmp_path_factory) -> Path:
-    """A build cache private to this test run, shared by in-process and CLI tests."""
-    cache = Path(os.environ.get("HAPTICFMU_TEST_CACHE") or tmp_path_factory.mktemp("fmu-cache"))
+    """A build cache private to this test run, shared by in-process and CLI tests (and by the
+    workers of a parallel run: a build lands by an atomic rename, see supply.build)."""
+    cache = Path(os.environ.get("HAPTICFMU_TEST_CACHE") or _shared_temp(tmp_path_factory)
+                 / "fmu-cache")
+    cache.mkdir(parents=True, exist_ok=True)
     os.environ["HAPTICFMU_CACHE"] = str(cache)
     return cache
 
@@ -44,15 +91,17 @@ def fmu_cache(tmp_path_factory) -> Path:
 def fmus(fmu_cache) -> dict[str, Path]:
     from orchestrator.supply.build import build_all
 
-    return build_all()
+    with _one_worker_at_a_time(fmu_cache.parent / f"{fmu_cache.name}.lock"):  # one builds
+        return build_all()
 
 
 @pytest.fixture(scope="session")
-def fmus3(fmus) -> dict[str, Path]:
+def fmus3(fmus, fmu_cache) -> dict[str, Path]:
     """The FMI 3.0 twins of ``fmus``."""
     from orchestrator.supply.build import build_all
 
-    return build_all(fmi=3)
+    with _one_worker_at_a_time(fmu_cache.parent / f"{fmu_cache.name}.lock"):
+        return build_all(fmi=3)
 
 
 @pytest.fixture(scope="session")
@@ -85,7 +134,7 @@ def simulate_scenario(fmus):
     return run
 
 
-HERE = Path(__file__).parent
+HERE = TESTS
 
 
 @pytest.fixture(scope="session")
@@ -280,3 +329,19 @@ def recording_under_way(wait_for):
         return wait_for(lambda: chunks_in(partial) > 0 or out.exists(), out.parent, timeout)
 
     return wait
+
+
+@pytest.fixture(scope="session")
+def page_runner(fmus, fmu_cache, tmp_path_factory) -> PageRunner:
+    """Runs the examples of README.md and docs/ (helpers.pages), each page's once a session."""
+    return PageRunner(tmp_path_factory.mktemp("docs"), fmu_cache)
+
+
+@pytest.fixture(scope="session")
+def reproduced(page_runner) -> Path:
+    """The folder the README tour's ``hapticfmu reproduce -o DIR`` wrote (the paper's figures
+    and report.md): the tour runs once a session, and every test of reproduce reads its DIR."""
+    block, folder = reproduce_block()
+    failure = page_runner.result(block)
+    assert failure is None, failure
+    return page_runner.directory(block.page) / folder
