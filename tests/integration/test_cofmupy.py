@@ -15,6 +15,7 @@ FMU stepped several times a step) would not.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -32,7 +33,12 @@ NEEDS = ["fmpy==0.3.20", "networkx==3.2.1", "numpy", "pandas", "plotly", "conflu
          "dotmap", "matplotlib", "scipy"]
 STOP, STEP = 1.0, 1e-3
 
-pytestmark = pytest.mark.slow
+# Opt-in, as test_old_linux: a venv of ten packages from the registry each session (pandas,
+# plotly, confluent-kafka, an old fmpy) and a minute of runs, for a foreign tool's check that a
+# change of ours rarely touches; .ci/run runs it.
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(
+    os.environ.get("HAPTICFMU_COFMUPY") != "1",
+    reason="opt-in: set HAPTICFMU_COFMUPY=1 (installs CoFmuPy into a venv; needs the registry)")]
 
 
 @pytest.fixture(scope="module")

@@ -18,8 +18,8 @@ from helpers import ROOT
 
 TOOL = ROOT / "tools" / "old_linux.py"
 # Resolved at import, before the session's private FMU cache is set: the root outlives it.
-ROOT = Path(os.environ.get("HAPTICFMU_OLD_LINUX_ROOT") or cache_dir() / "old-linux"
-            / "debian-11")
+DEBIAN_ROOT = Path(os.environ.get("HAPTICFMU_OLD_LINUX_ROOT") or cache_dir() / "old-linux"
+                   / "debian-11")
 
 
 @pytest.mark.slow
@@ -28,8 +28,8 @@ ROOT = Path(os.environ.get("HAPTICFMU_OLD_LINUX_ROOT") or cache_dir() / "old-lin
 @pytest.mark.skipif(not sys.platform.startswith("linux") or os.geteuid() != 0,
                     reason="needs root on Linux (debootstrap, chroot)")
 def test_every_fmu_loads_on_debian_11_and_ends_where_it_ends_here(fmus):
-    proc = subprocess.run([sys.executable, str(TOOL), "--root", str(ROOT)], capture_output=True,
-                          text=True, timeout=1800)
+    proc = subprocess.run([sys.executable, str(TOOL), "--root", str(DEBIAN_ROOT)],
+                          capture_output=True, text=True, timeout=1800)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "Debian 11   : Python 3.9" in proc.stdout and "glibc 2.31" in proc.stdout
     table = [line for line in proc.stdout.splitlines() if line.startswith(("fmi2/", "fmi3/"))]
