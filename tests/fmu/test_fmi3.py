@@ -281,6 +281,7 @@ def test_a_plain_c_fmi3_host_under_env_i_matches_fmpys_fmi2_run(fmus, fmus3, c_h
                                atol=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", KEYS)
 def test_fmutool_check_finds_every_fmi3_fmu_compliant(fmus3, key):
     proc = subprocess.run(["fmutool", "-input", str(fmus3[key]), "-check"], capture_output=True,

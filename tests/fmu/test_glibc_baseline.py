@@ -98,6 +98,7 @@ def extracted_binaries(fmu: Path, where: Path) -> dict[str, Path]:
     return found
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compiler", ["gcc", "clang"])
 def test_the_baseline_holds_with_each_compiler(compiler, tmp_path, monkeypatch):
     """The build's `cc` is gcc, then clang: the plant6 FMU (runtime and kernel) and the

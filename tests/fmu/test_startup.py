@@ -10,6 +10,7 @@ import subprocess
 import sys
 import zipfile
 
+import pytest
 from fmpy import read_model_description
 
 from orchestrator.supply import description_cache
@@ -35,6 +36,7 @@ def _imported_by(*args: str) -> tuple[int, set[str]]:
     return code, set(modules)
 
 
+@pytest.mark.slow
 def test_run_imports_no_analysis_stack(fmus, tmp_path):
     args = ("run", "paper-proposed", "--stop-time", "0.01", "-o", str(tmp_path / "r.mcap"))
     assert _imported_by(*args)[0] == 0  # (this run may parse the descriptions: lxml)

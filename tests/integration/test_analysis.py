@@ -18,6 +18,7 @@ from orchestrator.studies.measure import exponential_response, loop_params, meas
 OMEGAS = [1.0, 3.0, 10.0, 17.0, 30.0, 100.0, 250.0, 500.0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["paper-typical", "paper-proposed"])
 def test_empirical_admittance_matches_exact_sampled_data_within_1pct_and_1deg(fmus, scenario):
     measured = measure_admittance(scenario, OMEGAS)
@@ -26,6 +27,7 @@ def test_empirical_admittance_matches_exact_sampled_data_within_1pct_and_1deg(fm
     np.testing.assert_array_less(np.abs(np.degrees(np.angle(measured / exact))), 1.0)
 
 
+@pytest.mark.slow
 def test_parseval_time_and_frequency_domain_indices_agree_within_1pct(fmus):
     """Eq. 11 from a co-simulated run equals Eq. 12 on the same input and weighting: the input
     F_h = A exp(-t/tau) is the impulse response of the weight w1 = 1/(tau s + 1), up to A tau."""
@@ -70,6 +72,7 @@ def test_literal_eq12_index_has_no_interior_minimum_in_bc():
     assert all(a > b for a, b in zip(values, values[1:]))
 
 
+@pytest.mark.slow
 def test_sweep_in_worker_processes_equals_serial(fmus):
     from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep
 
@@ -153,6 +156,7 @@ def test_sweep_records_each_point_on_request(run_cli, tmp_path):
     assert bad.returncode == 2 and "--mcap-dir" in bad.stderr and "Traceback" not in bad.stderr
 
 
+@pytest.mark.slow
 def test_stability_boundary_cosim_agrees_with_poles_and_passivity_lies_inside(fmus):
     """Colgate & Brown's Z-width for the 1-DOF device: over K for B = 0, 0.5, 1 the first
     unstable co-simulation is the first grid K past the exact discrete-pole boundary, and the
@@ -209,6 +213,7 @@ def test_the_passivity_boundary_for_each_velocity_estimate(B):
         assert colgate_schenkel_margin(replace(p, K=1.01 * K), backward_difference) < 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario, bc", [("paper-typical", 0.0), ("paper-proposed", 3.0)])
 @pytest.mark.parametrize("filtered", [False, True], ids=["sampled-v", "backward-difference"])
 def test_energy_test_through_fmus_agrees_with_the_passivity_condition(fmus, scenario, bc,
@@ -245,6 +250,7 @@ def test_reproduce_writes_every_figure_and_the_report(reproduced):
     assert "| NO |" not in report  # energy test and condition agree everywhere
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario, extra, master", [
     ("paper-proposed", ["wall.velocity_from_position=true",
                         "controller.velocity_from_position=true",
@@ -264,6 +270,7 @@ def test_empirical_admittance_matches_for_velocity_filtering_and_jacobi(fmus, sc
         assert np.max(np.abs(gs / exact - 1)) > 0.01
 
 
+@pytest.mark.slow
 def test_sixteen_point_sweep_is_identical_serial_processes_and_dask(fmus):
     from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep
 

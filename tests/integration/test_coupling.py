@@ -24,6 +24,7 @@ def test_the_handle_rests_where_the_wall_and_coupling_springs_in_series_hold_the
     assert y["coupling.x_e"][-1] == pytest.approx(2.0 / 200.0, rel=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("extra", [[], ["coupling.velocity_from_position=true",
                                         "wall.velocity_from_position=true"]],
                          ids=["sampled", "backward-difference"])
@@ -59,6 +60,7 @@ def test_the_coupling_alone_meets_colgate_and_schenkel_as_adams_and_hannaford_as
                                                       abs=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("K_vc, passive", [(1000.0, True), (1400.0, False)])
 def test_through_the_fmus_the_display_is_passive_exactly_when_the_coupling_is(K_vc, passive):
     """The handle moved by a sine, the coupling on the backward difference: with the coupling

@@ -33,6 +33,7 @@ def test_the_z_width_with_a_delay_is_the_known_bound(B, delay):
     assert pole_boundary(p) == pytest.approx(approx, rel=2e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario, extra", [
     ("paper-typical", ["zoh.delay=1"]),
     ("paper-proposed", ["zoh.delay=2", "wall.velocity_cutoff=100"]),
@@ -46,6 +47,7 @@ def test_admittance_with_a_delay_through_the_fmus_is_the_exact_one(fmus, scenari
     np.testing.assert_array_less(np.abs(measured / exact - 1), 1e-6)
 
 
+@pytest.mark.slow
 def test_the_stability_map_with_one_sample_of_delay(fmus):
     """One sample of delay shrinks the Z-width to a third; co-simulated, the loop turns
     unstable at the first grid K past the exact boundary."""
@@ -61,6 +63,7 @@ def test_the_stability_map_with_one_sample_of_delay(fmus):
     assert b0.pole_K == pytest.approx(pole_boundary(LoopParams(B=0.0)) / 3, rel=0.01)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay", [1, 2])
 def test_passivity_with_a_delay_is_the_known_bound_and_the_fmus_agree(fmus, delay):
     """Without wall damping the display is passive for K < 2b/(T + 2 t_d) (Diolaiti et al.

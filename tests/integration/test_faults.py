@@ -129,6 +129,7 @@ def _start_long_run(out, tmp_path, recording_under_way):
     return proc
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, code, name", [(signal.SIGINT, 130, "SIGINT"),
                                              (signal.SIGTERM, 143, "SIGTERM")])
 def test_signal_stops_at_the_end_of_a_step_and_finalizes_the_file(

@@ -50,6 +50,7 @@ def test_the_sampled_velocity_is_not_the_port():
     assert np.all(hand_impedance(bare, w).real > 0)
 
 
+@pytest.mark.slow
 def test_the_largest_passive_bc_with_the_sampled_velocity_is_the_damping_edge():
     """Passive to the hand for every Bc up to where the loop turns unstable."""
     p = LoopParams(dob=True)
@@ -71,6 +72,7 @@ def _near(omega: float, T: float = 1e-3) -> float:
     return 2 * math.pi / (round(20 * 2 * math.pi / (omega * T)) / 20 * T)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("factor, passive", [(0.98, True), (1.02, False)])
 def test_the_dob_on_bound_is_where_the_fmus_energy_turns_negative(fmus, factor, passive):
     """DOB on, encoder velocity in wall and controller: the loop is passive to the hand up to

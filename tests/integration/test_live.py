@@ -21,6 +21,9 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from hapticfmu.results import read, summarize
 from hapticfmu.results.schema import schema_fields
 
+# Every test here runs the command line with a live server and a client
+pytestmark = pytest.mark.slow
+
 SUBPROTOCOL = "foxglove.sdk.v1"  # what the SDK 0.30 server accepts (the app offers it too)
 
 

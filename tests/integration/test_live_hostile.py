@@ -10,12 +10,17 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 from hapticfmu.results import read
 
 from helpers import INTEROP
 
 sys.path.insert(0, str(INTEROP))
 from live_clients import Hostile  # noqa: E402
+
+# A paced live run with clients that misbehave
+pytestmark = pytest.mark.slow
 
 
 def test_hostile_clients_at_once_cost_the_run_nothing(fmus, tmp_path):

@@ -20,6 +20,9 @@ import pytest
 
 from helpers import ROOT, TESTS
 
+# Every test here runs FMUs in other processes: a fresh venv holding fmpy, hosts, builds
+pytestmark = pytest.mark.slow
+
 HERE = TESTS
 HOST = HERE / "interop" / "fmpy_host.py"
 

@@ -87,6 +87,7 @@ def test_the_depth_of_a_parabola_is_its_10_percent_basin():
     assert flat.basin == (0.0, 10.0) and flat.open_ends == (True, True)
 
 
+@pytest.mark.slow
 def test_each_readings_minimum_and_its_depth(fmus):
     """The dB mismatch has an interior minimum near Bc = 5.45 (1-100 rad/s); over 0..40 its
     10 % basin is interior and J there is 1.1 J_min, evaluated directly; Eq. 12 with the band

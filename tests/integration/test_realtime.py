@@ -111,6 +111,7 @@ def _start(tmp_path, *args):
     return proc, out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, args, code", [
     (signal.SIGINT, [], 0),  # open-ended: Ctrl-C is how it ends
     (signal.SIGTERM, [], 143),  # open-ended or not, SIGTERM is an interruption

@@ -36,6 +36,7 @@ def test_the_loop_analysis_reads_the_renamed_loop(fmus):
     assert loop_params(RENAMED, ["transparency.Bc=1.5"]).Bc == 1.5
 
 
+@pytest.mark.slow
 def test_measurements_through_the_fmus_are_the_papers(fmus):
     from orchestrator.studies.measure import exponential_response, measure_admittance
     from orchestrator.studies.passivity import energy_test
@@ -50,6 +51,7 @@ def test_measurements_through_the_fmus_are_the_papers(fmus):
     assert energy_test(RENAMED, omega) == energy_test(PAPER, omega)
 
 
+@pytest.mark.slow
 def test_sweeps_stability_and_the_index_are_the_papers(fmus):
     from orchestrator.studies.measure import loop_params
     from orchestrator.studies.optimize import index_curves

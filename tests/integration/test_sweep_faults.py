@@ -14,6 +14,9 @@ import pytest
 from hapticfmu.results import summarize
 from orchestrator.studies.sweep import SweepJob, first_error, grid_points, run_sweep
 
+# Every test here sweeps in worker processes, or kills or interrupts them
+pytestmark = pytest.mark.slow
+
 
 def _table(path):
     with open(path, newline="") as f:

@@ -14,6 +14,9 @@ import pytest
 from orchestrator.studies import sweep, sweep_local, sweep_point
 from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep
 
+# Every test here forks sweep workers or starts a fresh process
+pytestmark = pytest.mark.slow
+
 POINTS = grid_points(["wall.K=300,900", "controller.Bc=0,3"])
 
 

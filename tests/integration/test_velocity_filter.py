@@ -40,6 +40,7 @@ def test_the_filter_is_the_first_order_recursion():
     assert VelocityEstimate(True, 0.0).value(1.0, 5.0) == 0.0  # off: the raw difference
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario, extra", [
     ("paper-typical", ["wall.velocity_cutoff=60"]),
     ("paper-proposed", [*_filtered(100.0), "dob.velocity_from_position=true",
@@ -75,6 +76,7 @@ def test_the_stability_boundary_with_the_filter_is_the_co_simulated_one(fmus):
 PERIODS = (2.05, 2.5, 6.0, 600.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cutoff_hz", [200.0, 100.0, 60.0])
 def test_the_largest_passive_bc_is_where_the_fmus_energy_test_turns_active(fmus, cutoff_hz):
     """With an encoder velocity low-passed at f_c in wall and controller, the display is

@@ -45,6 +45,7 @@ def test_a_delay_halves_the_edge_and_a_filter_moves_it():
     assert damping_edge(replace(P, wall_fc=100.0)) > 3 * damping_edge(P)
 
 
+@pytest.mark.slow
 def test_the_zwidth_curve_and_its_passive_region():
     """K_max(B) = 2(b + B)/T at small B (0.1 %), the cliff at the edge for the sampled
     velocity; the passive region is K < 2b/T (sampled velocity) or b > KT/2 + B (backward

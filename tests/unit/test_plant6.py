@@ -90,6 +90,7 @@ def _run(p: Plant6DOF, seconds: float, dt: float = 1e-3, u=(0.0,) * 12):
         p.advance(k * dt, dt, u)
 
 
+@pytest.mark.slow
 def test_energy_is_conserved_without_friction_and_damping():
     q0 = np.array([0.005, -0.004, 0.003, 0.03, -0.02, 0.04])
     qd0 = np.array([0.002, 0.001, -0.0015, 0.01, 0.012, -0.008])
