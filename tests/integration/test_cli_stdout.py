@@ -26,6 +26,7 @@ def test_version_needs_no_installed_metadata(monkeypatch, capsys):
     assert capsys.readouterr().out.strip() == f"hapticfmu {hapticfmu.__version__}"
 
 
+@pytest.mark.slow  # the whole command line in a subprocess
 @pytest.mark.parametrize("args", [["scenarios"], ["scenarios", "--show", "paper-typical"],
                                   ["--help"]])
 def test_a_stdout_closed_before_any_output_exits_quietly_with_0(fmus, args):
@@ -39,6 +40,7 @@ def test_a_stdout_closed_before_any_output_exits_quietly_with_0(fmus, args):
     assert (proc.returncode, proc.stderr) == (0, "")
 
 
+@pytest.mark.slow  # the whole command line in a subprocess
 def test_a_reader_that_stops_after_one_line_leaves_status_0(fmus):
     # hapticfmu scenarios --show paper-typical | head -1
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "scenarios", "--show",

@@ -22,6 +22,7 @@ def _benchmark():
     return module
 
 
+@pytest.mark.slow  # the benchmark in a subprocess
 def test_the_overhead_benchmark_refuses_a_multi_rate_scenario(fmus, tmp_path):
     scenario = tmp_path / "mr.toml"
     scenario.write_text('extends = "paper-proposed"\n[components.dob]\nstep = 0.003\n')
@@ -33,6 +34,7 @@ def test_the_overhead_benchmark_refuses_a_multi_rate_scenario(fmus, tmp_path):
         "every FMU every step, so it would compare unequal work"]
 
 
+@pytest.mark.slow  # the benchmark in a subprocess
 def test_the_overhead_benchmark_runs_the_scenarios_own_step(fmus, tmp_path):
     scenario = tmp_path / "slow.toml"
     scenario.write_text('extends = "paper-typical"\n[experiment]\nstep = 0.002\n'
