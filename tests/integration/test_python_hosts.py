@@ -114,6 +114,12 @@ def every_ordered_pair(names: list[str]) -> list[str]:
     return circuit[::-1]
 
 
+@pytest.fixture(scope="module")
+def simulated_alone(fmpy_only, stranger_fmus, tmp_path_factory) -> dict[str, str]:
+    """Each FMU simulated alone (``simulate_fmu``), each in a fresh process, once a session."""
+    return alone(fmpy_only, stranger_fmus, "simulate_fmu", tmp_path_factory.mktemp("alone"))
+
+
 def test_the_pair_sequence_has_every_ordered_pair_once():
     names = [f"n{i}" for i in range(15)]
     sequence = every_ordered_pair(names)
@@ -122,8 +128,9 @@ def test_the_pair_sequence_has_every_ordered_pair_once():
     assert all(a != b for a, b in pairs)
 
 
-def test_every_fmu_after_every_other_in_one_python_process(fmpy_only, stranger_fmus, tmp_path):
-    reference = alone(fmpy_only, stranger_fmus, "simulate_fmu", tmp_path)
+def test_every_fmu_after_every_other_in_one_python_process(fmpy_only, stranger_fmus,
+                                                           simulated_alone, tmp_path):
+    reference = simulated_alone
     assert len(set(reference.values())) == len(stranger_fmus)
     sequence = every_ordered_pair(sorted(stranger_fmus))
     for runs in (sequence, sequence[::-1]):  # two orders, each with every pair
@@ -145,7 +152,7 @@ def test_all_alive_at_once_with_their_folders_deleted(fmpy_only, stranger_fmus,
 
 
 def test_a_host_with_another_hapticfmu_imported(fmpy_only, stranger_fmus, other_version,
-                                                tmp_path):
+                                                simulated_alone, tmp_path):
     """The host imports its own hapticfmu (another version) and has modules named like the
     FMUs' own top-level modules on its path, which fail if anything imports them."""
     path = tmp_path / "host-path"
@@ -153,7 +160,7 @@ def test_a_host_with_another_hapticfmu_imported(fmpy_only, stranger_fmus, other_
     for name in ("pythonfmu/__init__", "hapticfmu_slave", "hapticfmu_plant", "hapticfmu_wall"):
         (path / f"{name}.py").parent.mkdir(parents=True, exist_ok=True)
         (path / f"{name}.py").write_text(f"raise ImportError('the host\\'s own {name}')\n")
-    reference = alone(fmpy_only, stranger_fmus, "simulate_fmu", tmp_path)
+    reference = simulated_alone
     runs = ["plant", "plant6", "wall", "dob", "plant"]
     out = run_host(fmpy_only, {"fmus": stranger_fmus, "mode": "simulate_fmu", "runs": runs,
                                "import": ["hapticfmu", "hapticfmu.models"]}, tmp_path, path)
