@@ -1,4 +1,5 @@
-"""Shared fixtures: the FMUs are built once per test run, into a private cache."""
+"""Shared fixtures and the slow tier: the FMUs are built once per test run into a private cache
+(one for all the workers of a parallel run), and what makes a test slow."""
 
 from __future__ import annotations
 
@@ -44,7 +45,8 @@ def pytest_sessionfinish(session, exitstatus):
 def pytest_unconfigure(config):
     """Leave without the interpreter's teardown, as the CLI does (see orchestrator.cli.main):
     the tests load pythonfmu FMUs in this process, whose libraries can abort at exit after the
-    summary has been printed, turning a green run red."""
+    summary has been printed, turning a green run red. A pytest-xdist worker leaves so too,
+    its reports sent by then (pytest_sessionfinish)."""
     status = config.stash.get(_EXIT_STATUS, None)
     if status is not None:
         sweep = sys.modules.get("orchestrator.studies.sweep")
