@@ -40,7 +40,7 @@ static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 
 /* PyConfig (3.9-3.13) is a struct whose layout changes with the minor version; these are the
  * offsets of the fields set here on LP64 Linux, read from each version's cpython/initconfig.h
- * (tests/test_python_embed.py checks them against every installed version's header). 3.14+
+ * (tests/fmu/test_python_embed.py checks them against every installed version's header). 3.14+
  * is configured by name (PEP 741), with no layout. */
 static const struct { size_t home, program_name; } PYCONFIG_FIELDS[] = {
     {240, 112}, /* 3.9 */

@@ -1,7 +1,7 @@
 /* The 6-DOF plant's numerics in C: Eq. 2's terms, q'' and the RK4 step of plant6.py.
  *
  * A line-by-line transcription of StewartGough.terms (stewart.py) and Plant6DOF.advance, which
- * stay the reference this kernel is tested against (tests/test_plant6_kernel.py). numpy costs
+ * stay the reference this kernel is tested against (tests/fmu/test_plant6_kernel.py). numpy costs
  * ~1-2 us per small-array operation and terms() makes ~60 of them; here one evaluation is a
  * few hundred flops. Loaded with ctypes: the struct layouts below are mirrored in plant6.py.
  */
