@@ -7,8 +7,8 @@ own, speaking Foxglove's WebSocket protocol with the `websockets` library (or no
   frame, and again, until told to stop;
 - a garbage sender: raw TCP bytes that are not even an HTTP request, again and again.
 
-Used by tests/test_live_hostile.py and benchmarks/realtime.py. Each runs until ``stop`` is set
-or the server goes away (the run ended); ``Hostile.counts`` says what each did.
+Used by tests/integration/test_live_hostile.py and benchmarks/realtime.py. Each runs until
+``stop`` is set or the server goes away (the run ended); ``Hostile.counts`` says what each did.
 """
 
 from __future__ import annotations
