@@ -11,6 +11,7 @@ __all__ = [
     "Hand",
     "Operator",
     "Operator6",
+    "PassivityControl",
     "Plant1DOF",
     "Plant6DOF",
     "PrescribedMotion",
@@ -29,6 +30,7 @@ __all__ = [
 _LAZY = {"Component": "base", "VelocityEstimate": "base", "VelocityFeedback": "base",
          "Controller": "controller",
          "VirtualCoupling": "coupling", "DisturbanceObserver": "dob", "Hand": "hand",
+         "PassivityControl": "passivity_control",
          "PrescribedMotion": "motion", "Operator": "operator", "Waveform": "operator",
          "Plant1DOF": "plant", "VirtualWall": "virtual_wall", "ZohDac": "zoh_dac",
          "Plant6DOF": "plant6", "Operator6": "axes", "ZohDac6": "axes",
@@ -43,6 +45,7 @@ if TYPE_CHECKING:
     from .hand import Hand
     from .motion import PrescribedMotion
     from .operator import Operator, Waveform
+    from .passivity_control import PassivityControl
     from .plant import Plant1DOF
     from .plant6 import Plant6DOF
     from .virtual_wall import VirtualWall

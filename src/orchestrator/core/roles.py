@@ -27,6 +27,7 @@ class Role(Enum):
     CONTROLLER = ("transparency controller", ("controller", "controller6"))
     HAND = ("human hand", ("hand",))
     COUPLING = ("virtual coupling", ("coupling",))
+    PASSIVITY_CONTROL = ("passivity controller", ("tdpa",))
 
     @property
     def label(self) -> str:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.roles import Role, by_role, is_six_dof, role_parameters
+from ..core.roles import Role, by_role, is_six_dof, role_parameters, roles
 from ..core.system import System
 from ..errors import ScenarioError
 
@@ -59,7 +59,7 @@ class LinearVerdict:
 
 def linear_verdict(system: System) -> LinearVerdict | None:
     """The exact model's verdict, or None where the analysis does not model the loop (a
-    6-DOF or multi-rate loop, a quantizer, a hand, ...)."""
+    6-DOF or multi-rate loop, a quantizer, a hand, a passivity controller, ...)."""
     from hapticfmu.analysis.loop import LoopParams  # numpy only: see the module's docstring
     from hapticfmu.analysis.matrices import dominant_pole
 
@@ -67,6 +67,8 @@ def linear_verdict(system: System) -> LinearVerdict | None:
         components = by_role(system, "the verdict", LOOP, LOOP_OPTIONAL)
     except ScenarioError:
         return None
+    if roles(system).get(Role.PASSIVITY_CONTROL):
+        return None  # an energy-dependent damper: not a linear loop
     if is_six_dof(system, components[Role.PLANT]) or any(
             system.components[name].decimation > 1 for name in components.values()):
         return None

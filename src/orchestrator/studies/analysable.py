@@ -3,7 +3,7 @@ second to import, and sweep workers that do not analyse never do)."""
 
 from __future__ import annotations
 
-from ..core.roles import Role, by_role, is_six_dof
+from ..core.roles import Role, by_role, is_six_dof, roles
 from ..core.system import System
 from ..errors import ScenarioError
 
@@ -18,6 +18,10 @@ def analysis_refusal(system: System, needed_by: str = "the loop analysis") -> st
         components = by_role(system, needed_by, LOOP, LOOP_OPTIONAL)
     except ScenarioError as exc:
         return str(exc)
+    if roles(system).get(Role.PASSIVITY_CONTROL):
+        return (f"{needed_by}: scenario '{system.scenario.name}' has a passivity controller, "
+                "a damper that depends on the energy observed: the linear analysis does not "
+                "model it")
     if is_six_dof(system, components[Role.PLANT]):
         return (f"{needed_by}: scenario '{system.scenario.name}' is a 6-DOF loop; the linear "
                 "analysis models the 1-DOF loop")

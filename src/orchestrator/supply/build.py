@@ -44,6 +44,7 @@ _MODELS = {
     "motion": ("hapticfmu_motion", "PrescribedMotion"),
     "hand": ("hapticfmu_hand", "Hand"),
     "coupling": ("hapticfmu_coupling", "VirtualCoupling"),
+    "tdpa": ("hapticfmu_tdpa", "PassivityControl"),
     "plant6": ("hapticfmu_plant6", "Plant6DOF"),
     "operator6": ("hapticfmu_operator6", "Operator6"),
     "zoh6": ("hapticfmu_zoh6", "ZohDac6"),

@@ -33,6 +33,7 @@ UNITS: dict[str, dict[str, int]] = {
     "kg.m2": {"kg": 1, "m": 2},
     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
     "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "J": {"kg": 1, "m": 2, "s": -2},
 }
 
 _CHILD_ORDER = ("CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",
