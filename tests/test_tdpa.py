@@ -179,3 +179,25 @@ def test_under_jacobi_the_observer_pairs_the_wrong_force_and_the_loop_diverges()
     steps later, so the observer's held-force work is not the work that moved the handle."""
     assert run(2000.0, 1, master="jacobi") is None
     assert run(2000.0, 1) is not None
+
+
+def test_the_linear_analysis_and_the_runs_verdict_refuse_the_energy_dependent_damper():
+    from orchestrator.run_io.linear_verdict import linear_verdict
+    from orchestrator.studies.analysable import analysis_refusal
+
+    system = prepare("paper-tdpa")
+    assert linear_verdict(system) is None
+    assert "has a passivity controller" in (analysis_refusal(system) or "")
+
+
+def test_hapticfmu_tdpa_prints_the_three_modes_and_refuses_a_loop_without_one(run_cli):
+    import json
+
+    proc = run_cli("tdpa", "--K", "20000", "--stop-time", "1", "--json")
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads(proc.stdout)["rows"]
+    assert [(r["mode"], r["held"]) for r in rows] == [(0, False), (1, True), (2, True)]
+    assert all(r["observed_energy_min_J"] >= -1e-9 for r in rows[1:])
+    proc = run_cli("tdpa", "paper-typical")
+    assert proc.returncode == 2
+    assert "no passivity controller (a component built from the tdpa FMU)" in proc.stderr

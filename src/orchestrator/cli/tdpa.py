@@ -1,0 +1,65 @@
+"""``hapticfmu tdpa``: a wall behind the passivity observer/controller or energy bounding,
+through the FMUs, against the plain loop."""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Optional
+
+import typer
+
+from .app import Table, app, out, print_json, reported
+
+MODES = {0: "plain (off)", 1: "PO/PC", 2: "energy bounding"}
+
+
+@app.command()
+def tdpa(
+    scenario: Annotated[Optional[str], typer.Argument(
+        help="A 1-DOF scenario with a tdpa component (default: paper-tdpa).")] = None,
+    stiffness: Annotated[str, typer.Option(
+        "--K", help="Wall stiffnesses V1,V2,... or START:STOP:COUNT [N/m].")] =
+        "5000,15380,20000,50000",
+    assignments: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Override: COMPONENT.PARAMETER=VALUE.")] = None,
+    stop_time: Annotated[float, typer.Option("--stop-time", help="Each run [s].")] = 5.0,
+    as_json: Annotated[bool, typer.Option(
+        "--json", help="Print the rows as one JSON object instead of a table.")] = False,
+) -> None:
+    """Time-domain passivity: is the wall held, is the port passive, and at what price?
+
+    For each wall stiffness, the 2 N step with the controller off (the plain loop), as a
+    passivity observer/controller and as energy bounding: held or not, the observed energy's
+    least value, the least true energy of the display's and of the controller's port (the
+    held force's work on the plant's own motion), J (Eq. 11 against the wall's Yv), the
+    force error of the step over the last second and chatter (RMS of the force above
+    50 Hz over the run's second half)."""
+    from ..studies.tdpa import price
+    from .analysis import _grid
+
+    with reported():
+        name = scenario or "paper-tdpa"
+        rows = price(name, _grid(stiffness, "K"), base=assignments or [], stop_time=stop_time)
+        if as_json:
+            print_json({"scenario": name, "rows": [
+                {"K_N_per_m": r.K, "mode": r.mode, "held": r.held,
+                 "observed_energy_min_J": r.observed_min,
+                 "display_energy_min_J": r.display_energy_min,
+                 "controller_port_energy_min_J": r.controller_energy_min,
+                 "J_m2_per_s": r.J, "force_error_N": r.force_error, "chatter_N": r.chatter}
+                for r in rows]})
+            return
+        table = Table("K [N/m]", "mode", "held", "E observed min [J]", "display W min [J]",
+                      "controller W min [J]", "J [m^2/s]", "force error [N]", "chatter [N]",
+                      title=f"{name}: the 2 N step behind time-domain passivity")
+        for r in rows:
+            held = "yes" if r.held else "no: diverged"
+            table.add_row(f"{r.K:g}", MODES.get(r.mode, str(r.mode)), held,
+                          *(_number(v) for v in (r.observed_min, r.display_energy_min,
+                                                 r.controller_energy_min, r.J,
+                                                 r.force_error, r.chatter)))
+        out.print(table)
+
+
+def _number(value: float) -> str:
+    return "-" if not math.isfinite(value) else f"{value:.3g}"
