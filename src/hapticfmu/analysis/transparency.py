@@ -210,12 +210,13 @@ def _band_grid(p: LoopParams, weight: Weight) -> np.ndarray:
 
 
 def db_mismatch(p: LoopParams, band: tuple[float, float] = (1.0, 100.0), *,
-                points: int = 2000, reading: str = "wall") -> float:
+                points: int = 2000, reading: str = "wall", spacing: str = "log") -> float:
     """The mean squared mismatch of |Yt| (exact sampled-data) and |Yv| in dB over a band.
 
     (1/ln(w_hi/w_lo)) int (20 log10 |Yt/Yv|)^2 d(ln omega): the average over log frequency,
     as a Bode plot shows the band, computed as the mean over ``points`` log-spaced frequencies
-    (ends included).
+    (ends included); with ``spacing="linear"`` the mean over equally spaced ones, the average
+    over frequency itself, which weighs the band's top decade most.
 
     Parameters
     ----------
@@ -227,6 +228,8 @@ def db_mismatch(p: LoopParams, band: tuple[float, float] = (1.0, 100.0), *,
         Frequencies of the grid.
     reading : {"wall", "paper"}
         Which Yv (see ``virtual_admittance``).
+    spacing : {"log", "linear"}
+        The grid's spacing.
 
     Returns
     -------
@@ -238,7 +241,9 @@ def db_mismatch(p: LoopParams, band: tuple[float, float] = (1.0, 100.0), *,
                          f"the Nyquist frequency {math.pi / p.T:g} rad/s")
     if virtual_coefficients(p, reading) == (0.0, 0.0):
         return math.inf
-    w = np.geomspace(band[0], band[1], points)
+    if spacing not in ("log", "linear"):
+        raise ValueError(f"dB grid spacing {spacing!r}: expected 'log' or 'linear'")
+    w = (np.geomspace if spacing == "log" else np.linspace)(band[0], band[1], points)
     d = 20 * np.log10(np.abs(sampled_data_admittance(p, w))
                       / np.abs(virtual_admittance(p, w, reading)))
     return float(np.mean(d**2))

@@ -8,6 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from ..errors import ScenarioError
 from .app import Table, app, out, print_json, reported
 
 MODES = {0: "plain (off)", 1: "PO/PC", 2: "energy bounding"}
@@ -34,12 +35,16 @@ def tdpa(
     held force's work on the plant's own motion), J (Eq. 11 against the wall's Yv), the
     force error of the step over the last second and chatter (RMS of the force above
     50 Hz over the run's second half)."""
+    from ..studies.sweep import axis_values
     from ..studies.tdpa import price
-    from .analysis import _grid
 
     with reported():
         name = scenario or "paper-tdpa"
-        rows = price(name, _grid(stiffness, "K"), base=assignments or [], stop_time=stop_time)
+        try:
+            walls = [float(v) for v in axis_values(stiffness)]
+        except ValueError as exc:
+            raise ScenarioError(f"--K {stiffness}: {exc}") from None
+        rows = price(name, walls, base=assignments or [], stop_time=stop_time)
         if as_json:
             print_json({"scenario": name, "rows": [
                 {"K_N_per_m": r.K, "mode": r.mode, "held": r.held,
