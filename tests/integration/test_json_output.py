@@ -23,7 +23,8 @@ def test_optimize_json_says_what_qualifies_each_minimum(run_cli):
     report = json.loads(proc.stdout)
     assert [r["value"] for r in report["rows"]] == [0.0, 5.0, 10.0]
     minima = {m["curve"]: m for m in report["minima"]}
-    assert set(minima) == {"Eq. 12 (continuous Yt)", "Eq. 12 (sampled-data Yt)", "dB mismatch"}
+    assert set(minima) == {"Eq. 12 (continuous Yt)", "Eq. 12 (sampled-data Yt)", "dB mismatch",
+                           "position ISE (sampled, exact)", "position ISE (continuous)"}
     continuous = minima["Eq. 12 (continuous Yt)"]
     assert continuous["value"] == 10.0 and "no interior minimum" in continuous["note"]
     assert continuous["J"] == report["rows"][-1]["J Eq.12 continuous"]

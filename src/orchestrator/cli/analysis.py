@@ -236,6 +236,9 @@ def optimize(
     db_band: Annotated[tuple[float, float], typer.Option(
         "--db-band", help="LOW HIGH [rad/s]: the band of the dB mismatch reading.")] =
         (1.0, 100.0),
+    db_grid: Annotated[str, typer.Option(
+        "--db-grid", help="The dB mismatch's frequencies: 'log' (spaced evenly in log "
+        "frequency, as a Bode plot) or 'linear'.")] = "log",
     cosim: Annotated[bool, typer.Option(
         "--cosim/--no-cosim", help="Also measure J through the FMUs.")] = True,
     assignments: Annotated[Optional[list[str]], typer.Option(
@@ -265,13 +268,16 @@ def optimize(
             raise ScenarioError(f"--range {span[0]:g} {span[1]:g}: LOW must be below HIGH")
         if reading not in ("wall", "paper"):
             raise ScenarioError(f"--reading {reading}: expected 'wall' or 'paper'")
+        if db_grid not in ("log", "linear"):
+            raise ScenarioError(f"--db-grid {db_grid}: expected 'log' or 'linear'")
         w1 = weight_option(weight, weight_hz, p.T)
         if not 0.0 < db_band[0] < db_band[1] <= math.pi / p.T:
             raise ScenarioError(f"--db-band {db_band[0]:g} {db_band[1]:g}: expected 0 < LOW < "
                                 f"HIGH <= the Nyquist frequency {math.pi / p.T:.6g} rad/s")
         curves = index_curves(name, param, span, points=points, reading=reading, weight=w1,
-                              cosim=cosim, db_band=db_band, base=assignments or [])
-        print_curves(curves, name, param, reading, w1, db_band, cosim, as_json)
+                              cosim=cosim, db_band=db_band, db_spacing=db_grid,
+                              base=assignments or [])
+        print_curves(curves, name, param, reading, w1, (db_band, db_grid), cosim, as_json)
 
 
 @app.command()

@@ -35,16 +35,20 @@ def depth_text(d, param: str) -> str:
             f"{d.basin[0]:.4g}..{d.basin[1]:.4g}" + (f" ({ends.strip()})" if ends else ""))
 
 
-def print_curves(curves, name, param, reading, w1, db_band, cosim, as_json) -> None:
+def print_curves(curves, name, param, reading, w1, db_grid, cosim, as_json) -> None:
+    """The curves and minima; ``db_grid`` is (the dB band [rad/s], its spacing)."""
     from ..studies.optimize import DB_POINTS
 
-    columns = ["value", "J Eq.12 continuous", "J Eq.12 sampled", "dB mismatch",
-               *(["J Eq.11 co-sim", "J Eq.12 on that input"] if cosim else [])]
+    db_band, spacing = db_grid
+    columns = ["value", "J Eq.12 continuous", "J Eq.12 sampled", "dB mismatch", "ISE sampled",
+               "ISE continuous",
+               *(["J Eq.11 co-sim", "J Eq.12 on that input", "ISE co-sim"] if cosim else [])]
     if as_json:
         print_json({"scenario": name, "parameter": param, "reading": reading,
                     "weight": w1.spec,
                     "weight_hz": w1.high_hz if w1.kind == "lowpass" else None,
                     "db_band_rad_per_s": list(db_band), "db_points": DB_POINTS,
+                    "db_grid": spacing,
                     "rows": [{c: row.get(c, float("nan")) for c in columns}
                              for row in curves.rows],
                     "minima": [{"curve": label, "value": x, "J": j,
@@ -56,7 +60,7 @@ def print_curves(curves, name, param, reading, w1, db_band, cosim, as_json) -> N
         return
     table = Table(param, *columns[1:], title=f"J({param}), Yv reading '{reading}', "
                   f"w1 {w1.spec}; dB mismatch in dB^2 over {db_band[0]:g}-{db_band[1]:g} "
-                  f"rad/s, {DB_POINTS} log-spaced points")
+                  f"rad/s, {DB_POINTS} {spacing}-spaced points; position ISE of the step in m^2 s")
     for row in curves.rows:
         table.add_row(*(f"{row.get(c, float('nan')):.6g}" for c in columns))
     out.print(table)

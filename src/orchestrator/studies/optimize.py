@@ -31,17 +31,21 @@ from hapticfmu.analysis.transparency import (
     band_index_measured,
     db_mismatch,
     index_time_domain,
+    position_error,
 )
+from hapticfmu.analysis.position_ise import position_ise
 from hapticfmu.analysis.weight import Weight
 
 from ..core.changes import Base, Changes, as_changes
+from ..core.master import simulate_to_arrays
 from ..core.roles import Role, component
 from ..errors import ScenarioError
 from ..runner import prepare
 from .measure import exponential_response, loop_params
 
 BASIN_RISE = 0.10  # the basin: where J <= (1 + BASIN_RISE) J_min
-DB_POINTS = 2000  # log-spaced frequencies of the dB mismatch's grid
+DB_POINTS = 2000  # frequencies of the dB mismatch's grid
+ISE_TOLERANCE = 1e-5  # of the range: the position ISE's minimizer (Brent's xatol)
 
 
 @dataclass(frozen=True)
@@ -85,9 +89,29 @@ def cosim_index(scenario: str, base: Base, reading: str,
     return index_time_domain(p, force, v_h, reading), index_parseval(p, 1.0 / tau, tau, reading)
 
 
+def step_amplitude(scenario: str, base: Base = ()) -> float:
+    """The operator's step [N] (its ``amplitude``)."""
+    system = prepare(scenario, changes=as_changes(base))
+    operator = component(system, Role.OPERATOR, "the position ISE")
+    return float(system.parameter_values()[f"{operator}.amplitude"])
+
+
+def cosim_ise(scenario: str, base: Base, reading: str = "wall") -> float:
+    """The position ISE of the operator's step through the FMUs, the load removed, over the
+    scenario's run, against the wall's own response to the recorded force."""
+    runs = without_load(scenario, base)
+    system = prepare(scenario, changes=runs)
+    plant = component(system, Role.PLANT, "the position ISE")
+    operator = component(system, Role.OPERATOR, "the position ISE")
+    y, _ = simulate_to_arrays(system)
+    return position_error(loop_params(scenario, runs), y[f"{operator}.F"], y[f"{plant}.x"],
+                          reading)
+
+
 def index_curves(scenario: str, param: str, span: tuple[float, float], *, points: int = 11,
                  reading: str = "wall", weight: Weight | None = None, cosim: bool = True,
-                 db_band: tuple[float, float] = (1.0, 100.0), base: Base = ()) -> IndexCurves:
+                 db_band: tuple[float, float] = (1.0, 100.0), db_spacing: str = "log",
+                 base: Base = ()) -> IndexCurves:
     """J as a function of one parameter, from theory and through the FMUs, and its minimizers.
 
     Parameters
@@ -107,16 +131,19 @@ def index_curves(scenario: str, param: str, span: tuple[float, float], *, points
     cosim : bool
         Also measure J through the FMUs (see the module's docstring).
     db_band : (float, float)
-        The band of the dB mismatch [rad/s] (``DB_POINTS`` log-spaced frequencies).
+        The band of the dB mismatch [rad/s] (``DB_POINTS`` frequencies).
+    db_spacing : {"log", "linear"}
+        How the dB mismatch's frequencies are spaced.
     base : sequence of str or Changes
         Changes to the scenario.
 
     Returns
     -------
     IndexCurves
-        A row per value (Eq. 12 continuous and sampled-data, the dB mismatch; Eq. 11
-        co-simulated and Eq. 12 on its input), each curve's minimizer found by scipy (value,
-        J), what qualifies it and how deep it is.
+        A row per value (Eq. 12 continuous and sampled-data, the dB mismatch, the position
+        ISE of the operator's step, exact sampled and continuous; Eq. 11 co-simulated and
+        Eq. 12 on its input, the ISE co-simulated), each curve's minimizer found by scipy
+        (value, J), what qualifies it and how deep it is.
     """
     curves = IndexCurves()
     base = as_changes(base)
@@ -126,11 +153,14 @@ def index_curves(scenario: str, param: str, span: tuple[float, float], *, points
     def at(value: float) -> list[Changes]:
         return [*base, Changes({param: float(value)}, origin=f"optimize {param}")]
 
-    theories = _theories(scenario, at, reading, w1, db_band)
+    theories = {**_theories(scenario, at, reading, w1, (db_band, db_spacing)),
+                **_ise_theories(scenario, base, at, reading)}
     objectives = dict(theories)
     if cosim:
         objectives["Eq. 11 (co-simulation)"] = ("J Eq.11 co-sim", lambda v: cosim_index(
             scenario, at(v), reading, w1)[0])
+        objectives["position ISE (co-simulation)"] = ("ISE co-sim", lambda v: cosim_ise(
+            scenario, at(v), reading))
     for value in np.linspace(span[0], span[1], points):
         row = {"value": float(value)}
         for column, objective in theories.values():
@@ -138,10 +168,12 @@ def index_curves(scenario: str, param: str, span: tuple[float, float], *, points
         if cosim:
             row["J Eq.11 co-sim"], row["J Eq.12 on that input"] = cosim_index(
                 scenario, at(value), reading, w1)
+            row["ISE co-sim"] = objectives["position ISE (co-simulation)"][1](value)
         curves.rows.append(row)
     for label, (column, objective) in objectives.items():
         curve = [(row["value"], row[column]) for row in curves.rows]
-        curves.minima[label], curves.notes[label] = _minimum(objective, span, curve)
+        fine = ISE_TOLERANCE if column.startswith("ISE") else None
+        curves.minima[label], curves.notes[label] = _minimum(objective, span, curve, fine)
         curves.depths[label] = depth(curve, curves.minima[label])
     return curves
 
@@ -158,19 +190,36 @@ def _refuse_what_eq10_does_not_model(scenario: str, loop: LoopParams) -> None:
 
 
 def _theories(scenario: str, at: Callable[[float], list[Changes]], reading: str, w1: Weight,
-              db_band: tuple[float, float]) -> dict[str, tuple[str, Callable[[float], float]]]:
-    """The theory's objectives of one parameter's value: label -> (column, J(value))."""
+              db_grid: tuple[tuple[float, float], str]
+              ) -> dict[str, tuple[str, Callable[[float], float]]]:
+    """The theory's objectives of one parameter's value: label -> (column, J(value));
+    ``db_grid`` is the dB mismatch's band [rad/s] and spacing."""
+    db_band, db_spacing = db_grid
+
     def theory(value: float, model: str) -> float:
         return index_frequency_domain(loop_params(scenario, at(value)), reading=reading,
                                       weight=w1, model=model)
 
     def mismatch(value: float) -> float:
         return db_mismatch(loop_params(scenario, at(value)), db_band, points=DB_POINTS,
-                           reading=reading)
+                           reading=reading, spacing=db_spacing)
 
     return {"Eq. 12 (continuous Yt)": ("J Eq.12 continuous", lambda v: theory(v, "continuous")),
             "Eq. 12 (sampled-data Yt)": ("J Eq.12 sampled", lambda v: theory(v, "sampled")),
             "dB mismatch": ("dB mismatch", mismatch)}
+
+
+def _ise_theories(scenario: str, base: list[Changes], at: Callable[[float], list[Changes]],
+                  reading: str) -> dict[str, tuple[str, Callable[[float], float]]]:
+    """The position ISE of the operator's step, exact sampled and Eq. 10: label -> (column,
+    ISE(value))."""
+    push = step_amplitude(scenario, base)
+
+    def ise(value: float, model: str) -> float:
+        return position_ise(loop_params(scenario, at(value)), push, model, reading)
+
+    return {"position ISE (sampled, exact)": ("ISE sampled", lambda v: ise(v, "sampled")),
+            "position ISE (continuous)": ("ISE continuous", lambda v: ise(v, "continuous"))}
 
 
 def depth(curve: list[tuple[float, float]], minimum: tuple[float, float],
@@ -217,13 +266,13 @@ def depth(curve: list[tuple[float, float]], minimum: tuple[float, float],
     return Depth(float(ratio), (low, high), (low_open, high_open))
 
 
-def _minimum(objective, span: tuple[float, float],
-             curve: list[tuple[float, float]]) -> tuple[tuple[float, float], str]:
+def _minimum(objective, span: tuple[float, float], curve: list[tuple[float, float]],
+             relative_tolerance: float | None = None) -> tuple[tuple[float, float], str]:
     """(value, J) where ``objective`` is least over ``span``, and what qualifies it: a
     minimum at an end of the range is that end (J still falls there), and a curve that
     hardly varies over its computed points ``curve`` (value, J) has a minimum that means
     little."""
-    tolerance = 1e-3 * (span[1] - span[0])
+    tolerance = (relative_tolerance or 1e-3) * (span[1] - span[0])
     best = minimize_scalar(objective, bounds=span, method="bounded",
                            options={"xatol": tolerance})
     x, j = float(best.x), float(best.fun)
