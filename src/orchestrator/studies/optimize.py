@@ -26,6 +26,7 @@ from scipy.optimize import minimize_scalar
 
 from hapticfmu.analysis import index_frequency_domain, index_parseval, settling_time
 from hapticfmu.analysis.loop import LoopParams
+from hapticfmu.analysis.position_ise import position_ise
 from hapticfmu.analysis.transparency import (
     band_index_discrete,
     band_index_measured,
@@ -33,7 +34,6 @@ from hapticfmu.analysis.transparency import (
     index_time_domain,
     position_error,
 )
-from hapticfmu.analysis.position_ise import position_ise
 from hapticfmu.analysis.weight import Weight
 
 from ..core.changes import Base, Changes, as_changes
