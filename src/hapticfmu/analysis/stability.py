@@ -169,3 +169,34 @@ def settling_time(p: LoopParams, tolerance: float = 1e-7) -> float:
     if radius >= 1.0:
         return math.inf
     return math.log(tolerance) / math.log(radius) * p.T
+
+
+def bc_stability_edge(p: LoopParams, Bc_high: float = 1e6) -> float:
+    """The least controller damping Bc >= 0 [N s/m] at which the loop is not stable.
+
+    The spectral radius on 241 log-spaced Bc from 1e-3 N s/m to ``Bc_high`` (and Bc = 0),
+    then bisection between the last stable and the first unstable to 1e-12 relative.
+
+    Returns
+    -------
+    float
+        The edge; 0 where the loop is not stable at Bc = 0, ``inf`` where it is stable over
+        the whole scan.
+    """
+    def stable(bc: float) -> bool:
+        return spectral_radius(replace(p, Bc=bc)) < 1.0
+
+    if not stable(0.0):
+        return 0.0
+    low = 0.0
+    for bc in np.geomspace(1e-3, Bc_high, 241):
+        if not stable(float(bc)):
+            high = float(bc)
+            break
+        low = float(bc)
+    else:
+        return math.inf
+    while high - low > 1e-12 * high:
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if stable(mid) else (low, mid)
+    return 0.5 * (low + high)

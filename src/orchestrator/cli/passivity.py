@@ -42,6 +42,7 @@ def passivity(
                 "sinusoidal_margin_Ns_per_m": report.sinusoidal_margin,
                 "passive": report.margin >= 0.0,
                 "largest_passive_Bc_Ns_per_m": report.largest_passive_bc,
+                "unstable_above_Bc_Ns_per_m": report.unstable_bc,
                 "energy_test": [{"omega_rad_per_s": r.omega, "sine_J": r.energy_per_cycle,
                                  "least_dissipating_J": (r.least_dissipating if samples_only
                                                          else None)}
@@ -60,7 +61,9 @@ def passivity(
         bc = report.largest_passive_bc
         out.print("largest passive controller damping: " + (
             "none (not passive at Bc = 0)" if math.isnan(bc) else "any Bc >= 0" if
-            math.isinf(bc) else f"Bc = {bc:.4g} N s/m"))
+            math.isinf(bc) else f"Bc = {bc:.4g} N s/m") + (
+            f"; the loop turns unstable at Bc = {report.unstable_bc:.6g} N s/m"
+            if math.isfinite(report.unstable_bc) else ""))
         columns = ["omega [rad/s]", "sine [J/cycle]"]
         if samples_only:  # with a measured velocity the straight motion is another input
             columns.append("straight between samples [J/cycle]")

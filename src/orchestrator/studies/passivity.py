@@ -209,6 +209,9 @@ class PassivityReport:
     hand: HandPort | None = None  # passivity to the hand's held force, the DOB as it is
     # whose condition the margin is: the wall's, or (behind a virtual coupling) the coupling's
     condition: str = "Colgate & Schenkel"
+    # the least Bc at which the loop (the DOB as it is) is not stable [N s/m]: beyond it no
+    # Bc is passive, whatever largest_passive_bc says of the condition alone
+    unstable_bc: float = math.inf
 
 
 @dataclass(frozen=True)
@@ -242,6 +245,7 @@ def passivity_report(scenario: str, base: Base = (), *,
         largest_passive_bc,
         passivity_margin,
     )
+    from hapticfmu.analysis.stability import bc_stability_edge
 
     from .measure import loop_of
 
@@ -264,7 +268,8 @@ def passivity_report(scenario: str, base: Base = (), *,
     hand = _hand_port(scenario, base, p, omegas)
     return PassivityReport(system.scenario.name, words, colgate_schenkel_margin(p, bd),
                            passivity_margin(p, bd), largest_passive_bc(p, bd),
-                           energy_test(scenario, omegas, base), encoder, hand)
+                           energy_test(scenario, omegas, base), encoder, hand,
+                           unstable_bc=bc_stability_edge(p))
 
 
 def _hand_port(scenario: str, base: Base, p, omegas: Sequence[float]) -> HandPort:
@@ -289,6 +294,7 @@ def _coupled_report(scenario: str, base: Base, p, name: str) -> PassivityReport:
         largest_passive_bc_coupled,
         tool_settling,
     )
+    from hapticfmu.analysis.stability import bc_stability_edge
 
     bd = p.coupling.velocity_from_position
     words = "backward difference of position" if bd else "sampled velocity"
@@ -306,4 +312,4 @@ def _coupled_report(scenario: str, base: Base, p, name: str) -> PassivityReport:
                                condition=f"{condition}; the virtual tool and wall behind it "
                                f"{'are' if math.isinf(settle) else 'only'} {why}")
     return PassivityReport(name, words, margin, math.nan, bc, energy_test(scenario, omegas, base),
-                           {}, hand, condition=condition)
+                           {}, hand, condition=condition, unstable_bc=bc_stability_edge(p))
