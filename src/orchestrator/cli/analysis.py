@@ -197,6 +197,7 @@ def stability(
                              "pole_K_N_per_m": b.pole_K, "passive_below_K_N_per_m":
                              b.passivity_K} for b in boundaries],
                         "velocity": z.velocity, "damping_edge_Ns_per_m": z.edge_B,
+                        "passive_closure_B_Ns_per_m": z.closure_B,
                         "zwidth": [{"B_Ns_per_m": r.B, "pole_K_N_per_m": r.pole_K,
                                     "condition_K_N_per_m": r.condition_K,
                                     "passive_below_K_N_per_m": r.passive_K}
@@ -206,7 +207,8 @@ def stability(
             out.print(f"Z-width ({z.velocity}): stable for some K > 0 up to B = "
                       f"{z.edge_B:.6g} N s/m (2m/T = {2 * base.m / base.T:.6g}); largest "
                       f"stable K {max(r.pole_K for r in z.points):.6g} N/m, largest passive K "
-                      f"{max(r.passive_K for r in z.points):.6g} N/m", markup=False)
+                      f"{max(r.passive_K for r in z.points):.6g} N/m; a passive K > 0 up to B = "
+                      f"{z.closure_B:.6g} N s/m (exact)", markup=False)
         extras = "".join([f", delay {base.delay} samples" if base.delay else "",
                           f", velocity low-passed at {base.wall_fc:g} Hz" if base.wall_fc else ""])
         plot_map(boundaries, output, f"{name}: Z-width (T = {base.T:g} s, b = {base.b:g}"

@@ -79,7 +79,8 @@ def zwidth_section(out: Path) -> list[str]:
     curves = {name: zwidth(p, points=20) for name, p in _zwidth_loops().items()}
     rows = [[name, f"{z.edge_B:.1f}", f"{z.points[0].pole_K:.0f}",
              f"{max(r.pole_K for r in z.points):.3g}", f"{z.points[0].passive_K:.0f}",
-             f"{max((r.B for r in z.points if r.passive_K > 0), default=0.0):.3g}"]
+             f"{max((r.B for r in z.points if r.passive_K > 0), default=0.0):.3g}",
+             f"{z.closure_B:.4g}"]
             for name, z in curves.items()]
     edge = curves["sampled v"].edge_B
     swept = run_sweep(SweepJob("paper-typical", ("plant.load=0", "wall.K=100"), stop_time=1.0),
@@ -96,7 +97,8 @@ def zwidth_section(out: Path) -> list[str]:
              "holds, clipped to the stable one.", ""]
     lines += markdown_table(["velocity, filter, delay", "damping edge B [N s/m]",
                              "K_max at B = 0 [N/m]", "largest K_max [N/m]",
-                             "passive K at B = 0 [N/m]", "largest B of the grid with a passive K"],
+                             "passive K at B = 0 [N/m]", "largest B of the grid with a passive K",
+                             "exact closure: largest B with a passive K [N s/m]"],
                             rows)
     lines += ["", f"For the sampled velocity the edge is b coth(bT/2m) = {edge:.2f} N s/m "
               f"(2m/T = {2 * p.m / p.T:.1f}), where the velocity's pole reaches -1, and "

@@ -39,6 +39,9 @@ class ZWidth:
     loop: LoopParams
     edge_B: float  # [N s/m] above it no K > 0 is stable
     points: list[ZPoint]
+    # [N s/m] the largest B with a passive K > 0, exact (bisection between grid points);
+    # 0: passive nowhere on the grid
+    closure_B: float = 0.0
 
     @property
     def velocity(self) -> str:
@@ -77,7 +80,28 @@ def zwidth(p: LoopParams, points: int = 40) -> ZWidth:
         opened = opened or condition > 0.0
         closed = opened and condition == 0.0  # convex: once closed it stays closed
         rows.append(ZPoint(float(B), pole_boundary(q) if B < edge else 0.0, condition))
-    return ZWidth(p, edge, rows)
+    return ZWidth(p, edge, rows, passive_closure(p, rows, edge))
+
+
+def passive_closure(p: LoopParams, rows: list[ZPoint], edge: float) -> float:
+    """The largest B [N s/m] with a passive K > 0: between the grid's last passive B and the
+    next by bisection to 1e-9 relative (the region is one interval along B: convex)."""
+    passive = [k for k, r in enumerate(rows) if r.passive_K > 0.0]
+    if not passive:
+        return 0.0
+    last = passive[-1]
+    if last == len(rows) - 1:
+        return rows[last].B
+
+    def holds(B: float) -> bool:
+        q = replace(p, B=B)
+        return B < edge and min(passivity_boundary(q, p.wall_bd), pole_boundary(q)) > 0.0
+
+    low, high = rows[last].B, rows[last + 1].B
+    while high - low > 1e-9 * high:
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if holds(mid) else (low, mid)
+    return 0.5 * (low + high)
 
 
 def draw_zwidth(ax, curves: list[ZWidth], co_simulated=()) -> None:
