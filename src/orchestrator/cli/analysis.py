@@ -11,6 +11,7 @@ import typer
 from ..errors import ScenarioError
 from .app import Table, app, err, out, print_json, reported, stop_on_signals
 from .optimize_output import print_curves, weight_option
+from .robust import robust_stability, vary_option
 
 
 @app.command()
@@ -165,6 +166,7 @@ def stability(
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the table as one JSON object instead (the map is still drawn).")] =
         False,
+    vary: Annotated[Optional[list[str]], vary_option()] = None,
 ) -> None:
     """The Z-width map: where the co-simulated wall turns unstable.
 
@@ -179,6 +181,9 @@ def stability(
 
     with reported():
         name = scenario or "paper-typical"
+        if vary:  # the guarantee over the ranges instead (orchestrator.studies.robust)
+            return robust_stability(name, assignments or [], vary, _grid(damping, "B"),
+                                    as_json)
         base = loop_params(name, assignments or [])
         boundaries = stability_map(name, base, _grid(stiffness, "K"), _grid(damping, "B"),
                                    assignments=assignments or [], stop_time=stop_time,

@@ -9,6 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from .app import Table, app, out, print_json, reported
+from .robust import robust_passivity_output, vary_option
 
 
 @app.command()
@@ -19,6 +20,7 @@ def passivity(
         "--set", help="Override: COMPONENT.PARAMETER=VALUE.")] = None,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the numbers as one JSON object instead of tables.")] = False,
+    vary: Annotated[Optional[list[str]], vary_option()] = None,
 ) -> None:
     """Is the loop passive? Colgate & Schenkel's condition and the energy test.
 
@@ -32,6 +34,10 @@ def passivity(
     from ..studies.passivity import passivity_report
 
     with reported():
+        if vary:  # the guarantee over the ranges instead (orchestrator.studies.robust)
+            robust_passivity_output(scenario or "paper-proposed", assignments or [], vary,
+                                    as_json)
+            return
         report = passivity_report(scenario or "paper-proposed", assignments or [])
         samples_only = report.velocity.startswith("backward")  # the controller sees only x_k
         if as_json:
