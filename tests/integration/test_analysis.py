@@ -192,7 +192,9 @@ def test_optimize_in_the_papers_reading_over_a_range_holding_bc_zero(run_cli):
     cells = [[c.strip() for c in line.strip("│ ").split("│")]
              for line in proc.stdout.splitlines() if line.startswith("│")]
     rows = {row[0]: row[1:] for row in cells}
-    assert rows["0"] == ["inf", "inf", "inf"]  # Eq. 12 twice, and the dB mismatch with Yv = s/0
+    # Eq. 12 twice, the dB mismatch with Yv = s/0, and the position ISE twice (x_v never
+    # settles with Kc = 0)
+    assert rows["0"] == ["inf"] * 5
     assert float(rows["10"][1]) < float(rows["5"][1]) < np.inf
     assert "minimum of Eq. 12 (sampled-data Yt): controller.Bc = 10" in proc.stdout
 
