@@ -177,6 +177,13 @@ def bc_stability_edge(p: LoopParams, Bc_high: float = 1e6) -> float:
     The spectral radius on 241 log-spaced Bc from 1e-3 N s/m to ``Bc_high`` (and Bc = 0),
     then bisection between the last stable and the first unstable to 1e-12 relative.
 
+    Parameters
+    ----------
+    p : LoopParams
+        The loop; its ``Bc`` is replaced.
+    Bc_high : float
+        Upper end of the scan [N s/m].
+
     Returns
     -------
     float
