@@ -41,23 +41,7 @@ def passivity(
         report = passivity_report(scenario or "paper-proposed", assignments or [])
         samples_only = report.velocity.startswith("backward")  # the controller sees only x_k
         if as_json:
-            print_json({
-                "scenario": report.scenario, "velocity": report.velocity,
-                "condition": report.condition,
-                "margin_Ns_per_m": report.margin,
-                "sinusoidal_margin_Ns_per_m": report.sinusoidal_margin,
-                "passive": report.margin >= 0.0,
-                "largest_passive_Bc_Ns_per_m": report.largest_passive_bc,
-                "unstable_above_Bc_Ns_per_m": report.unstable_bc,
-                "energy_test": [{"omega_rad_per_s": r.omega, "sine_J": r.energy_per_cycle,
-                                 "least_dissipating_J": (r.least_dissipating if samples_only
-                                                         else None)}
-                                for r in report.energy],
-                "encoder_largest_passive_Bc": [
-                    {"T_s": T, "velocity_cutoff_Hz": fc, "Bc_Ns_per_m": bc}
-                    for T, row in report.encoder_bc.items() for fc, bc in row.items()],
-                "hand_port": _hand_json(report.hand),
-            })
+            print_json(_report_json(report, samples_only))
             return
         verdict = "passive" if report.margin >= 0.0 else "not passive"
         sinusoidal = ("" if math.isnan(report.sinusoidal_margin) else
@@ -88,6 +72,27 @@ def passivity(
         if report.encoder_bc:
             out.print(table)
         _print_hand(report.hand)
+
+
+def _report_json(report, samples_only: bool) -> dict:
+    """The report as ``--json`` prints it."""
+    return {
+        "scenario": report.scenario, "velocity": report.velocity,
+        "condition": report.condition,
+        "margin_Ns_per_m": report.margin,
+        "sinusoidal_margin_Ns_per_m": report.sinusoidal_margin,
+        "passive": report.margin >= 0.0,
+        "largest_passive_Bc_Ns_per_m": report.largest_passive_bc,
+        "unstable_above_Bc_Ns_per_m": report.unstable_bc,
+        "energy_test": [{"omega_rad_per_s": r.omega, "sine_J": r.energy_per_cycle,
+                         "least_dissipating_J": (r.least_dissipating if samples_only
+                                                 else None)}
+                        for r in report.energy],
+        "encoder_largest_passive_Bc": [
+            {"T_s": T, "velocity_cutoff_Hz": fc, "Bc_Ns_per_m": bc}
+            for T, row in report.encoder_bc.items() for fc, bc in row.items()],
+        "hand_port": _hand_json(report.hand),
+    }
 
 
 def _hand_json(hand) -> dict:

@@ -155,12 +155,7 @@ def index_curves(scenario: str, param: str, span: tuple[float, float], *, points
 
     theories = {**_theories(scenario, at, reading, w1, (db_band, db_spacing)),
                 **_ise_theories(scenario, base, at, reading)}
-    objectives = dict(theories)
-    if cosim:
-        objectives["Eq. 11 (co-simulation)"] = ("J Eq.11 co-sim", lambda v: cosim_index(
-            scenario, at(v), reading, w1)[0])
-        objectives["position ISE (co-simulation)"] = ("ISE co-sim", lambda v: cosim_ise(
-            scenario, at(v), reading))
+    objectives = {**theories, **(_cosim_objectives(scenario, at, reading, w1) if cosim else {})}
     for value in np.linspace(span[0], span[1], points):
         row = {"value": float(value)}
         for column, objective in theories.values():
@@ -207,6 +202,15 @@ def _theories(scenario: str, at: Callable[[float], list[Changes]], reading: str,
     return {"Eq. 12 (continuous Yt)": ("J Eq.12 continuous", lambda v: theory(v, "continuous")),
             "Eq. 12 (sampled-data Yt)": ("J Eq.12 sampled", lambda v: theory(v, "sampled")),
             "dB mismatch": ("dB mismatch", mismatch)}
+
+
+def _cosim_objectives(scenario: str, at: Callable[[float], list[Changes]], reading: str,
+                      w1: Weight) -> dict[str, tuple[str, Callable[[float], float]]]:
+    """The co-simulated objectives: label -> (column, J(value))."""
+    return {"Eq. 11 (co-simulation)": ("J Eq.11 co-sim",
+                                       lambda v: cosim_index(scenario, at(v), reading, w1)[0]),
+            "position ISE (co-simulation)": ("ISE co-sim",
+                                             lambda v: cosim_ise(scenario, at(v), reading))}
 
 
 def _ise_theories(scenario: str, base: list[Changes], at: Callable[[float], list[Changes]],
