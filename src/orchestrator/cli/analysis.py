@@ -10,6 +10,8 @@ import typer
 
 from ..errors import ScenarioError
 from .app import Table, app, err, out, print_json, reported, stop_on_signals
+from .optimize_output import print_curves, weight_option
+from .robust import robust_stability, vary_option
 
 
 @app.command()
@@ -164,6 +166,7 @@ def stability(
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the table as one JSON object instead (the map is still drawn).")] =
         False,
+    vary: Annotated[Optional[list[str]], vary_option()] = None,
 ) -> None:
     """The Z-width map: where the co-simulated wall turns unstable.
 
@@ -178,6 +181,9 @@ def stability(
 
     with reported():
         name = scenario or "paper-typical"
+        if vary:  # the guarantee over the ranges instead (orchestrator.studies.robust)
+            return robust_stability(name, assignments or [], vary, _grid(damping, "B"),
+                                    as_json)
         base = loop_params(name, assignments or [])
         boundaries = stability_map(name, base, _grid(stiffness, "K"), _grid(damping, "B"),
                                    assignments=assignments or [], stop_time=stop_time,
@@ -196,6 +202,7 @@ def stability(
                              "pole_K_N_per_m": b.pole_K, "passive_below_K_N_per_m":
                              b.passivity_K} for b in boundaries],
                         "velocity": z.velocity, "damping_edge_Ns_per_m": z.edge_B,
+                        "passive_closure_B_Ns_per_m": z.closure_B,
                         "zwidth": [{"B_Ns_per_m": r.B, "pole_K_N_per_m": r.pole_K,
                                     "condition_K_N_per_m": r.condition_K,
                                     "passive_below_K_N_per_m": r.passive_K}
@@ -205,7 +212,8 @@ def stability(
             out.print(f"Z-width ({z.velocity}): stable for some K > 0 up to B = "
                       f"{z.edge_B:.6g} N s/m (2m/T = {2 * base.m / base.T:.6g}); largest "
                       f"stable K {max(r.pole_K for r in z.points):.6g} N/m, largest passive K "
-                      f"{max(r.passive_K for r in z.points):.6g} N/m", markup=False)
+                      f"{max(r.passive_K for r in z.points):.6g} N/m; a passive K > 0 up to B = "
+                      f"{z.closure_B:.6g} N s/m (exact)", markup=False)
         extras = "".join([f", delay {base.delay} samples" if base.delay else "",
                           f", velocity low-passed at {base.wall_fc:g} Hz" if base.wall_fc else ""])
         plot_map(boundaries, output, f"{name}: Z-width (T = {base.T:g} s, b = {base.b:g}"
@@ -235,6 +243,9 @@ def optimize(
     db_band: Annotated[tuple[float, float], typer.Option(
         "--db-band", help="LOW HIGH [rad/s]: the band of the dB mismatch reading.")] =
         (1.0, 100.0),
+    db_grid: Annotated[str, typer.Option(
+        "--db-grid", help="The dB mismatch's frequencies: 'log' (spaced evenly in log "
+        "frequency, as a Bode plot) or 'linear'.")] = "log",
     cosim: Annotated[bool, typer.Option(
         "--cosim/--no-cosim", help="Also measure J through the FMUs.")] = True,
     assignments: Annotated[Optional[list[str]], typer.Option(
@@ -264,69 +275,16 @@ def optimize(
             raise ScenarioError(f"--range {span[0]:g} {span[1]:g}: LOW must be below HIGH")
         if reading not in ("wall", "paper"):
             raise ScenarioError(f"--reading {reading}: expected 'wall' or 'paper'")
-        w1 = _weight(weight, weight_hz, p.T)
+        if db_grid not in ("log", "linear"):
+            raise ScenarioError(f"--db-grid {db_grid}: expected 'log' or 'linear'")
+        w1 = weight_option(weight, weight_hz, p.T)
         if not 0.0 < db_band[0] < db_band[1] <= math.pi / p.T:
             raise ScenarioError(f"--db-band {db_band[0]:g} {db_band[1]:g}: expected 0 < LOW < "
                                 f"HIGH <= the Nyquist frequency {math.pi / p.T:.6g} rad/s")
         curves = index_curves(name, param, span, points=points, reading=reading, weight=w1,
-                              cosim=cosim, db_band=db_band, base=assignments or [])
-        _print_curves(curves, name, param, reading, w1, db_band, cosim, as_json)
-
-
-def _weight(spec: Optional[str], hz: Optional[float], T: float):
-    """--weight or --weight-hz as a Weight, checked against the sample period T [s]."""
-    from hapticfmu.analysis.weight import Weight
-
-    if spec is not None and hz is not None:
-        raise ScenarioError(f"--weight {spec} and --weight-hz {hz:g}: give one of them")
-    if hz is not None and not 0.0 < hz < math.inf:
-        raise ScenarioError(f"--weight-hz {hz:g}: expected a positive frequency [Hz]")
-    try:
-        w1 = Weight.parse(spec) if spec is not None else Weight("lowpass", 0.0, hz or 60.0)
-    except ValueError as exc:  # "weight SPEC: ..."
-        raise ScenarioError(f"--{exc}") from None
-    if w1.kind == "band" and w1.high_hz > 0.5 / T:
-        raise ScenarioError(f"--weight {spec}: the band ends above the Nyquist frequency "
-                            f"{0.5 / T:g} Hz")
-    return w1
-
-
-def _depth_text(d, param: str) -> str:
-    ends = ("from the range's low end" if d.open_ends[0] else "") + (
-        " to its high end" if d.open_ends[1] else "")
-    return (f"J_min/J(low) = {d.ratio:.4g}; within 10 % of J_min for {param} in "
-            f"{d.basin[0]:.4g}..{d.basin[1]:.4g}" + (f" ({ends.strip()})" if ends else ""))
-
-
-def _print_curves(curves, name, param, reading, w1, db_band, cosim, as_json) -> None:
-    from ..studies.optimize import DB_POINTS
-
-    columns = ["value", "J Eq.12 continuous", "J Eq.12 sampled", "dB mismatch",
-               *(["J Eq.11 co-sim", "J Eq.12 on that input"] if cosim else [])]
-    if as_json:
-        print_json({"scenario": name, "parameter": param, "reading": reading,
-                    "weight": w1.spec,
-                    "weight_hz": w1.high_hz if w1.kind == "lowpass" else None,
-                    "db_band_rad_per_s": list(db_band), "db_points": DB_POINTS,
-                    "rows": [{c: row.get(c, float("nan")) for c in columns}
-                             for row in curves.rows],
-                    "minima": [{"curve": label, "value": x, "J": j,
-                                "note": curves.notes.get(label, ""),
-                                "J_over_J_at_low": curves.depths[label].ratio,
-                                "basin_within_10pc": list(curves.depths[label].basin),
-                                "basin_reaches_ends": list(curves.depths[label].open_ends)}
-                               for label, (x, j) in curves.minima.items()]})
-        return
-    table = Table(param, *columns[1:], title=f"J({param}), Yv reading '{reading}', "
-                  f"w1 {w1.spec}; dB mismatch in dB^2 over {db_band[0]:g}-{db_band[1]:g} "
-                  f"rad/s, {DB_POINTS} log-spaced points")
-    for row in curves.rows:
-        table.add_row(*(f"{row.get(c, float('nan')):.6g}" for c in columns))
-    out.print(table)
-    for label, (x, j) in curves.minima.items():
-        note = f" ({curves.notes[label]})" if curves.notes.get(label) else ""
-        out.print(f"minimum of {label}: {param} = {x:.6g}, J = {j:.6g}{note}; "
-                  f"{_depth_text(curves.depths[label], param)}", markup=False)
+                              cosim=cosim, db_band=db_band, db_spacing=db_grid,
+                              base=assignments or [])
+        print_curves(curves, name, param, reading, w1, (db_band, db_grid), cosim, as_json)
 
 
 @app.command()

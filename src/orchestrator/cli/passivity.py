@@ -9,6 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from .app import Table, app, out, print_json, reported
+from .robust import robust_passivity_output, vary_option
 
 
 @app.command()
@@ -19,6 +20,7 @@ def passivity(
         "--set", help="Override: COMPONENT.PARAMETER=VALUE.")] = None,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the numbers as one JSON object instead of tables.")] = False,
+    vary: Annotated[Optional[list[str]], vary_option()] = None,
 ) -> None:
     """Is the loop passive? Colgate & Schenkel's condition and the energy test.
 
@@ -32,25 +34,14 @@ def passivity(
     from ..studies.passivity import passivity_report
 
     with reported():
+        if vary:  # the guarantee over the ranges instead (orchestrator.studies.robust)
+            robust_passivity_output(scenario or "paper-proposed", assignments or [], vary,
+                                    as_json)
+            return
         report = passivity_report(scenario or "paper-proposed", assignments or [])
         samples_only = report.velocity.startswith("backward")  # the controller sees only x_k
         if as_json:
-            print_json({
-                "scenario": report.scenario, "velocity": report.velocity,
-                "condition": report.condition,
-                "margin_Ns_per_m": report.margin,
-                "sinusoidal_margin_Ns_per_m": report.sinusoidal_margin,
-                "passive": report.margin >= 0.0,
-                "largest_passive_Bc_Ns_per_m": report.largest_passive_bc,
-                "energy_test": [{"omega_rad_per_s": r.omega, "sine_J": r.energy_per_cycle,
-                                 "least_dissipating_J": (r.least_dissipating if samples_only
-                                                         else None)}
-                                for r in report.energy],
-                "encoder_largest_passive_Bc": [
-                    {"T_s": T, "velocity_cutoff_Hz": fc, "Bc_Ns_per_m": bc}
-                    for T, row in report.encoder_bc.items() for fc, bc in row.items()],
-                "hand_port": _hand_json(report.hand),
-            })
+            print_json(_report_json(report, samples_only))
             return
         verdict = "passive" if report.margin >= 0.0 else "not passive"
         sinusoidal = ("" if math.isnan(report.sinusoidal_margin) else
@@ -60,7 +51,9 @@ def passivity(
         bc = report.largest_passive_bc
         out.print("largest passive controller damping: " + (
             "none (not passive at Bc = 0)" if math.isnan(bc) else "any Bc >= 0" if
-            math.isinf(bc) else f"Bc = {bc:.4g} N s/m"))
+            math.isinf(bc) else f"Bc = {bc:.4g} N s/m") + (
+            f"; the loop turns unstable at Bc = {report.unstable_bc:.6g} N s/m"
+            if math.isfinite(report.unstable_bc) else ""))
         columns = ["omega [rad/s]", "sine [J/cycle]"]
         if samples_only:  # with a measured velocity the straight motion is another input
             columns.append("straight between samples [J/cycle]")
@@ -79,6 +72,27 @@ def passivity(
         if report.encoder_bc:
             out.print(table)
         _print_hand(report.hand)
+
+
+def _report_json(report, samples_only: bool) -> dict:
+    """The report as ``--json`` prints it."""
+    return {
+        "scenario": report.scenario, "velocity": report.velocity,
+        "condition": report.condition,
+        "margin_Ns_per_m": report.margin,
+        "sinusoidal_margin_Ns_per_m": report.sinusoidal_margin,
+        "passive": report.margin >= 0.0,
+        "largest_passive_Bc_Ns_per_m": report.largest_passive_bc,
+        "unstable_above_Bc_Ns_per_m": report.unstable_bc,
+        "energy_test": [{"omega_rad_per_s": r.omega, "sine_J": r.energy_per_cycle,
+                         "least_dissipating_J": (r.least_dissipating if samples_only
+                                                 else None)}
+                        for r in report.energy],
+        "encoder_largest_passive_Bc": [
+            {"T_s": T, "velocity_cutoff_Hz": fc, "Bc_Ns_per_m": bc}
+            for T, row in report.encoder_bc.items() for fc, bc in row.items()],
+        "hand_port": _hand_json(report.hand),
+    }
 
 
 def _hand_json(hand) -> dict:
