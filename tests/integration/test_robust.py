@@ -24,6 +24,7 @@ def guaranteed(fmus):
     return robust_zwidth("paper-hand", [], HANDS, [1.0])[1.0]
 
 
+@pytest.mark.slow  # seconds of exact loops over a grid or an optimizer
 def test_the_worst_hand_is_the_brute_force_minimum_over_the_box(guaranteed):
     nominal, worst = guaranteed
     p, apply = loop_setter("paper-hand", [], list(HANDS))

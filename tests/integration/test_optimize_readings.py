@@ -57,6 +57,7 @@ def test_the_continuous_ise_is_parseval_on_eq10(bc):
         eq10_ise(bc), rel=1e-4)
 
 
+@pytest.mark.slow  # seconds of exact loops over a grid or an optimizer
 def test_the_ise_optimum_over_bc_is_9_010_sampled_and_9_010_continuous(fmus):
     from orchestrator.studies.optimize import index_curves
 

@@ -14,6 +14,7 @@ from hapticfmu.analysis import LoopParams
 from orchestrator.studies.zwidth import zwidth
 
 
+@pytest.mark.slow  # seconds of exact loops over a grid or an optimizer
 @pytest.mark.parametrize("delay", [0, 1])
 def test_the_backward_differences_region_closes_at_b_not_at_a_grid_point(delay):
     z = zwidth(replace(LoopParams(), wall_bd=True, delay=delay), points=20)
@@ -21,6 +22,7 @@ def test_the_backward_differences_region_closes_at_b_not_at_a_grid_point(delay):
     assert grid < 1.4 and z.closure_B == pytest.approx(1.566, rel=1e-8)
 
 
+@pytest.mark.slow  # seconds of exact loops over a grid or an optimizer
 def test_the_sampled_velocitys_region_reaches_the_damping_edge():
     p = LoopParams()
     edge = p.b / math.tanh(p.b * p.T / (2 * p.m))
