@@ -9,133 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import ScenarioError
-from .app import Table, app, err, out, print_json, reported, stop_on_signals
-
-
-@app.command()
-def sweep(
-    scenario: Annotated[Optional[str], typer.Argument(
-        help="Scenario file or built-in name.")] = None,
-    grid: Annotated[list[str], typer.Option(
-        "--set-grid", help="An axis: COMPONENT.PARAMETER=START:STOP:COUNT or =V1,V2,... "
-        "(repeatable; the grid is their product).")] = ...,  # type: ignore[assignment]
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Fixed override for every point: COMPONENT.PARAMETER=VALUE.")] = None,
-    stop_time: Annotated[Optional[float], typer.Option(
-        "--stop-time", help="Stop time in seconds (default: the scenario's).")] = None,
-    jobs: Annotated[int, typer.Option(
-        "--jobs", "-j", min=0,
-        help="Points computed at a time: this process and JOBS - 1 workers (0: one per "
-        "core).")] = 0,
-    output: Annotated[Optional[Path], typer.Option(
-        "-o", "--output", help="Also write the table as CSV.")] = None,
-    executor: Annotated[str, typer.Option(
-        "--executor", help="'processes' (local workers) or 'dask' (a Dask cluster).")] =
-        "processes",
-    scheduler: Annotated[Optional[str], typer.Option(
-        "--scheduler", help="Dask scheduler tcp://HOST:PORT (default: a LocalCluster).")] = None,
-    mcap_dir: Annotated[Optional[Path], typer.Option(
-        "--mcap-dir", help="Also record every point to DIR/<its assignments>.mcap.")] = None,
-    from_state: Annotated[Optional[Path], typer.Option(
-        "--from-state", help="Every point continues the run saved in FILE (hapticfmu run "
-        "--save-state) instead of running its transient again; the grid and --set may then "
-        "set tunable parameters only, and the metrics are of the points after the save.")] =
-        None,
-) -> None:
-    """Run a grid of co-simulations in parallel and tabulate their metrics.
-
-    Metrics: stable (no divergence, no growing oscillation or runaway velocity),
-    force_error_N (the wall's force + F_h at the end), overshoot of x, peak_admittance (peak
-    |Yt| of the sampled-data loop, m/(N s)) and J (Eq. 12, Yv = s/(Bs+K), 60 Hz weight)."""
-    import os
-
-    from rich.progress import Progress
-
-    from ..runner import prepare
-    from ..studies.sweep import (
-        PointResult,
-        SweepJob,
-        first_error,
-        grid_points,
-        metric_signals,
-        run_sweep,
-    )
-    from .sweep_table import SweepTable
-
-    with reported():
-        points = grid_points(grid)
-        first = [*(assignments or []), *points[0].assignments]
-        if from_state is not None:
-            from ..run_io.run_state import continued, read
-
-            saved = read(from_state)
-            metric_signals(continued(saved, scenario, first, stop_time=stop_time,
-                                     origin="--set-grid")[0])
-            scenario = scenario or saved.manifest["scenario"]["reference"]
-        else:
-            metric_signals(prepare(scenario, first, stop_time=stop_time))
-        workers = jobs or os.cpu_count() or 1
-        done: dict = {}
-        csv_table = SweepTable(points, output)
-        try:
-            with stop_on_signals() as (stop, reason), \
-                    Progress(console=err, transient=True,
-                             disable=not err.is_terminal) as progress:
-                task = progress.add_task(f"{len(points)} co-simulations", total=len(points))
-
-                def finished(result: PointResult) -> None:
-                    done[result.point] = result
-                    csv_table.add(result)
-                    progress.advance(task)
-
-                job = SweepJob(scenario or "paper-proposed", tuple(assignments or ()),
-                               stop_time, str(mcap_dir) if mcap_dir is not None else None,
-                               str(from_state) if from_state is not None else None)
-                run_sweep(job, points, jobs=min(workers, len(points)), on_done=finished,
-                          executor=executor, scheduler=scheduler, stop=stop,
-                          stop_reason=reason)
-        except BaseException as exc:
-            # What finished is kept: the table has every point, those not run say why (with
-            # none finished, an existing table is left as it was)
-            if done:
-                from ..studies.sweep_point import analyse_point
-
-                for result in done.values():  # finished before the analysis was loaded
-                    analyse_point(result)
-                why = f"not run: {exc or type(exc).__name__}"
-                _report_sweep([done.get(p) or PointResult(p, error=why) for p in points],
-                              csv_table)
-            else:
-                csv_table.abandon()
-            raise
-        results = [done[p] for p in points]
-        _report_sweep(results, csv_table)
-        failed = first_error(results)
-        if failed:
-            raise failed
-
-
-def _report_sweep(results, csv_table) -> None:
-    """The table on stdout, the failed points under it, and the CSV in place."""
-    from ..studies.sweep import rows
-
-    columns = csv_table.fields[:-1]  # (the errors are printed under the table)
-    table = Table(*columns, title=f"{len(results)} points")
-    for row in rows(results):
-        table.add_row(*(f"{row[c]:.6g}" if isinstance(row[c], float) else str(row[c])
-                        for c in columns))
-    out.print(table)
-    not_run: dict[str, int] = {}
-    for result in results:
-        if result.error.startswith("not run: "):
-            not_run[result.error] = not_run.get(result.error, 0) + 1
-        elif result.error:
-            out.print(f"{', '.join(result.point.assignments)}: {result.error}", markup=False)
-    for why, count in not_run.items():
-        out.print(f"{count} of {len(results)} points {why}", markup=False)
-    csv_table.finish(results)
-    if csv_table.output:
-        out.print(f"table: {csv_table.output}")
+from .app import Assignments, Table, app, out, print_json, reported
 
 
 def _grid(spec: str, name: str) -> list[float]:
@@ -155,8 +29,7 @@ def stability(
         "--K", help="Wall stiffness grid START:STOP:COUNT or V1,V2,... [N/m].")] = "1000:8000:36",
     damping: Annotated[str, typer.Option(
         "--B", help="Wall damping values [N s/m].")] = "0,0.5,1",
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Fixed override: COMPONENT.PARAMETER=VALUE.")] = None,
+    assignments: Assignments = None,
     stop_time: Annotated[float, typer.Option("--stop-time", help="Each run [s].")] = 2.0,
     jobs: Annotated[int, typer.Option("--jobs", "-j", min=0, help="0: one per core.")] = 0,
     output: Annotated[Path, typer.Option("-o", "--output", help="PNG of the map.")] = Path(
@@ -237,8 +110,7 @@ def optimize(
         (1.0, 100.0),
     cosim: Annotated[bool, typer.Option(
         "--cosim/--no-cosim", help="Also measure J through the FMUs.")] = True,
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Fixed override: COMPONENT.PARAMETER=VALUE.")] = None,
+    assignments: Assignments = None,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the curve and minima as one JSON object instead.")] = False,
 ) -> None:
@@ -355,8 +227,7 @@ def identify(
         "--omega-max", min=0.0, help="Chirp end [rad/s].")] = 60.0,
     duration: Annotated[float, typer.Option(
         "--duration", min=0.1, help="Chirp duration [s] (a 2 s quiet tail follows).")] = 6.0,
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Override: COMPONENT.PARAMETER=VALUE (e.g. a plant parameter).")] = None,
+    assignments: Assignments = None,
     output: Annotated[Optional[Path], typer.Option(
         "-o", "--output", help="Write a scenario extending SCENARIO with the identified "
         "nominal values as the DOB's M_n, B_n of this axis.")] = None,

@@ -13,7 +13,7 @@ import os
 import sys
 from collections.abc import Iterator
 from enum import Enum
-from typing import Annotated, Any
+from typing import Annotated, Any, Optional
 
 import typer
 from rich.console import Console
@@ -54,6 +54,11 @@ def fmi_version(fmi: Fmi | None) -> int | None:
 
 
 FMI_HELP = "FMI version of the built-in FMUs, 2 or 3 (default: the scenario's, else 2)."
+
+# The one --set option of every command that takes a scenario
+Assignments = Annotated[Optional[list[str]], typer.Option(
+    "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable; in a sweep or "
+    "a map, for every point).")]
 
 
 @contextlib.contextmanager

@@ -13,6 +13,7 @@ from hapticfmu.results.errors import ResultsFileError
 from ..errors import ScenarioError
 from .app import (
     FMI_HELP,
+    Assignments,
     Fmi,
     Master,
     Table,
@@ -32,8 +33,7 @@ def run(
         help="Scenario file or built-in name (see `hapticfmu scenarios`).")] = None,
     output: Annotated[Optional[Path], typer.Option(
         "-o", "--output", help="MCAP file to write (default: SCENARIO-NAME.mcap).")] = None,
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+    assignments: Assignments = None,
     stop_time: Annotated[Optional[float], typer.Option(
         "--stop-time", help="Stop time in seconds (default: the scenario's).")] = None,
     master: Annotated[Optional[Master], typer.Option(
@@ -177,8 +177,7 @@ def _report_run(system, result, path: Path) -> None:
 def check(
     scenario: Annotated[Optional[str], typer.Argument(
         help="Scenario file or built-in name.")] = None,
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+    assignments: Assignments = None,
     fmi: Annotated[Optional[Fmi], typer.Option("--fmi", help=FMI_HELP)] = None,
 ) -> None:
     """Validate a scenario against its FMUs without running it."""
@@ -316,8 +315,7 @@ def export_ssp(
         help="Scenario file or built-in name (default: paper-proposed).")] = None,
     output: Annotated[Path, typer.Option("-o", "--output", help="The .ssp archive to write.")] =
         Path("system.ssp"),
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+    assignments: Assignments = None,
     fmi: Annotated[Optional[Fmi], typer.Option("--fmi", help=FMI_HELP)] = None,
 ) -> None:
     """Write a scenario as a standard SSP 1.0 archive (SystemStructure.ssd + the FMUs)."""
@@ -335,8 +333,7 @@ def export_fmu(
         help="Scenario file or built-in name (default: paper-proposed).")] = None,
     output: Annotated[Path, typer.Option("-o", "--output", help="The .fmu to write.")] =
         Path("loop.fmu"),
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Override a parameter: COMPONENT.PARAMETER=VALUE (repeatable).")] = None,
+    assignments: Assignments = None,
     with_operator: Annotated[bool, typer.Option(
         "--with-operator", help="Put the scenario's operator inside too (default: its force is "
         "the FMU's input, for the importing tool's own human model).")] = False,

@@ -8,15 +8,14 @@ from typing import Annotated, Optional
 
 import typer
 
-from .app import Table, app, out, print_json, reported
+from .app import Assignments, Table, app, out, print_json, reported
 
 
 @app.command()
 def passivity(
     scenario: Annotated[Optional[str], typer.Argument(
         help="A 1-DOF scenario file or built-in name (default: paper-proposed).")] = None,
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Override: COMPONENT.PARAMETER=VALUE.")] = None,
+    assignments: Assignments = None,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the numbers as one JSON object instead of tables.")] = False,
 ) -> None:
