@@ -115,8 +115,13 @@ def _resolve(ref: str | Path, relative_to: Path | None = None) -> tuple[Path, st
 def _parse_toml(path: Path, source: str) -> tuple[dict[str, Any], str]:
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{source}: cannot read: {exc}") from None
+    except UnicodeDecodeError:
+        kind = ("an MCAP recording" if path.read_bytes()[:5] == b"\x89MCAP" else
+                "not UTF-8 text")
+        raise ScenarioError(f"{source}: not a scenario file ({kind}; a scenario is a TOML "
+                            "file: hapticfmu scenarios --show NAME prints one)") from None
+    except OSError as exc:
+        raise ScenarioError(f"{source}: cannot read: {exc.strerror or exc}") from None
     try:
         return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as exc:
@@ -173,17 +178,52 @@ def line_of(text: str, key: str, after: str = "", literal: bool = False) -> str:
     return f" (line {text.count(chr(10), 0, pos) + 1})" if pos >= 0 else ""
 
 
+# What a value of each of pydantic's types is, in a scenario's words (a number first)
+_EXPECTED = {"float": "a number", "int": "an integer", "bool": "a boolean",
+             "str": "a string", "dict": "a table", "list": "a list"}
+
+
 def _schema_error(source: str, text: str, exc: ValidationError) -> ScenarioError:
-    err = exc.errors()[0]
-    loc = ".".join(str(part) for part in err["loc"])
-    line = line_of(text, str(err["loc"][-1])) if err["loc"] else ""
+    """The first error as one line: the key, what was expected and what was found; an
+    unknown key with the nearest known one."""
+    errors = exc.errors()
+    err = errors[0]
+    # a value of a union type fails once per member ('K.bool', 'K.int', 'K.float')
+    parts = [part for part in err["loc"] if not (isinstance(part, str) and part in _EXPECTED)]
+    alternatives = {str(e["loc"][-1]) for e in errors if list(e["loc"][:len(parts)]) == parts
+                    and len(e["loc"]) == len(parts) + 1}
+    if not alternatives and err["type"].endswith(("_type", "_parsing")):
+        alternatives = {err["type"].split("_")[0]}
+    if "float" in alternatives:
+        alternatives.discard("int")  # an integer is a number
+    loc = ".".join(str(part) for part in parts)
+    line = line_of(text, str(parts[-1])) if parts else ""
     if err["type"] == "extra_forbidden":
-        message = f"unknown key '{loc}'"
+        message = f"unknown key '{loc}'{did_you_mean(str(parts[-1]), _known_keys(parts))}"
     elif err["type"] == "missing":
         message = f"missing key '{loc}'"
+    elif alternatives and alternatives <= set(_EXPECTED):
+        expected = " or ".join(_EXPECTED[a] for a in _EXPECTED if a in alternatives)
+        message = f"'{loc}': expected {expected} (got {err.get('input')!r})"
     else:
         message = f"'{loc}': {err['msg']} (got {err.get('input')!r})"
     return ScenarioError(f"{source}{line}: {message}")
+
+
+def _known_keys(loc: list) -> list[str]:
+    """The keys the table at ``loc[:-1]`` may hold (none where its keys are free)."""
+    model: Any = ScenarioSpec
+    for part in loc[:-1]:
+        field = (model.model_fields.get(str(part))
+                 if isinstance(model, type) and issubclass(model, BaseModel) else None)
+        if field is not None:
+            model = field.annotation
+        elif getattr(model, "__origin__", None) is dict:
+            model = model.__args__[1]  # a component's name, say: its spec
+        else:
+            return []
+    return list(model.model_fields) if isinstance(model, type) and issubclass(
+        model, BaseModel) else []
 
 
 def load_scenario(ref: str | Path | None = None) -> Scenario:
