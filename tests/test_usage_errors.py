@@ -42,3 +42,76 @@ def test_a_recording_given_as_a_scenario_is_named_as_one(run_cli, tmp_path):
     assert line == (f"hapticfmu: error: {mcap}: not a scenario file (an MCAP recording; a "
                     "scenario is a TOML file: hapticfmu scenarios --show NAME prints one)")
     assert not (tmp_path / "x.mcap").exists()
+
+
+@pytest.fixture
+def cold_cli(tmp_path):
+    """The command line with an empty FMU cache of its own: what it builds is seen there."""
+    import os
+    import subprocess
+    import sys
+
+    cache = tmp_path / "cache"
+
+    def run(*args: str):
+        env = {**os.environ, "HAPTICFMU_CACHE": str(cache)}
+        return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args],
+                              capture_output=True, text=True, env=env, timeout=1200)
+
+    run.built = lambda: sorted(p.name for p in cache.rglob("*.fmu"))  # type: ignore[attr-defined]
+    return run
+
+
+@pytest.mark.parametrize("args, message", [
+    (("run", "-o", "{f}/x.mcap"), "-o {f}/x.mcap: cannot write: Not a directory"),
+    (("run", "--save-state", "{f}/s.state", "--at", "0.1"),
+     "--save-state {f}/s.state: cannot write: Not a directory"),
+    (("stability", "--K", "1000,2000", "-o", "{f}/s.png"),
+     "-o {f}/s.png: cannot write: Not a directory"),
+    (("stability", "--K", "1000,2000", "-o", "{f}.d/s.png"),
+     "-o {f}.d/s.png: cannot write: No such file or directory"),
+    (("stability", "-o", "s.xyz"), "-o s.xyz: cannot write a '.xyz' file (expected .avif, "),
+    (("sweep", "--set-grid", "wall.K=1,2", "--mcap-dir", "{f}/d"),
+     "--mcap-dir {f}/d: cannot write: Not a directory"),
+    (("reproduce", "-o", "{f}/out"), "-o {f}/out: cannot write: Not a directory"),
+    (("identify", "-o", "nominal.txt"), "-o nominal.txt: cannot write a '.txt' file (expected "
+     ".toml)"),
+    (("export-ssp", "-o", "{f}/s.ssp"), "-o {f}/s.ssp: cannot write: Not a directory"),
+    (("export-fmu", "-o", "loop"), "-o loop: cannot write a file without an extension "
+     "(expected .fmu)"),
+])
+def test_an_output_path_is_refused_before_any_work(cold_cli, tmp_path, args, message):
+    """A file where a directory should be: refused before a step runs or an FMU is built."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    proc = cold_cli(*(a.format(f=blocker) for a in args))
+    line = _one_line_exit_2(proc)
+    assert line.startswith("hapticfmu: error: " + message.format(f=blocker)), line
+    assert cold_cli.built() == []
+    assert not list(tmp_path.glob("*.mcap")) and not (tmp_path / "out").exists()
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory, fmus):
+    """A 0.5 s recording of paper-typical."""
+    import subprocess
+    import sys
+
+    path = tmp_path_factory.mktemp("rec") / "typical.mcap"
+    subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "paper-typical",
+                    "--stop-time", "0.5", "-o", str(path)], check=True, capture_output=True,
+                   timeout=1200)
+    return path
+
+
+@pytest.mark.parametrize("args, message", [
+    (("-o", "x.xyz"), "-o x.xyz: cannot write a '.xyz' file (expected .avif, "),
+    (("--time", "10", "20"), "--time 10 20: outside the recording (0 to 0.5 s)"),
+    (("--time", "2", "1"), "--time 2 1: START must be before END"),
+    (("plant.y",), "{rec}: no recorded signal matches plant.y (recorded: operator.F, plant.x"),
+])
+def test_plot_refuses_what_it_cannot_draw(run_cli, recording, tmp_path, args, message):
+    proc = run_cli("plot", str(recording), *args, cwd=tmp_path)
+    line = _one_line_exit_2(proc)
+    assert line.startswith("hapticfmu: error: " + message.format(rec=recording)), line
+    assert list(tmp_path.iterdir()) == []  # no picture, no empty axes

@@ -188,8 +188,8 @@ def test_unwritable_output(run_cli, tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (("export", "{run}", "--csv", "{file}/out"), "{file}/out: Not a directory"),
-    (("build", "-o", "{file}/fmus"), "{file}/fmus: Not a directory"),
+    (("export", "{run}", "--csv", "{file}/out"), "--csv {file}/out: cannot write: Not a directory"),
+    (("build", "-o", "{file}/fmus"), "-o {file}/fmus: cannot write: Not a directory"),
     (("optimize", "--range", "5", "1", "--no-cosim"), "--range 5 1: LOW must be below HIGH"),
     (("optimize", "--reading", "printed", "--no-cosim"),
      "--reading printed: expected 'wall' or 'paper'"),

@@ -10,6 +10,7 @@ import typer
 
 from ..errors import ScenarioError
 from .app import Assignments, Table, app, out, print_json, reported
+from .paths import picture_kinds, writable_dir, writable_file
 
 
 def _grid(spec: str, name: str) -> list[float]:
@@ -50,6 +51,7 @@ def stability(
     from ..studies.zwidth import zwidth
 
     with reported():
+        writable_file(output, "-o", picture_kinds())
         name = scenario or "paper-typical"
         base = loop_params(name, assignments or [])
         boundaries = stability_map(name, base, _grid(stiffness, "K"), _grid(damping, "B"),
@@ -210,6 +212,7 @@ def reproduce(
     from ..studies.reproduce import reproduce as make
 
     with reported():
+        writable_dir(output, "-o")
         out.print(f"report: {make(output)}")
 
 
@@ -245,6 +248,7 @@ def identify(
     from ..studies.identify import write_nominal
 
     with reported():
+        writable_file(output, "-o", (".toml",))
         if omega_max <= omega_min:
             raise typer.BadParameter(f"--omega-max {omega_max} must exceed --omega-min "
                                      f"{omega_min}")

@@ -25,6 +25,7 @@ from .app import (
     stop_on_signals,
     warn,
 )
+from .paths import picture_kinds, writable_dir, writable_file
 
 
 @app.command()
@@ -81,6 +82,10 @@ def run(
     from ..runner import prepare, run_system
 
     with reported():
+        writable_file(output, "-o")
+        if output is None:  # SCENARIO-NAME.mcap, here
+            writable_dir(Path.cwd(), "-o")
+        writable_file(save_state, "--save-state")
         pacer = Pacer(realtime) if realtime is not None else None
         streaming = parse_address(live, _announce) if live is not None else None
         open_ended = pacer is not None and stop_time is None
@@ -204,6 +209,7 @@ def build(
     from ..supply.build import build_all
 
     with reported():
+        writable_dir(output, "-o")
         for key, path in build_all(out_dir=output, fmi=int(fmi.value)).items():
             out.print(f"{key:11s} {path}")
 
@@ -264,6 +270,7 @@ def export(
     from hapticfmu.results.export import to_csv
 
     with reported():
+        writable_dir(csv_dir, "--csv")
         for path in to_csv(read(file), csv_dir):
             out.print(str(path))
 
@@ -289,24 +296,38 @@ def plot(
     from hapticfmu.results.export import select
 
     with reported():
+        writable_file(output, "-o", picture_kinds())
+        if time_window is not None and not time_window[0] < time_window[1]:
+            raise ScenarioError(f"--time {time_window[0]:g} {time_window[1]:g}: START must be "
+                                "before END")
         rec = read(file)
+        _check_window(time_window, rec.time)
         patterns = signals or [name for default in _PLOTTED for name in one_dof_names(default)
                                if name in rec]
         if not patterns:
             raise ResultsFileError(f"{file}: records none of the default signals "
                                    f"({', '.join(_PLOTTED)}); name some: hapticfmu plot FILE "
                                    f"COMPONENT.VARIABLE ... (recorded: {', '.join(rec)})")
-        keys = select(rec, patterns)
+        try:
+            keys = select(rec, patterns)
+        except ResultsFileError as exc:
+            raise ResultsFileError(f"{file}: {exc}") from None
         run = rec.metadata.get("hapticfmu.run", {})
         title = run.get("scenario", file.stem)
         if run.get("changes"):
             title += f" ({run['changes']})"
-        if time_window is not None and not time_window[0] < time_window[1]:
-            raise ScenarioError(f"--time {time_window[0]:g} {time_window[1]:g}: START must be "
-                                "before END")
         out.print(str(plot_signals(rec, keys, output, title, time_window)))
 
 
+
+
+def _check_window(window, time) -> None:
+    """A window that holds no recorded point is refused, not drawn as empty axes."""
+    if window is None or not len(time):
+        return
+    if window[0] > time[-1] or window[1] < time[0]:
+        raise ScenarioError(f"--time {window[0]:g} {window[1]:g}: outside the recording "
+                            f"({time[0]:g} to {time[-1]:g} s)")
 
 
 @app.command("export-ssp")
@@ -323,6 +344,7 @@ def export_ssp(
     from ..runner import prepare
 
     with reported():
+        writable_file(output, "-o", (".ssp",))
         system = prepare(scenario, assignments or [], fmi=fmi_version(fmi))
         out.print(f"ssp: {write(system, output)}")
 
@@ -345,6 +367,7 @@ def export_fmu(
     from ..runner import prepare
 
     with reported():
+        writable_file(output, "-o", (".fmu",))
         system = prepare(scenario, assignments or [], fmi=fmi_version(fmi))
         if system.experiment.master != "jacobi":
             out.print(f"note: the container steps Jacobi; '{system.scenario.name}' says "

@@ -8,6 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from .app import Assignments, Table, app, err, out, reported, stop_on_signals
+from .paths import writable_dir, writable_file
 
 
 @app.command()
@@ -48,6 +49,8 @@ def sweep(
     from .sweep_table import SweepTable
 
     with reported():
+        writable_file(output, "-o", what="the table")
+        writable_dir(mcap_dir, "--mcap-dir")
         points = grid_points(grid)
         scenario = _check_sweep(scenario, [*(assignments or []), *points[0].assignments],
                                 stop_time, from_state)
