@@ -80,7 +80,7 @@ def test_a_paced_run_takes_its_time_and_changes_no_value(run_cli, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert run_cli("run", "--stop-time", "0.6", "-o", str(fast)).returncode == 0
     line = next(line for line in proc.stdout.splitlines() if line.startswith("paced x2:"))
-    assert "601 steps" in line and "lateness p50" in line and "overruns" in line
+    assert "601 points" in line and "lateness p50" in line and "overruns" in line
     rec, reference = read(paced), read(fast)
     for key in reference:  # pacing changes when a step runs, never what it computes
         assert np.array_equal(rec[key], reference[key]), key

@@ -10,7 +10,7 @@ import typer
 
 from hapticfmu.results.errors import ResultsFileError
 
-from ..errors import ScenarioError
+from ..errors import HapticFmuError, Interrupted, ScenarioError
 from .app import (
     FMI_HELP,
     Assignments,
@@ -18,7 +18,6 @@ from .app import (
     Master,
     Table,
     app,
-    err,
     fmi_version,
     out,
     reported,
@@ -26,6 +25,7 @@ from .app import (
     warn,
 )
 from .paths import picture_kinds, writable_dir, writable_file
+from .run_summary import KeptResult, report_run
 
 
 @app.command()
@@ -74,7 +74,6 @@ def run(
         "active element, which adds energy); the FMUs' declared ranges still hold.")] = False,
 ) -> None:
     """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
-    from ..errors import Interrupted
     from ..run_io.live_requests import parse_address
     from ..run_io.pacing import Pacer, realtime_priority
     from ..run_io.recorder import McapRecorder, Selection
@@ -105,6 +104,7 @@ def run(
                              master=master.value if master else None, fmi=fmi_version(fmi))
         warn(system)
         path = output or Path(f"{system.scenario.name}{'-continued' if saved else ''}.mcap")
+        kept = KeptResult()
         try:
             with stop_on_signals() as (stop, reason):
                 recorder = McapRecorder(path, Selection(record or ["*"], record_every),
@@ -114,18 +114,19 @@ def run(
                 save = _save_point(system, save_state, at, tuner, saved, resume)
                 with realtime_priority(pacer) if pacer else contextlib.nullcontext():
                     watch = StabilityWatch(tuned=lambda: bool(tuner and tuner.events))
-                    result = run_system(system, [watch, recorder], stop=stop,
+                    result = run_system(system, [watch, recorder, kept], stop=stop,
                                         stop_reason=reason, pace=pacer, tune=tuner,
                                         save=save, resume=resume)
-        except Interrupted as exc:
-            if not open_ended or exc.signal_name != "SIGINT":  # Ctrl-C ends it; SIGTERM: 143
+        except HapticFmuError as exc:
+            if kept.result is None:  # stopped before the run began
                 raise
-            out.print(f"{system.scenario.name}: stopped by {exc.signal_name}")
+            ended = (f"stopped by {exc.signal_name}" if isinstance(exc, Interrupted)
+                     else kept.result.outcome.split(":")[0])  # the error line says why
+            report_run(system, kept.result, path, pacer, ended, written=keep_partial)
+            if not (open_ended and isinstance(exc, Interrupted) and exc.signal_name == "SIGINT"):
+                raise  # (Ctrl-C is how an open-ended run ends; SIGTERM: 143)
             return
-        finally:
-            if pacer is not None and pacer.stats().steps:
-                out.print(pacer.stats().line())
-        _report_run(system, result, path)
+        report_run(system, result, path, pacer)
         if save is not None and result.steps >= save.k:
             out.print(f"state: {save_state} (t = {at:g} s)")
 
@@ -147,35 +148,6 @@ def _announce(url: str) -> None:
 
 
 OPEN_ENDED_S = 1e7  # a paced run without --stop-time: ~116 days, i.e. until stopped
-
-
-def _report_run(system, result, path: Path) -> None:
-    """The run's one-line summary, final values, verdict and file."""
-    from ..core.roles import Role, signal
-
-    exp = system.experiment
-    began = exp.start_time + result.start_step * exp.step
-    rate = (result.end_time_ns * 1e-9 - began) / max(result.loop_seconds, 1e-12)
-    steps = result.steps - result.start_step
-    since = f" from t = {began:g} s" if result.start_step else ""
-    out.print(
-        f"{system.scenario.name}: {steps} steps{since} of {exp.step * 1e3:g} ms "
-        f"({exp.master}) in {result.wall_seconds:.2f} s; closed loop "
-        f"{result.loop_seconds:.2f} s = {rate:.1f}x real time"
-    )
-    shown = [signal(system, role, variable) for role, variable in (
-        (Role.OPERATOR, "F"), (Role.WALL, "F"), (Role.DOB, "d_hat"), (Role.PLANT, "x"),
-        (Role.PLANT, "v"))]
-    finals = ", ".join(f"{k} = {result.final[k]:.6g}" for k in shown if k in result.final)
-    if finals:
-        out.print(f"final: {finals}")
-    if result.verdict.startswith("unstable"):
-        err.print(f"hapticfmu: warning: the loop is {result.verdict}", markup=False)
-    elif result.verdict:
-        out.print(f"verdict: {result.verdict}")
-    if result.linear_verdict:
-        out.print(f"linear model: {result.linear_verdict}")
-    out.print(f"results: {path}")
 
 
 @app.command()

@@ -119,7 +119,7 @@ class TimingStats:
     def line(self) -> str:
         drift = (self.wall_seconds * self.factor / self.sim_seconds - 1) if self.sim_seconds \
             else 0.0
-        return (f"paced x{self.factor:g}: {self.steps} steps, lateness p50 "
+        return (f"paced x{self.factor:g}: {self.steps} points, lateness p50 "
                 f"{self.lateness_p50 * 1e6:.0f} us, p99 {self.lateness_p99 * 1e6:.0f} us, max "
                 f"{self.lateness_max * 1e6:.0f} us; {self.overruns} overruns (longest run "
                 f"{self.longest_overrun_run}); wall {self.wall_seconds:.3f} s for "
