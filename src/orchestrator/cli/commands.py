@@ -18,14 +18,16 @@ from .app import (
     Master,
     Table,
     app,
+    err,
     fmi_version,
     out,
+    print_json,
     reported,
     stop_on_signals,
     warn,
 )
 from .paths import picture_kinds, writable_dir, writable_file
-from .run_summary import KeptResult, report_run
+from .run_summary import KeptResult, Summary, report_run
 
 
 @app.command()
@@ -72,36 +74,25 @@ def run(
     allow_active: Annotated[bool, typer.Option(
         "--allow-active", help="Let live changes take a stiffness or damping below 0 (an "
         "active element, which adds energy); the FMUs' declared ranges still hold.")] = False,
+    as_json: Annotated[bool, typer.Option(
+        "--json", help="Print the summary as one JSON object instead (docs/commands.md: "
+        "its fields).")] = False,
 ) -> None:
     """Run a scenario (default: paper-proposed) and record every signal to MCAP."""
     from ..run_io.live_requests import parse_address
     from ..run_io.pacing import Pacer, realtime_priority
     from ..run_io.recorder import McapRecorder, Selection
     from ..run_io.verdict import StabilityWatch
-    from ..runner import prepare, run_system
+    from ..runner import run_system
 
     with reported():
-        writable_file(output, "-o")
-        if output is None:  # SCENARIO-NAME.mcap, here
-            writable_dir(Path.cwd(), "-o")
-        writable_file(save_state, "--save-state")
+        _check_outputs(output, save_state, at)
         pacer = Pacer(realtime) if realtime is not None else None
-        streaming = parse_address(live, _announce) if live is not None else None
+        streaming = parse_address(live, _announcer(as_json)) if live is not None else None
         open_ended = pacer is not None and stop_time is None
-        if (save_state is None) != (at is None):
-            raise ScenarioError("--save-state FILE and --at SECONDS go together")
-        stop_s = OPEN_ENDED_S if open_ended else stop_time
-        saved, resume = None, None
-        if from_state is not None:
-            from ..run_io.run_state import continued, read
-
-            saved = read(from_state)
-            system, resume = continued(saved, scenario, assignments or [], stop_time=stop_s,
-                                       master=master.value if master else None,
-                                       fmi=fmi_version(fmi))
-        else:
-            system = prepare(scenario, assignments or [], stop_time=stop_s,
-                             master=master.value if master else None, fmi=fmi_version(fmi))
+        system, saved, resume = _prepared(scenario, assignments or [], from_state, stop_time=(
+            OPEN_ENDED_S if open_ended else stop_time), master=master.value if master else
+            None, fmi=fmi_version(fmi))
         warn(system)
         path = output or Path(f"{system.scenario.name}{'-continued' if saved else ''}.mcap")
         kept = KeptResult()
@@ -122,13 +113,36 @@ def run(
                 raise
             ended = (f"stopped by {exc.signal_name}" if isinstance(exc, Interrupted)
                      else kept.result.outcome.split(":")[0])  # the error line says why
-            report_run(system, kept.result, path, pacer, ended, written=keep_partial)
+            report_run(system, kept.result, path, Summary(pacer, ended, keep_partial, as_json))
             if not (open_ended and isinstance(exc, Interrupted) and exc.signal_name == "SIGINT"):
                 raise  # (Ctrl-C is how an open-ended run ends; SIGTERM: 143)
             return
-        report_run(system, result, path, pacer)
-        if save is not None and result.steps >= save.k:
-            out.print(f"state: {save_state} (t = {at:g} s)")
+        state = (f"{save_state} (t = {at:g} s)" if save is not None and result.steps >= save.k
+                 else None)
+        report_run(system, result, path, Summary(pacer, as_json=as_json, state=state))
+
+
+def _check_outputs(output, save_state, at) -> None:
+    """The run's files writable, before anything is built or run."""
+    writable_file(output, "-o")
+    if output is None:  # SCENARIO-NAME.mcap, here
+        writable_dir(Path.cwd(), "-o")
+    writable_file(save_state, "--save-state")
+    if (save_state is None) != (at is None):
+        raise ScenarioError("--save-state FILE and --at SECONDS go together")
+
+
+def _prepared(scenario, assignments, from_state, **experiment):
+    """The run's System, and with --from-state the saved run and how to resume it."""
+    from ..runner import prepare
+
+    if from_state is None:
+        return prepare(scenario, assignments, **experiment), None, None
+    from ..run_io.run_state import continued, read
+
+    saved = read(from_state)
+    system, resume = continued(saved, scenario, assignments, **experiment)
+    return system, saved, resume
 
 
 def _save_point(system, path, at, tuner, saved, resume):
@@ -142,9 +156,15 @@ def _save_point(system, path, at, tuner, saved, resume):
     return save_at(system, at, path, tuner) if path is not None else None
 
 
-def _announce(url: str) -> None:
-    out.print(f"live: {url} (Foxglove: open connection, Foxglove WebSocket)")
-    out.file.flush()
+def _announcer(as_json: bool):
+    """Where the live address is said: stdout, or stderr when stdout is JSON."""
+    console = err if as_json else out
+
+    def announce(url: str) -> None:
+        console.print(f"live: {url} (Foxglove: open connection, Foxglove WebSocket)")
+        console.file.flush()
+
+    return announce
 
 
 OPEN_ENDED_S = 1e7  # a paced run without --stop-time: ~116 days, i.e. until stopped
@@ -156,6 +176,8 @@ def check(
         help="Scenario file or built-in name.")] = None,
     assignments: Assignments = None,
     fmi: Annotated[Optional[Fmi], typer.Option("--fmi", help=FMI_HELP)] = None,
+    as_json: Annotated[bool, typer.Option(
+        "--json", help="Print what was checked as one JSON object instead.")] = False,
 ) -> None:
     """Validate a scenario against its FMUs without running it."""
     from ..runner import prepare
@@ -164,6 +186,15 @@ def check(
         system = prepare(scenario, assignments or [], fmi=fmi_version(fmi))
         warn(system)
         exp = system.experiment
+        if as_json:
+            print_json({"source": system.scenario.source, "scenario": system.scenario.name,
+                        "components": list(system.components),
+                        "connections": len(system.connections), "master": exp.master,
+                        "step_s": exp.step, "start_time_s": exp.start_time,
+                        "stop_time_s": exp.stop_time,
+                        "evaluation_order": list(system.evaluation_order),
+                        "warnings": list(system.warnings)})
+            return
         out.print(f"{system.scenario.source}: ok: {len(system.components)} components, "
                   f"{len(system.connections)} connections, {exp.master}, step "
                   f"{exp.step:g} s, {exp.start_time:g} to {exp.stop_time:g} s; "
@@ -205,16 +236,31 @@ def scenarios(
 @app.command()
 def inspect(
     file: Annotated[Path, typer.Argument(help="An MCAP file written by `hapticfmu run`.")],
+    as_json: Annotated[bool, typer.Option(
+        "--json", help="Print the same as one JSON object instead.")] = False,
 ) -> None:
     """Show the channels, counts, time range and metadata of a results file."""
     from hapticfmu.results import summarize
 
     with reported():
         info = summarize(file)
-        span = (info["end_ns"] - info["start_ns"]) * 1e-9
-        table = Table("topic", "schema", "messages", "rate [Hz]", "fields", title=str(file))
+        span_ns = info["end_ns"] - info["start_ns"]
         for ch in info["channels"]:
-            rate = f"{(ch['messages'] - 1) / span:.6g}" if span > 0 and ch["messages"] > 1 else "-"
+            ch["rate_hz"] = (ch["messages"] - 1) * 1e9 / span_ns \
+                if span_ns > 0 and ch["messages"] > 1 else None
+        if as_json:
+            print_json({"file": str(file), "outcome": info["metadata"].get(
+                "hapticfmu.run", {}).get("outcome"), "start_time_s": info["start_ns"] / 1e9,
+                "end_time_s": info["end_ns"] / 1e9, **info})
+            return
+        table = Table(title=str(file))
+        widest = max((len(ch["schema"]) for ch in info["channels"]), default=0)
+        for header in ("topic", "schema", "messages", "rate [Hz]", "fields"):
+            # only the fields wrap: the others keep their width whatever the terminal's
+            table.add_column(header, no_wrap=header != "fields",
+                             min_width=widest if header == "schema" else None)
+        for ch in info["channels"]:
+            rate = f"{ch['rate_hz']:.6g}" if ch["rate_hz"] is not None else "-"
             table.add_row(ch["topic"], ch["schema"], str(ch["messages"]), rate,
                           ", ".join(ch["fields"]))
         out.print(table)
@@ -222,7 +268,7 @@ def inspect(
         if run:
             out.print(f"outcome: {run.get('outcome', '?')}", markup=False)
         out.print(f"time: {info['start_ns'] * 1e-9:g} s to {info['end_ns'] * 1e-9:g} s "
-                  f"({span:g} s), {info['messages']} messages")
+                  f"({span_ns * 1e-9:g} s), {info['messages']} messages")
         for name, data in info["metadata"].items():
             out.print(f"[bold]{name}[/bold]")
             for key, value in data.items():

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .app import Assignments, Table, app, err, out, reported, stop_on_signals
+from .app import Assignments, Table, app, err, out, print_json, reported, stop_on_signals
 from .paths import writable_dir, writable_file
 
 
@@ -39,6 +39,9 @@ def sweep(
         "--save-state) instead of running its transient again; the grid and --set may then "
         "set tunable parameters only, and the metrics are of the points after the save.")] =
         None,
+    as_json: Annotated[bool, typer.Option(
+        "--json", help="Print the table as one JSON object instead (the CSV is still "
+        "written).")] = False,
 ) -> None:
     """Run a grid of co-simulations in parallel and tabulate their metrics.
 
@@ -62,10 +65,10 @@ def sweep(
         try:
             _run_grid(job, points, jobs, (executor, scheduler), done, csv_table)
         except BaseException as exc:
-            _report_unfinished(points, done, csv_table, exc)
+            _report_unfinished(points, done, csv_table, exc, as_json)
             raise
         results = [done[p] for p in points]
-        _report_sweep(results, csv_table)
+        _report_sweep(results, csv_table, as_json)
         failed = first_error(results)
         if failed:
             raise failed
@@ -112,7 +115,7 @@ def _run_grid(job, points, jobs, executor_and_scheduler, done, csv_table) -> Non
                   executor=executor, scheduler=scheduler, stop=stop, stop_reason=reason)
 
 
-def _report_unfinished(points, done, csv_table, exc: BaseException) -> None:
+def _report_unfinished(points, done, csv_table, exc: BaseException, as_json: bool) -> None:
     """What finished is kept: the table has every point, those not run say why (with none
     finished, an existing table is left as it was)."""
     from ..studies.sweep import PointResult
@@ -125,19 +128,33 @@ def _report_unfinished(points, done, csv_table, exc: BaseException) -> None:
     for result in done.values():  # finished before the analysis was loaded
         analyse_point(result)
     why = f"not run: {exc or type(exc).__name__}"
-    _report_sweep([done.get(p) or PointResult(p, error=why) for p in points], csv_table)
+    _report_sweep([done.get(p) or PointResult(p, error=why) for p in points], csv_table,
+                  as_json)
 
 
-def _report_sweep(results, csv_table) -> None:
-    """The table on stdout, the failed points under it, and the CSV in place."""
+def _report_sweep(results, csv_table, as_json: bool = False) -> None:
+    """The table on stdout (or one JSON object), the failed points under it, and the CSV in
+    place."""
     from ..studies.sweep import rows
 
+    csv_table.finish(results)
+    if as_json:
+        print_json({"points": len(results), "columns": csv_table.fields,
+                    "rows": [{**row, "error": row.get("error", ""), "unsettled": r.unsettled}
+                             for row, r in zip(rows(results), results)],
+                    "table": str(csv_table.output) if csv_table.output else None})
+        return
     columns = csv_table.fields[:-1]  # (the errors are printed under the table)
     table = Table(*columns, title=f"{len(results)} points")
     for row in rows(results):
         table.add_row(*(f"{row[c]:.6g}" if isinstance(row[c], float) else str(row[c])
                         for c in columns))
     out.print(table)
+    unsettled = sum(r.unsettled for r in results)
+    if unsettled:
+        out.print(f"note: overshoot of {unsettled} of {len(results)} points read from an x "
+                  "that had not settled (it moved over 2 % in the run's last fifth): a longer "
+                  "--stop-time settles it", markup=False)
     not_run: dict[str, int] = {}
     for result in results:
         if result.error.startswith("not run: "):
@@ -146,6 +163,5 @@ def _report_sweep(results, csv_table) -> None:
             out.print(f"{', '.join(result.point.assignments)}: {result.error}", markup=False)
     for why, count in not_run.items():
         out.print(f"{count} of {len(results)} points {why}", markup=False)
-    csv_table.finish(results)
     if csv_table.output:
         out.print(f"table: {csv_table.output}")

@@ -48,6 +48,7 @@ class PointResult:
     # What the point's linear analysis reads: (parameters by role, step, master algorithm)
     loop: tuple[dict[str, str], float, str] | None = None
     error_code: int = 0  # the CLI's exit code for ``error`` (2 invalid point, 3 FMU failure)
+    unsettled: bool = False  # x still moving at the end: its overshoot is read from no rest
 
 
 @dataclass(frozen=True)
@@ -154,6 +155,7 @@ class SweepJob:
             metrics["force_error_N"] = float(y[wall_name][-1] + y[operator_name][-1])
             if x[-1]:
                 metrics["overshoot"] = float((x.max() - x[-1]) / x[-1])
+                result.unsettled = not settled(x)
         if not analysable:  # a loop the linear analysis does not model: a 6-DOF one, ...
             metrics["peak_admittance"] = metrics["J"] = math.nan
             return result
@@ -163,6 +165,13 @@ class SweepJob:
         if analyse or (analyse is None and ANALYSIS_MODULE in sys.modules):
             analyse_point(result)
         return result
+
+
+def settled(x) -> bool:
+    """Whether x stayed within 2 % of its final value over the run's last fifth (else an
+    overshoot read against that value means little: the run was too short to settle)."""
+    tail = x[len(x) - max(len(x) // 5, 1):]
+    return bool(abs(tail - x[-1]).max() <= 0.02 * abs(x[-1]))
 
 
 def _saved(path: str):
