@@ -11,6 +11,7 @@ import typer
 from ..errors import ScenarioError
 from .app import Assignments, Table, app, out, print_json, reported
 from .paths import picture_kinds, writable_dir, writable_file
+from .progress import shown
 
 
 def _grid(spec: str, name: str) -> list[float]:
@@ -54,9 +55,10 @@ def stability(
         writable_file(output, "-o", picture_kinds())
         name = scenario or "paper-typical"
         base = loop_params(name, assignments or [])
-        boundaries = stability_map(name, base, _grid(stiffness, "K"), _grid(damping, "B"),
-                                   assignments=assignments or [], stop_time=stop_time,
-                                   jobs=jobs or os.cpu_count() or 1)
+        with shown():
+            boundaries = stability_map(name, base, _grid(stiffness, "K"), _grid(damping, "B"),
+                                       assignments=assignments or [], stop_time=stop_time,
+                                       jobs=jobs or os.cpu_count() or 1)
         z = zwidth(base)
         table = Table("B [N s/m]", "co-sim stable K", "co-sim unstable K", "pole boundary K",
                       "passive below K", title=f"{name}: stability boundary over K")
@@ -142,8 +144,10 @@ def optimize(
         if not 0.0 < db_band[0] < db_band[1] <= math.pi / p.T:
             raise ScenarioError(f"--db-band {db_band[0]:g} {db_band[1]:g}: expected 0 < LOW < "
                                 f"HIGH <= the Nyquist frequency {math.pi / p.T:.6g} rad/s")
-        curves = index_curves(name, param, span, points=points, reading=reading, weight=w1,
-                              cosim=cosim, db_band=db_band, base=assignments or [])
+        with shown():
+            curves = index_curves(name, param, span, points=points, reading=reading,
+                                  weight=w1, cosim=cosim, db_band=db_band,
+                                  base=assignments or [])
         _print_curves(curves, name, param, reading, w1, db_band, cosim, as_json)
 
 
@@ -213,7 +217,9 @@ def reproduce(
 
     with reported():
         writable_dir(output, "-o")
-        out.print(f"report: {make(output)}")
+        with shown():
+            report = make(output)
+        out.print(f"report: {report}")
 
 
 
@@ -253,8 +259,9 @@ def identify(
             raise typer.BadParameter(f"--omega-max {omega_max} must exceed --omega-min "
                                      f"{omega_min}")
         name = scenario or "paper6-typical"
-        result = run_identify(name, axis, omega=(omega_min, omega_max), duration=duration,
-                              base=assignments or [])
+        with shown():
+            result = run_identify(name, axis, omega=(omega_min, omega_max),
+                                  duration=duration, base=assignments or [])
         unit = {k: axis_unit(k, axis) for k in ("kg", "N.s/m", "N/m")}
         if output is not None:
             write_nominal(result, name, output)

@@ -27,6 +27,7 @@ from .app import (
     warn,
 )
 from .paths import picture_kinds, writable_dir, writable_file
+from .progress import shown
 from .run_summary import KeptResult, Summary, report_run
 
 
@@ -209,12 +210,17 @@ def build(
         "--fmi", help="FMI version of the FMUs: 2 (FMI 2.0) or 3 (FMI 3.0).")] = Fmi.two,
 ) -> None:
     """Build every component FMU (cached: unchanged sources are not rebuilt)."""
-    from ..supply.build import build_all
+    from ..studies.progress import each
+    from ..supply.build import BUILTIN_FMUS, build_all
 
     with reported():
         writable_dir(output, "-o")
-        for key, path in build_all(out_dir=output, fmi=int(fmi.value)).items():
-            out.print(f"{key:11s} {path}")
+        with shown():
+            built = [build_all([key], out_dir=output, fmi=int(fmi.value))
+                     for key in each(f"FMI {fmi.value} FMUs", BUILTIN_FMUS)]
+        for paths in built:
+            for key, path in paths.items():
+                out.print(f"{key:11s} {path}")
 
 
 @app.command()

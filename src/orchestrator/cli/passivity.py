@@ -9,6 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from .app import Assignments, Table, app, out, print_json, reported
+from .progress import shown
 
 
 @app.command()
@@ -31,7 +32,8 @@ def passivity(
     from ..studies.passivity import passivity_report
 
     with reported():
-        report = passivity_report(scenario or "paper-proposed", assignments or [])
+        with shown():
+            report = passivity_report(scenario or "paper-proposed", assignments or [])
         samples_only = report.velocity.startswith("backward")  # the controller sees only x_k
         if as_json:
             print_json({

@@ -7,8 +7,9 @@ from typing import Annotated, Optional
 
 import typer
 
-from .app import Assignments, Table, app, err, out, print_json, reported, stop_on_signals
+from .app import Assignments, Table, app, out, print_json, reported, stop_on_signals
 from .paths import writable_dir, writable_file
+from .progress import shown
 
 
 @app.command()
@@ -96,20 +97,18 @@ def _run_grid(job, points, jobs, executor_and_scheduler, done, csv_table) -> Non
     progress bar on a terminal's stderr."""
     import os
 
-    from rich.progress import Progress
-
+    from ..studies.progress import task
     from ..studies.sweep import PointResult, run_sweep
 
     executor, scheduler = executor_and_scheduler
     workers = jobs or os.cpu_count() or 1
-    with stop_on_signals() as (stop, reason), \
-            Progress(console=err, transient=True, disable=not err.is_terminal) as progress:
-        task = progress.add_task(f"{len(points)} co-simulations", total=len(points))
+    with stop_on_signals() as (stop, reason), shown():
+        advance = task(f"{len(points)} co-simulations", len(points))
 
         def finished(result: PointResult) -> None:
             done[result.point] = result
             csv_table.add(result)
-            progress.advance(task)
+            advance()
 
         run_sweep(job, points, jobs=min(workers, len(points)), on_done=finished,
                   executor=executor, scheduler=scheduler, stop=stop, stop_reason=reason)

@@ -38,6 +38,7 @@ from ..core.roles import Role, by_role, is_six_dof
 from ..core.system import System
 from ..errors import ScenarioError
 from ..runner import prepare
+from .progress import task
 
 LOOP = (Role.PLANT, Role.WALL, Role.DOB, Role.CONTROLLER, Role.OPERATOR, Role.ZOH)
 
@@ -127,11 +128,14 @@ def identify(scenario: str = "paper6-typical", axis: str = "x", *,
     quiet = Changes({f"{operator}.amplitude_{axis}": 0.0}, origin="identify")
     static = prepare(scenario, changes=[experiment(roles, axis, omega, duration), *base, quiet],
                      stop_time=STATIC_TIME)
+    advance = task(f"{scenario}: identify {axis}, the rest then the chirp", 2)
     rest, _ = simulate_to_arrays(static)
+    advance()
     offsets = {a: -float(rest[f"{plant}.x_{a}"][-1]) for a in AXES}
     system = prepare(scenario, changes=[experiment(roles, axis, omega, duration, offsets),
                                         *base], stop_time=duration + tail)
     arrays, t = simulate_to_arrays(system)
+    advance()
     T = float(system.scenario.spec.experiment.step)
     force = arrays[f"{zoh}.F_{axis}"] + arrays[f"{operator}.F_{axis}"]
     velocity = arrays[f"{plant}.v_{axis}"]

@@ -28,6 +28,7 @@ from ..core.system import System
 from ..errors import ScenarioError
 from ..runner import prepare
 from .analysable import LOOP, LOOP_OPTIONAL, analysis_refusal
+from .progress import each
 
 
 def loop_of(system: System, needed_by: str = "the loop analysis") -> LoopParams:
@@ -133,7 +134,7 @@ def measure_admittance(scenario: str, omegas: Sequence[float], base: Base = (), 
     system = prepare(scenario, changes=base, master=master)
     settle = settling_time(loop_of(system, "measure_admittance"), tolerance=1e-8)
     result = []
-    for omega in omegas:
+    for omega in each(f"{scenario}: admittance, stepped sines", omegas):
         period = 2.0 * math.pi / omega
         stop = settle + periods * period
         sine, force_name, velocity_name = force_input(system, Waveform.SINE, amplitude,

@@ -39,6 +39,7 @@ from ..core.roles import Role, component
 from ..errors import ScenarioError
 from ..runner import prepare
 from .measure import exponential_response, loop_params
+from .progress import each
 
 BASIN_RISE = 0.10  # the basin: where J <= (1 + BASIN_RISE) J_min
 DB_POINTS = 2000  # log-spaced frequencies of the dB mismatch's grid
@@ -131,7 +132,7 @@ def index_curves(scenario: str, param: str, span: tuple[float, float], *, points
     if cosim:
         objectives["Eq. 11 (co-simulation)"] = ("J Eq.11 co-sim", lambda v: cosim_index(
             scenario, at(v), reading, w1)[0])
-    for value in np.linspace(span[0], span[1], points):
+    for value in each(f"J({param}): points", np.linspace(span[0], span[1], points)):
         row = {"value": float(value)}
         for column, objective in theories.values():
             row[column] = objective(value)

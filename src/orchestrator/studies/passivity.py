@@ -23,6 +23,7 @@ from ..core.master import simulate_to_arrays
 from ..core.roles import Role, by_role, is_six_dof, role_parameters
 from ..errors import ScenarioError
 from ..runner import prepare
+from .progress import each
 
 NEEDED = (Role.PLANT, Role.ZOH)
 QUIET = (Role.DOB, Role.OPERATOR)  # switched off where the scenario has them
@@ -80,7 +81,7 @@ def energy_test(scenario: str, omegas: Sequence[float], base: Base = (),
     if Role.OPERATOR in roles:
         quiet[f"{roles[Role.OPERATOR]}.amplitude"] = 0.0
     results = []
-    for omega in omegas:
+    for omega in each(f"{scenario}: energy test, sine motions", omegas):
         motion = Changes({**quiet, f"{plant}.amplitude": amplitude, f"{plant}.omega": omega},
                          replace={plant: "motion"}, origin="energy_test")
         h = prepare(scenario, changes=[*base, motion]).experiment.step
@@ -174,7 +175,7 @@ def hand_energy_test(scenario: str, omegas: Sequence[float], base: Base = (),
                             "not stable, so it has no steady state to measure")
     h = system.experiment.step
     results = []
-    for omega in omegas:
+    for omega in each(f"{scenario}: the hand's energy test, sine forces", omegas):
         sine, force_name, _ = force_input(system, Waveform.SINE, amplitude,
                                           "hand_energy_test", omega=omega)
         period = 2 * math.pi / omega

@@ -30,6 +30,7 @@ from ..run_io.recorder import McapRecorder
 from ..runner import prepare
 from .measure import loop_params, measure_admittance
 from .optimize import cosim_index
+from .progress import each, stage
 from .report_text import markdown_table
 from .reproduce_figures import JCurve, admittance_figure, j_figure, response_figure
 from .reproduce_open import open_questions_section
@@ -72,7 +73,7 @@ def _peak(p: LoopParams) -> tuple[float, float]:
 def reproduce(out: Path) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     recs = {}
-    for scheme in SCHEMES:
+    for scheme in each("Figs. 10, 11, 13: the three schemes' runs", SCHEMES):
         path = out / f"{scheme}.mcap"
         simulate(prepare(scheme), [McapRecorder(path)])
         recs[scheme] = read(path)
@@ -83,28 +84,31 @@ def reproduce(out: Path) -> Path:
     response_figure(recs["paper-proposed"], "Fig. 13: proposed (wall + DOB + Bc = 3)",
                     out / "fig13_proposed_response.png")
     params = {s: loop_params(s) for s in ("paper-typical", "paper-proposed")}
-    measured = {s: measure_admittance(s, SINE_OMEGAS) for s in params}
+    with stage("Figs. 9, 14"):
+        measured = {s: measure_admittance(s, SINE_OMEGAS) for s in params}
     admittance_figure(params["paper-typical"], SINE_OMEGAS, measured["paper-typical"],
                       "Fig. 9: admittance, typical scheme", out / "fig9_admittance_typical.png")
     admittance_figure(params["paper-proposed"], SINE_OMEGAS, measured["paper-proposed"],
                       "Fig. 14: admittance, proposed scheme",
                       out / "fig14_admittance_proposed.png")
     p = params["paper-proposed"]
-    curves = _j_curves(p)
+    with stage("Fig. 12"):
+        curves = _j_curves(p)
     minima = _j_minima(curves, p)
     j_figure(_j_panels(curves, minima), BC_GRID, bc_passive(p), out / "fig12_index.png")
     report = out / "report.md"
-    questions = [*readings_section(curves, minima, BC_GRID), *zwidth_section(out),
-                 *dob_passivity_section()]
-    report.write_text(_report(recs, params, measured, curves, minima,
-                              passivity_section() + "\n" + "\n".join(questions))
-                      + "\n" + open_questions_section() + "\n")
+    with stage("the report's questions"):
+        questions = [*readings_section(curves, minima, BC_GRID), *zwidth_section(out),
+                     *dob_passivity_section()]
+        report.write_text(_report(recs, params, measured, curves, minima,
+                                  passivity_section() + "\n" + "\n".join(questions))
+                          + "\n" + open_questions_section() + "\n")
     return report
 
 
 def _j_curves(p: LoopParams) -> dict[str, np.ndarray]:
     at = lambda bc: replace(p, Bc=float(bc))  # noqa: E731
-    step = np.array([_step_errors(float(bc)) for bc in BC_GRID])
+    step = np.array([_step_errors(float(bc)) for bc in each("the 2 N step at each Bc", BC_GRID)])
     curves = {
         "Eq. 12, Yv = s/(Bs+K), w1 60 Hz, continuous Yt":
             np.array([index_frequency_domain(at(bc)) for bc in BC_GRID]),
@@ -118,7 +122,7 @@ def _j_curves(p: LoopParams) -> dict[str, np.ndarray]:
             [index_frequency_domain(at(bc), reading="paper") for bc in BC_GRID]),
         "Eq. 11 co-simulated, w1 impulse input": np.array(
             [cosim_index("paper-proposed", _paper({"controller.Bc": float(bc)}), "wall",
-                         Weight())[0] for bc in BC_GRID]),
+                         Weight())[0] for bc in each("Eq. 11 co-simulated at each Bc", BC_GRID)]),
         "Eq. 11 co-simulated, the 2 N step": step[:, 0],
         "position ISE of the 2 N step, co-simulated": step[:, 1],
         "dB mismatch |Yt| vs |Yv|, 1-100 rad/s": np.array([_db_mismatch(at(bc))

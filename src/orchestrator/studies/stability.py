@@ -16,6 +16,7 @@ from hapticfmu.analysis.stability import pole_boundary
 from ..core.changes import as_changes
 from ..core.roles import Role, component
 from ..runner import prepare
+from .progress import task
 from .sweep import Point, SweepJob, first_error, run_sweep
 from .zwidth import ZWidth, draw_zwidth
 
@@ -62,7 +63,9 @@ def stability_map(scenario: str, base: LoopParams, Ks: Sequence[float], Bs: Sequ
         return Point((f"{wall}.K={K!r}", f"{wall}.B={B!r}"))
 
     points = [point(K, B) for B in Bs for K in Ks]
-    swept = run_sweep(SweepJob(scenario, tuple(assignments), stop_time), points, jobs=jobs)
+    advance = task(f"{scenario}: Z-width map, co-simulations", len(points))
+    swept = run_sweep(SweepJob(scenario, tuple(assignments), stop_time), points, jobs=jobs,
+                      on_done=lambda _: advance())
     failed = first_error(swept)
     if failed:
         raise failed  # a point that did not run is neither stable nor unstable
