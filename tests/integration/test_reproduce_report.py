@@ -119,8 +119,8 @@ def test_every_table_of_the_report_renders_with_its_header_columns(reproduced):
     hunting = [cells[2] for _, cells in tables[11][1:]]
     assert hunting == ["rests", "hunts", "hunts"]
     filtered = {cells[0]: cells for _, cells in tables[4][1:]}
-    assert float(filtered["1 ms"][1]) == pytest.approx(0.466, abs=1e-3)  # b - KT/2 - |B|
-    assert float(filtered["1 ms"][3]) > 3.0  # f_c = 100 Hz: the paper's Bc = 3 is passive
+    assert float(filtered["1"][1]) == pytest.approx(0.466, abs=1e-3)  # b - KT/2 - |B|
+    assert float(filtered["1"][3]) > 3.0  # f_c = 100 Hz: the paper's Bc = 3 is passive
     headers = [cells for rows in tables for _, cells in rows[:1]]
     assert "height |Yt| [m/(N s)]" in headers[1]
     (mismatch,) = [cells for _, cells in tables[2] if cells[0].startswith("dB")]
@@ -228,3 +228,15 @@ def test_the_question_sections_state_the_claim_and_the_models_numbers(reproduced
         dob=True, Bc=3.0, dob_bd=True, wall_bd=True, controller_bd=True))[0], abs=0.01)
     assert all(float(cells[5]) < 1e-6 for cells in verdicts.values() if cells[5])
     assert (reproduced / "zwidth.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_report_embeds_its_figures_and_lists_its_files_last(reproduced):
+    text = (reproduced / "report.md").read_text()
+    pictures = sorted(p.name for p in reproduced.glob("*.png"))
+    assert pictures and all(f"![{name}]({name})" in text for name in pictures)
+    last = text[text.rindex("\n## "):]
+    assert last.startswith("\n## Files\n")
+    assert {line[3:-1] for line in last.splitlines() if line.startswith("- `")} == {
+        p.name for p in reproduced.iterdir() if p.suffix in (".png", ".mcap")}
+    filtered = [cells for rows in _tables(text) for _, cells in rows[:1] if cells[0] == "T [ms]"]
+    assert filtered  # the sample period's unit in its header

@@ -114,6 +114,9 @@ def plot(rec: Recording, keys: Sequence[str], out: Path, title: str = "",
     return out
 
 
+STYLES = ("-", "--", ":", "-.")
+
+
 def figure(rec: Recording, keys: Sequence[str], title: str = "",
            window: tuple[float, float] | None = None):
     """The matplotlib figure ``plot`` draws (see there for the parameters).
@@ -131,8 +134,9 @@ def figure(rec: Recording, keys: Sequence[str], title: str = "",
     fig, axes = plt.subplots(len(groups), 1, sharex=True, squeeze=False,
                              figsize=(9.5, 2.6 * len(groups) + 0.6))
     for ax, (unit, members) in zip(axes[:, 0], groups.items()):
-        for key in members:
-            ax.plot(rec.time[shown], rec[key][shown], label=key, linewidth=1.2)
+        for i, key in enumerate(members):  # a style each: a signal exactly on another shows
+            ax.plot(rec.time[shown], rec[key][shown], label=key, linestyle=STYLES[i % 4],
+                    linewidth=2.2 if i == 0 else 1.3)
         ax.set_ylabel(f"[{unit}]" if unit else "")
         ax.grid(True, alpha=0.3)
         # beside the axes, never over the data

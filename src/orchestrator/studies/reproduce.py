@@ -102,7 +102,8 @@ def reproduce(out: Path) -> Path:
                      *dob_passivity_section()]
         report.write_text(_report(recs, params, measured, curves, minima,
                                   passivity_section() + "\n" + "\n".join(questions))
-                          + "\n" + open_questions_section() + "\n")
+                          + "\n" + open_questions_section() + "\n"
+                          + "\n".join(_files_section()) + "\n")  # the files at the end
     return report
 
 
@@ -247,7 +248,6 @@ def _report(recs, params, measured, curves, minima, passivity: str) -> str:
     lines += _responses_section(recs)
     lines += _admittance_section(params, measured)
     lines += _index_section(params, curves, minima, passivity)
-    lines += _files_section()
     return "\n".join(lines) + "\n"
 
 
@@ -264,7 +264,9 @@ def _responses_section(recs) -> list[str]:
     lines += markdown_table(["scheme", "wall force at 5 s [N]", "paper", "peak x [mm]",
                              "final x [mm]", "overshoot"], rows)
     lines += ["", "The DOB removes the gravity load (1.5 N becomes 2.0 N, as the paper reports); "
-              "Bc = 3 damps the oscillation but does not remove it.", ""]
+              "Bc = 3 damps the oscillation but does not remove it.", "",
+              *_figures("fig10_typical_response.png", "fig11_dob_response.png",
+                        "fig13_proposed_response.png")]
     return lines
 
 
@@ -286,14 +288,15 @@ def _admittance_section(params, measured) -> list[str]:
               "numbers the peak is at sqrt(K/m) = 17.4 rad/s (damping ratio "
               f"{(1.566 + 1.0) / (2 * math.sqrt(200 * 0.6576)):.3f}); we report what the formula "
               "gives. With Bc = 3 the peak stays at the same frequency, lower.", "",
-              _peak_remains(params["paper-proposed"]), ""]
+              _peak_remains(params["paper-proposed"]), "",
+              *_figures("fig9_admittance_typical.png", "fig14_admittance_proposed.png")]
     return lines
 
 
 def _index_section(params, curves, minima, passivity: str) -> list[str]:
     """Fig. 12: the index J against Bc, its minima, and passivity."""
     lines: list[str] = []
-    lines += ["## The index J and Bc (Fig. 12)", ""]
+    lines += ["## The index J and Bc (Fig. 12)", "", *_figures("fig12_index.png")]
     lines += markdown_table(
         ["reading", "J at Bc = 0", "J at Bc = 3", "J at Bc = 10", "minimum over Bc in 0..10"],
         [[label, f"{values[0]:.6g}", f"{values[3]:.6g}", f"{values[-1]:.6g}",
@@ -331,3 +334,8 @@ def _files_section() -> list[str]:
         "zwidth.png",
         *(f"{s}.mcap" for s in SCHEMES))]
     return lines
+
+
+def _figures(*names: str) -> list[str]:
+    """The figures, embedded where the text discusses them."""
+    return [*(f"![{name}]({name})" for name in names), ""]

@@ -152,6 +152,6 @@ def j_figure(panels: Sequence[tuple[str, Sequence[JCurve]]], bc: np.ndarray, bc_
     fig.legend(handles=keys, loc="outside lower center", ncol=3, frameon=False)
     fig.suptitle("Fig. 12: the transparency index J(Bc) under each reading, each curve relative "
                  "to J\u2080, its value at Bc = 0 (or its first finite value)", fontsize="large")
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # the legends beside the panels, whole
     plt.close(fig)
     return fig

@@ -75,13 +75,13 @@ def filter_and_delay_section() -> list[str]:
     def encoder(T: float, fc: float) -> LoopParams:
         return LoopParams(T=T, wall_bd=True, controller_bd=True, wall_fc=fc, controller_fc=fc)
 
-    rows = [[f"{T * 1e3:g} ms", *(f"{largest_passive_bc(encoder(T, fc), True):.3f}"
+    rows = [[f"{T * 1e3:g}", *(f"{largest_passive_bc(encoder(T, fc), True):.3f}"
                                   for fc in cutoffs)] for T in periods]
     lines = ["## Velocity filtering and computation delay", "",
              "Is Bc = 3 passive with an encoder? Only with its velocity low-passed. The largest "
              "passive Bc (Colgate & Schenkel) for a backward-difference velocity low-passed at "
              "f_c in wall and controller (`velocity_cutoff`), by sample period:", ""]
-    lines += markdown_table(["T", *(f"f_c = {fc:g} Hz" if fc else "no filter"
+    lines += markdown_table(["T [ms]", *(f"f_c = {fc:g} Hz" if fc else "no filter"
                                     for fc in cutoffs)], rows)
     delays = [[f"{B:g}", *(f"{pole_boundary(LoopParams(B=B, delay=d)):.0f}" for d in (0, 1, 2))]
               for B in (0.0, 1.0)]

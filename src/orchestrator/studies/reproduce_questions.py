@@ -87,7 +87,8 @@ def zwidth_section(out: Path) -> list[str]:
     stable = [r.metrics["stable"] > 0.5 for r in swept]
     _zwidth_figure(curves, out / "zwidth.png")
     p = LoopParams()
-    lines = ["## The Z-width up to large damping (`zwidth.png`)", "",
+    lines = ["## The Z-width up to large damping (`zwidth.png`)", "", "![zwidth.png](zwidth.png)",
+             "",
              "The paper cites the Z-width (Colgate & Brown) as \"the dynamic range of "
              "achievable impedances\" and gives no numbers for its device. The model, m = "
              "0.6576 kg, b = 1.566 N s/m, T = 1 ms, wall alone: the exact pole boundary K_max(B) "
