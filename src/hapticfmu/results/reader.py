@@ -97,6 +97,8 @@ def read(path: str | Path) -> Recording:
                     log.append(LogEntry(message.log_time, entry["level"], entry["name"],
                                         entry["message"]))
                     continue
+                if schema is not None and schema.name.startswith("foxglove."):
+                    continue  # the 3D scene (/tf, /scene): hapticfmu.results.scene_reader
                 component = channel.topic.lstrip("/")
                 if component not in times:
                     names[component] = _declare(component, schema, units)
@@ -125,8 +127,8 @@ def read(path: str | Path) -> Recording:
 
 def _declare(component: str, schema, units: dict[str, str]) -> list[str]:
     """A channel's field names, its units added to ``units``."""
-    if schema is None:
-        return []
+    if schema is None or schema.encoding not in (SCHEMA_ENCODING, "jsonschema"):
+        return []  # the 3D scene's protobuf
     if schema.encoding == SCHEMA_ENCODING:
         fields = schema_fields(schema.data)
         units.update({f"{component}.{n}": u for n, u in fields if u is not None})

@@ -26,6 +26,7 @@ from ..errors import HapticFmuError
 from .errors import ResultsWriteError
 from .frames import APPLIED, BLOCK, FINISH, HEADER, LOG, READY, read_frame
 from .live import LiveServer
+from .scene import scene_for
 from .schema import RUN_METADATA
 from .sdklog import SdkLog
 from .writer import RecordingWriter
@@ -68,6 +69,7 @@ class _Plan:
         for att in header["attachments"]:
             writer.add_attachment(att["name"], att["media_type"], base64.b64decode(att["data"]))
         self.non_finite = 0
+        self.scene = scene_for(header, writer.context)
 
     def write_rows(self, payload: bytes) -> int:
         values = memoryview(payload).cast("d")
@@ -86,9 +88,17 @@ class _Plan:
                 else:
                     row = values[r * width:(r + 1) * width].tolist()
                     log(gather[1].pack(*gather[0](row)), time_ns, None)
+            if self.scene is not None and time_ns >= self.scene.next_ns:  # (~60 Hz)
+                self._draw(values, r * width, time_ns)
         if n:
             self.last_ns = start_ns + int(values[(n - 1) * width]) * step_ns
         return n
+
+
+    def _draw(self, values, offset: int, time_ns: int) -> None:
+        assert self.scene is not None
+        columns = self.scene.columns
+        self.scene.draw(lambda name: values[offset + columns[name]], time_ns)
 
 
 def _single(index: int):
