@@ -10,7 +10,9 @@ What is measured, per step k:
 - lateness: how long after its deadline the step started [s] (the wake-up's delay, or how far
   behind the loop was);
 - overrun: the loop was still busy with earlier steps at the deadline (it found itself behind,
-  without sleeping); the longest run of consecutive overruns says how long it stayed behind.
+  without sleeping); the longest run of consecutive overruns says how long it stayed behind;
+- compute: how long the step that led to point k took, from point k-1's start to the wait for
+  point k [s], and its slack, the period minus that (below zero: the step overran its budget).
 """
 
 from __future__ import annotations
@@ -106,6 +108,10 @@ class TimingStats:
     wall_seconds: float
     sim_seconds: float
     scheduler: str
+    compute_p50: float = 0.0  # each step's compute time [s] (the first point has none)
+    compute_p99: float = 0.0
+    compute_max: float = 0.0
+    slack_min: float = 0.0  # the period minus the longest compute time [s]
 
     def metadata(self) -> dict[str, str]:
         return {"factor": repr(self.factor), "steps": str(self.steps),
@@ -114,14 +120,18 @@ class TimingStats:
                 "lateness_max_s": repr(self.lateness_max), "overruns": str(self.overruns),
                 "longest_overrun_run": str(self.longest_overrun_run),
                 "wall_seconds": repr(self.wall_seconds), "sim_seconds": repr(self.sim_seconds),
-                "scheduler": self.scheduler}
+                "scheduler": self.scheduler, "compute_p50_s": repr(self.compute_p50),
+                "compute_p99_s": repr(self.compute_p99), "compute_max_s": repr(self.compute_max),
+                "slack_min_s": repr(self.slack_min)}
 
     def line(self) -> str:
         drift = (self.wall_seconds * self.factor / self.sim_seconds - 1) if self.sim_seconds \
             else 0.0
         return (f"paced x{self.factor:g}: {self.steps} points, lateness p50 "
                 f"{self.lateness_p50 * 1e6:.0f} us, p99 {self.lateness_p99 * 1e6:.0f} us, max "
-                f"{self.lateness_max * 1e6:.0f} us; {self.overruns} overruns (longest run "
+                f"{self.lateness_max * 1e6:.0f} us; compute p50 {self.compute_p50 * 1e6:.0f} us, "
+                f"p99 {self.compute_p99 * 1e6:.0f} us, max {self.compute_max * 1e6:.0f} us, "
+                f"slack min {self.slack_min * 1e6:.0f} us; {self.overruns} overruns (longest run "
                 f"{self.longest_overrun_run}); wall {self.wall_seconds:.3f} s for "
                 f"{self.sim_seconds:.3f} s simulated ({drift:+.3%})")
 
@@ -135,7 +145,10 @@ class Pacer:
     """
 
     FIELDS = (("lateness", "s", "How long after its wall-clock deadline the step started"),
-              ("wall", "s", "Wall-clock time of the step's start since the run's first step"))
+              ("wall", "s", "Wall-clock time of the step's start since the run's first step"),
+              ("compute", "s", "How long the step to this point took (from the last point's "
+               "start to this point's wait)"),
+              ("slack", "s", "The period minus the compute time (below 0: over budget)"))
 
     def __init__(self, factor: float = 1.0, clock: Clock | None = None) -> None:
         """``clock``: the time's source (default: the monotonic clock; a test's own clock
@@ -150,6 +163,9 @@ class Pacer:
         clock = clock or MonotonicClock()
         self._now_ns, self._sleep_until = clock.now_ns, clock.sleep_until
         self._histogram = [0] * (_FINE + _COARSE)
+        self._computed = [0] * (_FINE + _COARSE)  # the compute times, binned alike
+        self._compute_max_ns = 0
+        self._started_ns = 0  # the current point's start
         self._steps = self._overruns = self._run = self._longest = 0
         self._max_ns = 0
         self._t0 = 0
@@ -166,6 +182,7 @@ class Pacer:
         deadline = self._t0 + round(k * self._period_ns)
         now_ns = self._now_ns
         now = now_ns()
+        computed = now - self._started_ns if self._steps else -1
         if now < deadline:
             self._run = 0
             if deadline - now > self.spin_ns and not self._sleep_until(deadline - self.spin_ns):
@@ -181,15 +198,25 @@ class Pacer:
         self._max_ns = max(self._max_ns, late)
         self._steps += 1
         self._last_k = k
-        self.values[0], self.values[1] = late * 1e-9, (now - self._t0) * 1e-9
+        self._started_ns = now
+        values = self.values
+        values[0], values[1] = late * 1e-9, (now - self._t0) * 1e-9
+        if computed >= 0:
+            self._computed[computed // 1000 if computed < 1_000_000_000 else _bin(computed)] += 1
+            self._compute_max_ns = max(self._compute_max_ns, computed)
+            values[2], values[3] = computed * 1e-9, (self._period_ns - computed) * 1e-9
+        else:  # the first point: no step led to it
+            values[2], values[3] = 0.0, self._period_ns * 1e-9
         return True
 
-    def _percentile(self, q: float) -> float:
-        target, seen = q * self._steps, 0
-        for index, count in enumerate(self._histogram):
+    def _percentile(self, q: float, computed: bool = False) -> float:
+        histogram, most = ((self._computed, self._compute_max_ns) if computed else
+                           (self._histogram, self._max_ns))
+        target, seen = q * (self._steps - computed), 0
+        for index, count in enumerate(histogram):
             seen += count
             if count and seen >= target:
-                return min(_bin_start(index), self._max_ns * 1e-9)
+                return min(_bin_start(index), most * 1e-9)
         return 0.0
 
     def stats(self) -> TimingStats:
@@ -198,7 +225,10 @@ class Pacer:
         sim = self._last_k * self._period_ns * self.factor * 1e-9
         return TimingStats(self.factor, self._steps, self._percentile(0.5),
                            self._percentile(0.99), self._max_ns * 1e-9, self._overruns,
-                           self._longest, self.values[1], sim, self.scheduler)
+                           self._longest, self.values[1], sim, self.scheduler,
+                           self._percentile(0.5, True), self._percentile(0.99, True),
+                           self._compute_max_ns * 1e-9,
+                           (self._period_ns - self._compute_max_ns) * 1e-9)
 
 
 @contextlib.contextmanager
