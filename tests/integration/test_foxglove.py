@@ -66,6 +66,8 @@ def channels_of(path: Path) -> dict[str, tuple[str, set[str]]]:
         schema = summary.schemas[channel.schema_id]
         if schema.encoding == "ros1msg":
             fields = {name for name, _ in schema_fields(schema.data)}
+        elif schema.encoding == "protobuf":  # the 3D scene's: a whole message, no plotted field
+            fields = set()
         else:
             fields = set(json.loads(schema.data).get("properties", {}))
         out[channel.topic] = (schema.name, fields)
@@ -82,7 +84,8 @@ def recorded(run_cli, tmp_path_factory) -> dict[str, Recorded]:
     out = {}
     for scenario in sorted(set(LOOP.values())):
         mcap = where / f"{scenario}.mcap"
-        proc = run_cli("run", scenario, "--stop-time", STOP_TIME, "-o", str(mcap))
+        proc = run_cli("run", scenario, "--stop-time", STOP_TIME, "--realtime", "20", "-o",
+                       str(mcap))  # paced: /timing as a live run has it
         assert proc.returncode == 0, proc.stderr
         out[scenario] = Recorded(channels_of(mcap), read(mcap))
     return out
@@ -188,6 +191,8 @@ def test_a_layout_shows_nothing_of_the_other_loop(name, recorded):
         other = recorded[scenario]
         plots = plot_panels(load(name))
         for panel_id, paths in plots.items():
+            if all(path.startswith("/timing.") for path in paths):
+                continue  # the pacer's, the same in every loop
             assert len(unresolved(paths, other)) == len(paths), (panel_id, scenario)
         assert unresolved(list(message_paths(load(name))), other)
 

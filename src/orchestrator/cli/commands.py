@@ -75,6 +75,9 @@ def run(
     allow_active: Annotated[bool, typer.Option(
         "--allow-active", help="Let live changes take a stiffness or damping below 0 (an "
         "active element, which adds energy); the FMUs' declared ranges still hold.")] = False,
+    scene_rate: Annotated[float, typer.Option(
+        "--scene-rate", min=0.0, help="Draw the device as a 3D scene (/tf, /scene: Foxglove's "
+        "3D panel) at most HZ times a simulated second; 0: no scene.")] = 60.0,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the summary as one JSON object instead (docs/commands.md: "
         "its fields).")] = False,
@@ -102,6 +105,7 @@ def run(
                 recorder = McapRecorder(path, Selection(record or ["*"], record_every),
                                         timing=pacer, live=streaming,
                                         continues_from=from_state, keep_partial=keep_partial)
+                recorder.scene_hz = scene_rate
                 tuner = recorder.make_tuner(system, allow_active) if streaming else None
                 save = _save_point(system, save_state, at, tuner, saved, resume)
                 with realtime_priority(pacer) if pacer else contextlib.nullcontext():

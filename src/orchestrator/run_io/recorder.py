@@ -77,6 +77,7 @@ class McapRecorder:
     """
 
     ROWS_PER_BLOCK = 256
+    scene_hz = 60.0  # the 3D scene's rate in simulated time (hapticfmu.results.scene); 0: none
 
     def __init__(self, path: str | Path, selection: Selection = Selection(), *,
                  timing: Pacer | None = None, live: LiveOptions | None = None,
@@ -182,6 +183,7 @@ class McapRecorder:
                             for n, m, d in attachments],
             "live": self._live_header(system),
             "keep_partial": self.keep_partial,
+            "scene_hz": self.scene_hz,
         }
         self._send(frames.encode_json(frames.HEADER, header))
         self._pipe().flush()
