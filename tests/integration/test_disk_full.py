@@ -51,4 +51,4 @@ def test_a_full_disk_keeps_a_readable_file_and_exits_5(run_cli, small_disk, tmp_
     js = mcap_js(out)  # an independent reader, through the summary written: the same
     counts = {c["topic"]: c["count"] for c in js["channels"]}
     # (the last chunk may end inside a point: the reader keeps the points every channel has)
-    assert min(counts[t] for t in counts if t != "/log") == len(rec.time)
+    assert min(counts[t] for t in counts if t not in ("/log", "/tf", "/scene")) == len(rec.time)

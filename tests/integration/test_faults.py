@@ -27,7 +27,8 @@ def _one_line(proc, code, *fragments):
 
 def _points(path):
     info = summarize(path)
-    counts = {ch["topic"]: ch["messages"] for ch in info["channels"] if ch["topic"] != "/log"}
+    counts = {ch["topic"]: ch["messages"] for ch in info["channels"]
+              if ch["topic"] not in ("/log", "/tf", "/scene")}  # (the scene: at most 60 Hz)
     assert len(set(counts.values())) == 1, counts  # every channel has every point
     run = info["metadata"]["hapticfmu.run"]
     return next(iter(counts.values())), run

@@ -38,13 +38,17 @@ def test_an_independent_reader_sees_the_same_file(default_run, mcap_js):
     assert js["globalOrder"]  # log_time never decreases through the file
     counts = {ch["topic"]: ch["count"] for ch in js["channels"]}
     assert counts == {**{f"/{c}": 2001 for c in
-                         ("operator", "plant", "wall", "controller", "dob", "zoh")}}
+                         ("operator", "plant", "wall", "controller", "dob", "zoh")},
+                      "/tf": 118, "/scene": 118}  # the 3D scene: every 17 ms of 2 s
     assert js["messageCount"] == sum(counts.values())
     assert js["statisticsChannelCounts"] == {t: n for t, n in counts.items() if n}
     for ch in js["channels"]:
         assert ch["timesOnSteps"] and ch["sequenceCounts"] and ch["nondecreasing"], ch["topic"]
         if ch["topic"] == "/log":
             assert ch["schema"] == "foxglove.Log"
+            continue
+        if ch["topic"] in ("/tf", "/scene"):  # the SDK's own messages (tests/test_scene.py)
+            assert ch["schema"].startswith("foxglove.") and ch["encoding"] == "protobuf"
             continue
         component = ch["topic"][1:]
         assert ch["schema"].startswith("hapticfmu.Haptic") and ch["encoding"] == "ros1"
@@ -136,7 +140,8 @@ def test_recorder_finalizes_the_file_when_the_run_process_is_killed(
     info = summarize(out)  # has a summary: finalized by the recording process
     run = info["metadata"]["hapticfmu.run"]
     assert run["outcome"].startswith("recorder-lost-run")
-    counts = {c["topic"]: c["messages"] for c in info["channels"] if c["topic"] != "/log"}
+    counts = {c["topic"]: c["messages"] for c in info["channels"]
+              if c["topic"] not in ("/log", "/tf", "/scene")}
     assert len(set(counts.values())) == 1 and min(counts.values()) > 100
 
 
@@ -184,7 +189,8 @@ def test_foxglove_layout_plots_signals_that_a_run_records(default_run):
     layout = json.loads(LAYOUT.read_text())
     rec = read(default_run)
     paths = [p["value"] for panel in layout["configById"].values()
-             for p in panel.get("paths", [])]
+             for p in panel.get("paths", []) if not p["value"].startswith("/timing.")]
+    # (/timing: a paced run's, checked on one by tests/test_foxglove.py)
     assert paths
     for path in paths:
         topic, _, field = path.lstrip("/").partition(".")

@@ -23,6 +23,8 @@ for (const [id, ch] of reader.channelsById) {
   if (ch.messageEncoding === "ros1") {
     const ros1 = new MessageReader(parse(decoder.decode(schema.data)));
     decode = (data) => ({ ...ros1.readMessage(data) });
+  } else if (ch.messageEncoding === "protobuf") {  // the 3D scene: its size is enough here
+    decode = (data) => ({ bytes: data.length });
   }
   channels[id] = { topic: ch.topic, schema: schema?.name, schemaEncoding: schema?.encoding,
                    encoding: ch.messageEncoding, count: 0, first: null, last: null,

@@ -218,5 +218,6 @@ def _last_point(scan: _Scan) -> int | None:
     inside a point), or None."""
     signals = [t for channel, t in scan.last.items() if channel in scan.channels
                and scan.schemas.get(scan.channels[channel].schema_id, None) is not None
-               and scan.schemas[scan.channels[channel].schema_id].name != "foxglove.Log"]
+               and not scan.schemas[scan.channels[channel].schema_id].name.startswith(
+                   "foxglove.")]  # the log and the 3D scene (at most 60 Hz) are no signals
     return min(signals) if signals else None

@@ -235,7 +235,7 @@ _ROLES = {"HapticPlant6": ("plant", True), "HapticPlant": ("plant", False),
 def scene_for(header: dict, context) -> Scene | None:
     """The scene of a recording process's header (None: no device pose recorded, or
     ``scene_hz`` 0): its plant, operator and wall found by their models."""
-    hz = float(header.get("scene_hz", SCENE_HZ))
+    hz = float(header.get("scene_hz", 0.0))
     columns: dict[str, int] = {}
     renamed: dict[str, str] = {}
     six_dof = None

@@ -316,8 +316,11 @@ def plot(
         "plot.png"),
     time_window: Annotated[Optional[tuple[float, float]], typer.Option(
         "--time", help="Only from START to END [s].")] = None,
+    scene: Annotated[bool, typer.Option(
+        "--scene", help="Draw the device's 3D scene instead, as recorded at the last drawn "
+        "point (of --time's window).")] = False,
 ) -> None:
-    """Plot recorded signals against time, one axis per unit."""
+    """Plot recorded signals against time, one axis per unit, or the device in 3D."""
     from hapticfmu.models.axis_names import one_dof_names
     from hapticfmu.results import read
     from hapticfmu.results.export import plot as plot_signals
@@ -330,6 +333,9 @@ def plot(
                                 "before END")
         rec = read(file)
         _check_window(time_window, rec.time)
+        if scene:
+            out.print(str(_draw_scene(file, rec, output, time_window)))
+            return
         patterns = signals or [name for default in _PLOTTED for name in one_dof_names(default)
                                if name in rec]
         if not patterns:
@@ -349,6 +355,19 @@ def plot(
 
 
 
+def _draw_scene(file: Path, rec, output: Path, window) -> Path:
+    """The scene at the last point drawn (in the window), as recorded on /tf and /scene."""
+    from hapticfmu.results.scene_reader import draw_scene, read_scene
+
+    frames = [f for f in read_scene(file)
+              if window is None or window[0] <= f.time_ns * 1e-9 <= window[1]]
+    if not frames:
+        raise ResultsFileError(f"{file}: holds no 3D scene" + (" in the window" if window
+                               else " (recorded with --scene-rate 0)"))
+    scenario = rec.metadata.get("hapticfmu.run", {}).get("scenario", file.stem)
+    return draw_scene(frames[-1], output, f"{scenario} at t = {frames[-1].time_ns * 1e-9:g} s")
+
+
 def _check_window(window, time) -> None:
     """A window that holds no recorded point is refused, not drawn as empty axes."""
     if window is None or not len(time):
@@ -356,48 +375,3 @@ def _check_window(window, time) -> None:
     if window[0] > time[-1] or window[1] < time[0]:
         raise ScenarioError(f"--time {window[0]:g} {window[1]:g}: outside the recording "
                             f"({time[0]:g} to {time[-1]:g} s)")
-
-
-@app.command("export-ssp")
-def export_ssp(
-    scenario: Annotated[Optional[str], typer.Argument(
-        help="Scenario file or built-in name (default: paper-proposed).")] = None,
-    output: Annotated[Path, typer.Option("-o", "--output", help="The .ssp archive to write.")] =
-        Path("system.ssp"),
-    assignments: Assignments = None,
-    fmi: Annotated[Optional[Fmi], typer.Option("--fmi", help=FMI_HELP)] = None,
-) -> None:
-    """Write a scenario as a standard SSP 1.0 archive (SystemStructure.ssd + the FMUs)."""
-    from ..exchange.ssp import export_ssp as write
-    from ..runner import prepare
-
-    with reported():
-        writable_file(output, "-o", (".ssp",))
-        system = prepare(scenario, assignments or [], fmi=fmi_version(fmi))
-        out.print(f"ssp: {write(system, output)}")
-
-
-@app.command("export-fmu")
-def export_fmu(
-    scenario: Annotated[Optional[str], typer.Argument(
-        help="Scenario file or built-in name (default: paper-proposed).")] = None,
-    output: Annotated[Path, typer.Option("-o", "--output", help="The .fmu to write.")] =
-        Path("loop.fmu"),
-    assignments: Assignments = None,
-    with_operator: Annotated[bool, typer.Option(
-        "--with-operator", help="Put the scenario's operator inside too (default: its force is "
-        "the FMU's input, for the importing tool's own human model).")] = False,
-    fmi: Annotated[Optional[Fmi], typer.Option("--fmi", help=FMI_HELP + " The container is "
-                                               "an FMU of that version too.")] = None,
-) -> None:
-    """Write the whole closed loop as one co-simulation FMU (an FMU container, Jacobi)."""
-    from ..exchange.container import export_fmu as write
-    from ..runner import prepare
-
-    with reported():
-        writable_file(output, "-o", (".fmu",))
-        system = prepare(scenario, assignments or [], fmi=fmi_version(fmi))
-        if system.experiment.master != "jacobi":
-            out.print(f"note: the container steps Jacobi; '{system.scenario.name}' says "
-                      f"{system.experiment.master} (compare with --master jacobi)")
-        out.print(f"fmu: {write(system, output, with_operator=with_operator)}")

@@ -77,7 +77,7 @@ class McapRecorder:
     """
 
     ROWS_PER_BLOCK = 256
-    scene_hz = 60.0  # the 3D scene's rate in simulated time (hapticfmu.results.scene); 0: none
+    scene_hz = 0.0  # the 3D scene's rate in simulated time (hapticfmu.results.scene; run: 60)
 
     def __init__(self, path: str | Path, selection: Selection = Selection(), *,
                  timing: Pacer | None = None, live: LiveOptions | None = None,
