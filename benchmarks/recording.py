@@ -1,13 +1,14 @@
 """What recording costs: the writer and encoding chosen, and the closed loop with and without it.
 
-Usage: python benchmarks/recording.py [--repeat N] [--scenario NAME ...]
+Usage: python benchmarks/recording.py [--repeat N] [--scenario NAME ...] [--scene-rate HZ]
 
 - encodings and writers, per 6-DOF row (seven messages of 6 to 24 float64 fields, random
   values): JSON text or ROS 1 messages, through the pure-Python `mcap` writer or the Foxglove
   SDK's (Rust) writer, the one the recording process uses;
 - per scenario, paired runs side by side (bare, then with the MCAP recorder): the closed loop's
   time and the whole ``simulate`` (the recording process's start and its finished file
-  included), as the median of the paired ratios, robust to the shared machine's drift.
+  included), as the median of the paired ratios, robust to the shared machine's drift; the
+  recorder draws the device's 3D scene at ``--scene-rate`` (60 Hz, as ``hapticfmu run``).
 """
 
 from __future__ import annotations
@@ -79,18 +80,25 @@ def sdk_writer(rows: np.ndarray, ros1: bool, path: Path) -> float:
     return elapsed / len(rows) * 1e6
 
 
-def paired(scenario: str, stop_time: float, repeat: int, out: Path) -> None:
+def recorder(out: Path, scene_hz: float) -> McapRecorder:
+    made = McapRecorder(out)
+    made.scene_hz = scene_hz
+    return made
+
+
+def paired(scenario: str, stop_time: float, repeat: int, out: Path, scene_hz: float) -> None:
     system = prepare(scenario, stop_time=stop_time)
     runs: dict[str, list[float]] = {k: [] for k in ("bare", "rec", "bare_all", "rec_all")}
     for _ in range(repeat):
-        for key, observers in (("bare", []), ("rec", [McapRecorder(out)])):
+        for key, observers in (("bare", []), ("rec", [recorder(out, scene_hz)])):
             start = time.perf_counter()
             result = simulate(system, observers)
             runs[f"{key}_all"].append(time.perf_counter() - start)
             runs[key].append(result.loop_seconds / result.steps * 1e6)
     loop = statistics.median(r / b for r, b in zip(runs["rec"], runs["bare"]))
     whole = statistics.median(r / b for r, b in zip(runs["rec_all"], runs["bare_all"]))
-    print(f"{scenario} ({stop_time:g} s, median of {repeat} pairs): closed loop "
+    print(f"{scenario} ({stop_time:g} s, scene {scene_hz:g} Hz, median of {repeat} pairs): "
+          f"closed loop "
           f"{statistics.median(runs['bare']):.1f} us/step bare, "
           f"{statistics.median(runs['rec']):.1f} recorded; recording costs {loop - 1:+.1%} "
           f"of the closed loop (goal <= 5 %), {whole - 1:+.1%} of the whole simulate")
@@ -100,6 +108,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--scenario", nargs="*", default=["paper-proposed", "paper6-proposed"])
+    parser.add_argument("--scene-rate", type=float, default=60.0)
     args = parser.parse_args()
     rows = np.random.default_rng(1).normal(size=(ROWS, sum(WIDTHS)))
     with tempfile.TemporaryDirectory() as tmp:
@@ -110,7 +119,8 @@ def main() -> None:
                           ("ROS 1, Foxglove SDK writer (used)", sdk_writer(rows, True, out))):
             print(f"6-DOF row of 7 messages, {label:34s}: {us:6.1f} us")
         for scenario in args.scenario:
-            paired(scenario, 20.0 if scenario.startswith("paper-") else 5.0, args.repeat, out)
+            paired(scenario, 20.0 if scenario.startswith("paper-") else 5.0, args.repeat, out,
+                   args.scene_rate)
 
 
 if __name__ == "__main__":

@@ -15,15 +15,36 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
+from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
+from foxglove.messages import (
+    ArrowPrimitive,
+    Color,
+    CubePrimitive,
+    CylinderPrimitive,
+    FrameTransform,
+    FrameTransforms,
+    LinePrimitive,
+    LinePrimitiveLineType,
+    Point3,
+    Pose,
+    Quaternion,
+    SceneEntity,
+    SceneUpdate,
+    Timestamp,
+    Vector3,
+)
+
 from hapticfmu.models.stewart_layout import Geometry, joint_coordinates
 
 SCENE_HZ = 60.0  # the default; ``hapticfmu run --scene-rate``
+STATIC_EVERY_NS = 1_000_000_000  # the parts that never move, sent again after this
 WORLD = "world"
 ARROW_M_PER_N = 0.02  # an arrow's length per newton of force
 HANDLE_M = 0.06  # the handle's height above the platform
 
 _GREY, _STEEL, _BLUE = (0.55, 0.55, 0.6, 1.0), (0.75, 0.78, 0.82, 1.0), (0.2, 0.45, 0.9, 1.0)
 _HAND, _WALL = (0.95, 0.55, 0.1, 1.0), (0.85, 0.15, 0.15, 1.0)
+_COLORS = {c: Color(r=c[0], g=c[1], b=c[2], a=c[3]) for c in (_GREY, _STEEL, _BLUE, _HAND, _WALL)}
 
 
 def rotation(rx: float, ry: float, rz: float) -> list[list[float]]:
@@ -44,14 +65,15 @@ def quaternion(rx: float, ry: float, rz: float) -> tuple[float, float, float, fl
             sz * cy * cx - cz * sy * sx, cz * cy * cx + sz * sy * sx)
 
 
-def legs(geometry: Geometry, pose: Sequence[float]) -> list[tuple[tuple[float, ...], ...]]:
+def legs(geometry: Geometry, pose: Sequence[float],
+         joints=None) -> list[tuple[tuple[float, ...], ...]]:
     """Each leg's (base joint, platform joint) in the base frame at ``pose`` (x, y, z [m],
-    rx, ry, rz [rad]) from the home pose."""
-    base, anchors = joint_coordinates(geometry)
-    R = rotation(*pose[3:6])
-    origin = (pose[0], pose[1], geometry.home_height + pose[2])
-    return [(b, tuple(origin[i] + sum(R[i][j] * a[j] for j in range(3)) for i in range(3)))
-            for b, a in zip(base, anchors)]
+    rx, ry, rz [rad]) from the home pose; ``joints``: ``joint_coordinates(geometry)``."""
+    base, anchors = joints or joint_coordinates(geometry)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation(*pose[3:6])
+    ox, oy, oz = pose[0], pose[1], geometry.home_height + pose[2]
+    return [(b, (ox + r00 * ax + r01 * ay + r02 * az, oy + r10 * ax + r11 * ay + r12 * az,
+                 oz + r20 * ax + r21 * ay + r22 * az)) for b, (ax, ay, az) in zip(base, anchors)]
 
 
 def _toward(direction: Sequence[float]) -> tuple[float, float, float, float]:
@@ -74,7 +96,6 @@ class Scene:
 
     def __init__(self, context, columns: dict[str, int], parameters: dict[str, str],
                  six_dof: bool, hz: float = SCENE_HZ) -> None:
-        from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 
         self.columns, self.six_dof = columns, six_dof
         self.period_ns = round(1e9 / hz)
@@ -88,6 +109,9 @@ class Scene:
                                  number("plant.platform_half_angle", 0.174533),
                                  number("plant.home_height", 0.10))
         self.wall_x = number("wall.x_w", 0.0)
+        self._joints = joint_coordinates(self.geometry)
+        self._static_ns = -(1 << 62)  # when the parts that never move were last sent
+        self._forces_found: list | None = None
 
     def draw(self, value: Callable[[str], float], time_ns: int) -> None:
         """The scene at one point; ``value(name)`` reads a signal of the row."""
@@ -98,41 +122,49 @@ class Scene:
             self._draw_one(value, time_ns)
 
     def _draw_six(self, value, time_ns: int) -> None:
-        from foxglove.messages import LinePrimitive, LinePrimitiveLineType, SceneEntity
 
         pose = [value(f"plant.x_{a}") for a in ("x", "y", "z", "rx", "ry", "rz")]
         g = self.geometry
         self._transforms(time_ns, ("base", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)),
                          ("platform", (pose[0], pose[1], g.home_height + pose[2]),
                           quaternion(*pose[3:6])), parent_of={"platform": "base"})
-        points = [_point(p) for leg in legs(g, pose) for p in leg]
-        entities = [
+        points = [Point3(x=p[0], y=p[1], z=p[2]) for leg in legs(g, pose, self._joints)
+                  for p in leg]
+        entities = self._static(time_ns, lambda: [
             _entity("base", "base", time_ns, cylinders=[_disc(g.base_radius, _GREY)]),
             _entity("platform", "platform", time_ns,
                     cylinders=[_disc(g.platform_radius, _STEEL),
-                               _rod((0.0, 0.0, HANDLE_M / 2), HANDLE_M, 0.012, _BLUE)]),
+                               _rod((0.0, 0.0, HANDLE_M / 2), HANDLE_M, 0.012, _BLUE)])])
+        entities += [
             SceneEntity(timestamp=_stamp(time_ns), frame_id="base", id="legs", lines=[
                 LinePrimitive(type=LinePrimitiveLineType.LineList, thickness=0.008,
-                              points=points, color=_color(_STEEL))]),
+                              points=points, color=_COLORS[_STEEL])]),
             self._forces("base", self._handle_in_base(pose), time_ns, value, ("x", "y", "z"))]
-        self._scene.log(_update(entities), log_time=time_ns)
+        self._scene.log(SceneUpdate(entities=entities), log_time=time_ns)
+
+    def _static(self, time_ns: int, parts) -> list:
+        """The parts that never move in their frames, once a second of simulated time (a
+        viewer that seeks into the file finds them soon), else none."""
+        if time_ns < self._static_ns + STATIC_EVERY_NS:
+            return []
+        self._static_ns = time_ns
+        return parts()
 
     def _draw_one(self, value, time_ns: int) -> None:
-        from foxglove.messages import CubePrimitive, Pose, Vector3
 
         x = value("plant.x")
         self._transforms(time_ns, ("handle", (x, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
-        wall = CubePrimitive(pose=Pose(position=_vector((self.wall_x + 0.002, 0.0, 0.0)),
-                                       orientation=_quaternion((0.0, 0.0, 0.0, 1.0))),
-                             size=Vector3(x=0.004, y=0.08, z=0.08), color=_color(_WALL))
-        entities = [_entity("wall", WORLD, time_ns, cubes=[wall]),
-                    _entity("handle", "handle", time_ns,
-                            cylinders=[_rod((0.0, 0.0, 0.0), 0.05, 0.012, _BLUE)]),
-                    self._forces("handle", (0.0, 0.0, 0.0), time_ns, value, ())]
-        self._scene.log(_update(entities), log_time=time_ns)
+        entities = self._static(time_ns, lambda: [
+            _entity("wall", WORLD, time_ns, cubes=[CubePrimitive(
+                pose=Pose(position=_vector((self.wall_x + 0.002, 0.0, 0.0)),
+                          orientation=_quaternion((0.0, 0.0, 0.0, 1.0))),
+                size=Vector3(x=0.004, y=0.08, z=0.08), color=_color(_WALL))]),
+            _entity("handle", "handle", time_ns,
+                    cylinders=[_rod((0.0, 0.0, 0.0), 0.05, 0.012, _BLUE)])])
+        entities.append(self._forces("handle", (0.0, 0.0, 0.0), time_ns, value, ()))
+        self._scene.log(SceneUpdate(entities=entities), log_time=time_ns)
 
     def _transforms(self, time_ns: int, *frames, parent_of: dict | None = None) -> None:
-        from foxglove.messages import FrameTransform, FrameTransforms, Vector3
 
         self._tf.log(FrameTransforms(transforms=[
             FrameTransform(timestamp=_stamp(time_ns),
@@ -143,21 +175,27 @@ class Scene:
 
     def _forces(self, frame: str, at, time_ns: int, value, axes: tuple[str, ...]):
         """The hand's force and the wall's as arrows from ``at`` in ``frame``."""
-        from foxglove.messages import ArrowPrimitive, Pose
 
         arrows = []
-        for name, color in (("operator.F", _HAND), ("wall.F", _WALL)):
-            names = [f"{name}_{a}" for a in axes] if axes else [name]
-            if not all(n in self.columns for n in names):
-                continue
+        for names, color in self._force_names(axes):
             force = [value(n) for n in names] + [0.0] * (3 - len(names))
-            length = math.sqrt(sum(f * f for f in force)) * ARROW_M_PER_N
+            length = math.sqrt(force[0] ** 2 + force[1] ** 2 + force[2] ** 2) * ARROW_M_PER_N
             if length > 0.0:
                 arrows.append(ArrowPrimitive(
                     pose=Pose(position=_vector(at), orientation=_quaternion(_toward(force))),
                     shaft_length=0.8 * length, shaft_diameter=0.006, head_length=0.2 * length,
-                    head_diameter=0.014, color=_color(color)))
+                    head_diameter=0.014, color=_COLORS[color]))
         return _entity("forces", frame, time_ns, arrows=arrows)
+
+    def _force_names(self, axes: tuple[str, ...]) -> list[tuple[list[str], tuple]]:
+        """The recorded forces' signals, and their arrows' colours (found once)."""
+        if self._forces_found is None:
+            self._forces_found = []
+            for name, color in (("operator.F", _HAND), ("wall.F", _WALL)):
+                names = [f"{name}_{a}" for a in axes] if axes else [name]
+                if all(n in self.columns for n in names):
+                    self._forces_found.append((names, color))
+        return self._forces_found
 
     def _handle_in_base(self, pose: Sequence[float]) -> tuple[float, float, float]:
         """The handle's tip, in the base frame."""
@@ -167,20 +205,17 @@ class Scene:
 
 
 def _entity(id: str, frame: str, time_ns: int, arrows=(), cylinders=(), cubes=()):
-    from foxglove.messages import SceneEntity
 
     return SceneEntity(timestamp=_stamp(time_ns), frame_id=frame, id=id, arrows=list(arrows),
                        cylinders=list(cylinders), cubes=list(cubes))
 
 
 def _update(entities):
-    from foxglove.messages import SceneUpdate
 
     return SceneUpdate(entities=entities)
 
 
 def _disc(radius: float, color):
-    from foxglove.messages import CylinderPrimitive, Pose, Vector3
 
     return CylinderPrimitive(pose=Pose(position=_vector((0.0, 0.0, 0.0)),
                                        orientation=_quaternion((0.0, 0.0, 0.0, 1.0))),
@@ -189,7 +224,6 @@ def _disc(radius: float, color):
 
 
 def _rod(centre, length: float, diameter: float, color):
-    from foxglove.messages import CylinderPrimitive, Pose, Vector3
 
     return CylinderPrimitive(pose=Pose(position=_vector(centre),
                                        orientation=_quaternion((0.0, 0.0, 0.0, 1.0))),
@@ -197,31 +231,26 @@ def _rod(centre, length: float, diameter: float, color):
 
 
 def _point(p):
-    from foxglove.messages import Point3
 
     return Point3(x=p[0], y=p[1], z=p[2])
 
 
 def _vector(p):
-    from foxglove.messages import Vector3
 
     return Vector3(x=p[0], y=p[1], z=p[2])
 
 
 def _quaternion(q):
-    from foxglove.messages import Quaternion
 
     return Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
 
 
 def _color(c):
-    from foxglove.messages import Color
 
     return Color(r=c[0], g=c[1], b=c[2], a=c[3])
 
 
 def _stamp(time_ns: int):
-    from foxglove.messages import Timestamp
 
     return Timestamp(sec=time_ns // 1_000_000_000, nsec=time_ns % 1_000_000_000)
 
