@@ -43,7 +43,7 @@ def test_hostile_clients_at_once_cost_the_run_nothing(fmus, tmp_path):
     # thousands of bad frames sent (the server may drop a flooder that reads none of its
     # error replies before it has sent them all)
     assert hostile.counts["flood frames"] >= 2000
-    assert hostile.counts["non_reader channels"] == 8  # six components, /timing, /log
+    assert hostile.counts["non_reader channels"] == 10  # six components, /timing, /log, /tf, /scene
     assert hostile.counts["abrupt disconnects"] >= 1 and hostile.counts["garbage connections"]
 
     rec = read(out)
