@@ -6,7 +6,6 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 
-from ..studies import progress
 from .app import err
 
 
@@ -25,6 +24,8 @@ def shown() -> Iterator[None]:
         TextColumn,
         TimeElapsedColumn,
     )
+
+    from ..studies import progress  # (here: a run imports no study)
 
     bar = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                    MofNCompleteColumn(), TimeElapsedColumn(), console=err, transient=True)
