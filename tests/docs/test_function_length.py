@@ -19,9 +19,7 @@ C = sorted([*(ROOT / "src").rglob("*.c"), *(ROOT / "fmus").rglob("*.c")])
 
 # Functions other helpers are shortening on their own branches; the lead empties this set when
 # merging them. Nothing else may stand here.
-PENDING = {
-    "src/orchestrator/cli/analysis.py:sweep",  # seeing: the CLI's sweep
-}
+PENDING: set[str] = set()  # none left (the CLI's sweep: cli/sweep.py, 21 lines)
 
 
 def python_function_lengths(source: str) -> list[tuple[str, int]]:
