@@ -27,7 +27,8 @@ def _one_line(proc, code, *fragments):
 
 def _points(path):
     info = summarize(path)
-    counts = {ch["topic"]: ch["messages"] for ch in info["channels"] if ch["topic"] != "/log"}
+    counts = {ch["topic"]: ch["messages"] for ch in info["channels"]
+              if ch["topic"] not in ("/log", "/tf", "/scene")}  # (the scene: at most 60 Hz)
     assert len(set(counts.values())) == 1, counts  # every channel has every point
     run = info["metadata"]["hapticfmu.run"]
     return next(iter(counts.values())), run
@@ -188,8 +189,8 @@ def test_unwritable_output(run_cli, tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (("export", "{run}", "--csv", "{file}/out"), "{file}/out: Not a directory"),
-    (("build", "-o", "{file}/fmus"), "{file}/fmus: Not a directory"),
+    (("export", "{run}", "--csv", "{file}/out"), "--csv {file}/out: cannot write: Not a directory"),
+    (("build", "-o", "{file}/fmus"), "-o {file}/fmus: cannot write: Not a directory"),
     (("optimize", "--range", "5", "1", "--no-cosim"), "--range 5 1: LOW must be below HIGH"),
     (("optimize", "--reading", "printed", "--no-cosim"),
      "--reading printed: expected 'wall' or 'paper'"),

@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import ScenarioError
-from .app import app, out, print_json, reported
+from .app import Assignments, app, out, print_json, reported
 
 
 @app.command("coupling-design")
@@ -20,8 +20,7 @@ def coupling_design(
         "25 log-spaced from 100 to 10000).")] = None,
     damping: Annotated[Optional[str], typer.Option(
         "--B-vc", help="Coupling dampings [N s/m] (default: 0 to 5 by 0.5).")] = None,
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Override: COMPONENT.PARAMETER=VALUE.")] = None,
+    assignments: Assignments = None,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object instead.")] = False,
 ) -> None:
     """Pick (K_vc, B_vc) for the scenario's wall: the stiffest display (wall and coupling in

@@ -8,7 +8,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from .app import Table, app, out, print_json, reported
+from .app import Assignments, Table, app, out, print_json, reported
+from .progress import shown
 from .robust import robust_passivity_output, vary_option
 
 
@@ -16,8 +17,7 @@ from .robust import robust_passivity_output, vary_option
 def passivity(
     scenario: Annotated[Optional[str], typer.Argument(
         help="A 1-DOF scenario file or built-in name (default: paper-proposed).")] = None,
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Override: COMPONENT.PARAMETER=VALUE.")] = None,
+    assignments: Assignments = None,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the numbers as one JSON object instead of tables.")] = False,
     vary: Annotated[Optional[list[str]], vary_option()] = None,
@@ -38,7 +38,8 @@ def passivity(
             robust_passivity_output(scenario or "paper-proposed", assignments or [], vary,
                                     as_json)
             return
-        report = passivity_report(scenario or "paper-proposed", assignments or [])
+        with shown():
+            report = passivity_report(scenario or "paper-proposed", assignments or [])
         samples_only = report.velocity.startswith("backward")  # the controller sees only x_k
         if as_json:
             print_json(_report_json(report, samples_only))

@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import ScenarioError
-from .app import Table, app, out, print_json, reported
+from .app import Assignments, Table, app, out, print_json, reported
 
 MODES = {0: "plain (off)", 1: "PO/PC", 2: "energy bounding"}
 
@@ -21,8 +21,7 @@ def tdpa(
     stiffness: Annotated[str, typer.Option(
         "--K", help="Wall stiffnesses V1,V2,... or START:STOP:COUNT [N/m].")] =
         "5000,15380,20000,50000",
-    assignments: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Override: COMPONENT.PARAMETER=VALUE.")] = None,
+    assignments: Assignments = None,
     stop_time: Annotated[float, typer.Option("--stop-time", help="Each run [s].")] = 5.0,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the rows as one JSON object instead of a table.")] = False,

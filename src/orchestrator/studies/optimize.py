@@ -42,6 +42,7 @@ from ..core.roles import Role, component
 from ..errors import ScenarioError
 from ..runner import prepare
 from .measure import exponential_response, loop_params
+from .progress import each
 
 BASIN_RISE = 0.10  # the basin: where J <= (1 + BASIN_RISE) J_min
 DB_POINTS = 2000  # frequencies of the dB mismatch's grid
@@ -156,7 +157,7 @@ def index_curves(scenario: str, param: str, span: tuple[float, float], *, points
     theories = {**_theories(scenario, at, reading, w1, (db_band, db_spacing)),
                 **_ise_theories(scenario, base, at, reading)}
     objectives = {**theories, **(_cosim_objectives(scenario, at, reading, w1) if cosim else {})}
-    for value in np.linspace(span[0], span[1], points):
+    for value in each(f"J({param}): points", np.linspace(span[0], span[1], points)):
         row = {"value": float(value)}
         for column, objective in theories.values():
             row[column] = objective(value)

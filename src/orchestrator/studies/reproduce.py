@@ -30,6 +30,7 @@ from ..run_io.recorder import McapRecorder
 from ..runner import prepare
 from .measure import loop_params, measure_admittance
 from .optimize import cosim_index
+from .progress import each, stage
 from .report_text import markdown_table
 from .reproduce_figures import JCurve, admittance_figure, j_figure, response_figure
 from .reproduce_open import open_questions_section
@@ -72,7 +73,7 @@ def _peak(p: LoopParams) -> tuple[float, float]:
 def reproduce(out: Path) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     recs = {}
-    for scheme in SCHEMES:
+    for scheme in each("Figs. 10, 11, 13: the three schemes' runs", SCHEMES):
         path = out / f"{scheme}.mcap"
         simulate(prepare(scheme), [McapRecorder(path)])
         recs[scheme] = read(path)
@@ -83,28 +84,32 @@ def reproduce(out: Path) -> Path:
     response_figure(recs["paper-proposed"], "Fig. 13: proposed (wall + DOB + Bc = 3)",
                     out / "fig13_proposed_response.png")
     params = {s: loop_params(s) for s in ("paper-typical", "paper-proposed")}
-    measured = {s: measure_admittance(s, SINE_OMEGAS) for s in params}
+    with stage("Figs. 9, 14"):
+        measured = {s: measure_admittance(s, SINE_OMEGAS) for s in params}
     admittance_figure(params["paper-typical"], SINE_OMEGAS, measured["paper-typical"],
                       "Fig. 9: admittance, typical scheme", out / "fig9_admittance_typical.png")
     admittance_figure(params["paper-proposed"], SINE_OMEGAS, measured["paper-proposed"],
                       "Fig. 14: admittance, proposed scheme",
                       out / "fig14_admittance_proposed.png")
     p = params["paper-proposed"]
-    curves = _j_curves(p)
+    with stage("Fig. 12"):
+        curves = _j_curves(p)
     minima = _j_minima(curves, p)
     j_figure(_j_panels(curves, minima), BC_GRID, bc_passive(p), out / "fig12_index.png")
     report = out / "report.md"
-    questions = [*readings_section(curves, minima, BC_GRID), *zwidth_section(out),
-                 *dob_passivity_section()]
-    report.write_text(_report(recs, params, measured, curves, minima,
-                              passivity_section() + "\n" + "\n".join(questions))
-                      + "\n" + open_questions_section() + "\n")
+    with stage("the report's questions"):
+        questions = [*readings_section(curves, minima, BC_GRID), *zwidth_section(out),
+                     *dob_passivity_section()]
+        report.write_text(_report(recs, params, measured, curves, minima,
+                                  passivity_section() + "\n" + "\n".join(questions))
+                          + "\n" + open_questions_section() + "\n"
+                          + "\n".join(_files_section()) + "\n")  # the files at the end
     return report
 
 
 def _j_curves(p: LoopParams) -> dict[str, np.ndarray]:
     at = lambda bc: replace(p, Bc=float(bc))  # noqa: E731
-    step = np.array([_step_errors(float(bc)) for bc in BC_GRID])
+    step = np.array([_step_errors(float(bc)) for bc in each("the 2 N step at each Bc", BC_GRID)])
     curves = {
         "Eq. 12, Yv = s/(Bs+K), w1 60 Hz, continuous Yt":
             np.array([index_frequency_domain(at(bc)) for bc in BC_GRID]),
@@ -118,7 +123,7 @@ def _j_curves(p: LoopParams) -> dict[str, np.ndarray]:
             [index_frequency_domain(at(bc), reading="paper") for bc in BC_GRID]),
         "Eq. 11 co-simulated, w1 impulse input": np.array(
             [cosim_index("paper-proposed", _paper({"controller.Bc": float(bc)}), "wall",
-                         Weight())[0] for bc in BC_GRID]),
+                         Weight())[0] for bc in each("Eq. 11 co-simulated at each Bc", BC_GRID)]),
         "Eq. 11 co-simulated, the 2 N step": step[:, 0],
         "position ISE of the 2 N step, co-simulated": step[:, 1],
         "dB mismatch |Yt| vs |Yv|, 1-100 rad/s": np.array([_db_mismatch(at(bc))
@@ -243,7 +248,6 @@ def _report(recs, params, measured, curves, minima, passivity: str) -> str:
     lines += _responses_section(recs)
     lines += _admittance_section(params, measured)
     lines += _index_section(params, curves, minima, passivity)
-    lines += _files_section()
     return "\n".join(lines) + "\n"
 
 
@@ -260,7 +264,9 @@ def _responses_section(recs) -> list[str]:
     lines += markdown_table(["scheme", "wall force at 5 s [N]", "paper", "peak x [mm]",
                              "final x [mm]", "overshoot"], rows)
     lines += ["", "The DOB removes the gravity load (1.5 N becomes 2.0 N, as the paper reports); "
-              "Bc = 3 damps the oscillation but does not remove it.", ""]
+              "Bc = 3 damps the oscillation but does not remove it.", "",
+              *_figures("fig10_typical_response.png", "fig11_dob_response.png",
+                        "fig13_proposed_response.png")]
     return lines
 
 
@@ -282,14 +288,15 @@ def _admittance_section(params, measured) -> list[str]:
               "numbers the peak is at sqrt(K/m) = 17.4 rad/s (damping ratio "
               f"{(1.566 + 1.0) / (2 * math.sqrt(200 * 0.6576)):.3f}); we report what the formula "
               "gives. With Bc = 3 the peak stays at the same frequency, lower.", "",
-              _peak_remains(params["paper-proposed"]), ""]
+              _peak_remains(params["paper-proposed"]), "",
+              *_figures("fig9_admittance_typical.png", "fig14_admittance_proposed.png")]
     return lines
 
 
 def _index_section(params, curves, minima, passivity: str) -> list[str]:
     """Fig. 12: the index J against Bc, its minima, and passivity."""
     lines: list[str] = []
-    lines += ["## The index J and Bc (Fig. 12)", ""]
+    lines += ["## The index J and Bc (Fig. 12)", "", *_figures("fig12_index.png")]
     lines += markdown_table(
         ["reading", "J at Bc = 0", "J at Bc = 3", "J at Bc = 10", "minimum over Bc in 0..10"],
         [[label, f"{values[0]:.6g}", f"{values[3]:.6g}", f"{values[-1]:.6g}",
@@ -327,3 +334,8 @@ def _files_section() -> list[str]:
         "zwidth.png",
         *(f"{s}.mcap" for s in SCHEMES))]
     return lines
+
+
+def _figures(*names: str) -> list[str]:
+    """The figures, embedded where the text discusses them."""
+    return [*(f"![{name}]({name})" for name in names), ""]
