@@ -14,6 +14,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
+from .bisection import narrow
 from .energy import colgate_schenkel_required, energy_of_gain
 from .loop import Coupling, LoopParams
 from .matrices import tool_step as _tool_step
@@ -198,8 +199,4 @@ def largest_passive_bc_coupled(p: LoopParams, backward_difference: bool,
         return math.nan
     if passive(Bc_high):
         return math.inf
-    low, high = 0.0, Bc_high
-    for _ in range(60):
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if passive(mid) else (low, mid)
-    return low
+    return narrow(passive, 0.0, Bc_high)[0]

@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from .bisection import narrow
 from .loop import LoopParams
 
 
@@ -76,7 +77,5 @@ def delayed_pole_boundary(p: LoopParams, delay: float, K_high: float = 1e6) -> f
         low, high = high, 2.0 * high
         if high > K_high:
             return math.inf
-    while high - low > 1e-10 * high:
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if stable(mid) else (low, mid)
+    low, high = narrow(stable, low, high, rtol=1e-10)
     return 0.5 * (low + high)

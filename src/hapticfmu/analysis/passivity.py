@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from .admittance import discrete_response, sampled_data_loop
+from .bisection import narrow
 from .energy import colgate_schenkel_required, energy_of_gain
 from .loop import LoopParams
 
@@ -211,11 +212,7 @@ def _largest_passive(p: LoopParams, backward_difference: bool, name: str,
         return math.nan
     if passive(high):
         return math.inf
-    low = 0.0
-    for _ in range(60):
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if passive(mid) else (low, mid)
-    return low
+    return narrow(passive, 0.0, high)[0]
 
 
 # ---- the hand's port of the whole loop, the DOB on or off ------------------------------------
@@ -330,10 +327,6 @@ def largest_passive_bc_hand(p: LoopParams, Bc_high: float = 1e4) -> float:
     low = 0.0
     for bc in scan[1:]:
         if not passive(bc):
-            high = float(bc)
-            for _ in range(40):
-                mid = 0.5 * (low + high)
-                low, high = (mid, high) if passive(mid) else (low, mid)
-            return low
+            return narrow(passive, low, float(bc), halvings=40)[0]
         low = float(bc)
     return math.inf

@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from .admittance import sampled_data_loop
+from .bisection import narrow
 from .hand import hand_loop
 from .loop import LoopParams
 
@@ -104,9 +105,8 @@ def pole_boundary(p: LoopParams, K_high: float = 1e7) -> float:
     low, high = 0.0, K_high
     if _radius(a0 + high * da) < 1.0:
         return math.inf
-    while high - low > 1e-12 * high:  # ~50 halvings from K_high
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if _radius(a0 + mid * da) < 1.0 else (low, mid)
+    low, high = narrow(lambda K: _radius(a0 + K * da) < 1.0, low, high,
+                       rtol=1e-12)  # ~50 halvings from K_high
     return 0.5 * (low + high)
 
 
@@ -143,10 +143,7 @@ def damping_edge(p: LoopParams, B_high: float = 1e6) -> float:
         return math.inf
     if _free_radius(a0) >= 1.0:
         return 0.0
-    low, high = 0.0, B_high
-    while high - low > 1e-12 * high:
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if _free_radius(a0 + mid * da) < 1.0 else (low, mid)
+    low, high = narrow(lambda B: _free_radius(a0 + B * da) < 1.0, 0.0, B_high, rtol=1e-12)
     return 0.5 * (low + high)
 
 
@@ -203,7 +200,5 @@ def bc_stability_edge(p: LoopParams, Bc_high: float = 1e6) -> float:
         low = float(bc)
     else:
         return math.inf
-    while high - low > 1e-12 * high:
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if stable(mid) else (low, mid)
+    low, high = narrow(stable, low, high, rtol=1e-12)
     return 0.5 * (low + high)

@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hapticfmu.analysis import LoopParams
+from hapticfmu.analysis.bisection import narrow
 from hapticfmu.analysis.passivity import passivity_boundary
 from hapticfmu.analysis.stability import damping_edge, pole_boundary
 
@@ -97,10 +98,7 @@ def passive_closure(p: LoopParams, rows: list[ZPoint], edge: float) -> float:
         q = replace(p, B=B)
         return B < edge and min(passivity_boundary(q, p.wall_bd), pole_boundary(q)) > 0.0
 
-    low, high = rows[last].B, rows[last + 1].B
-    while high - low > 1e-9 * high:
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if holds(mid) else (low, mid)
+    low, high = narrow(holds, rows[last].B, rows[last + 1].B, rtol=1e-9)
     return 0.5 * (low + high)
 
 
