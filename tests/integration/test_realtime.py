@@ -13,24 +13,7 @@ import pytest
 from hapticfmu.results import read, summarize
 from orchestrator.run_io.pacing import Pacer
 
-
-class VirtualClock:
-    """A clock for the pacer's schedule alone: sleeping takes no time, each reading advances
-    1 us (the pacer's last stretch awake ends), ``work`` advances what work takes."""
-
-    def __init__(self) -> None:
-        self.t = 10**12
-
-    def now_ns(self) -> int:
-        self.t += 1000
-        return self.t
-
-    def sleep_until(self, t_ns: int) -> bool:
-        self.t = max(self.t, t_ns)
-        return True
-
-    def work(self, ns: int) -> None:
-        self.t += ns
+from helpers.clocks import VirtualClock
 
 
 def test_deadlines_are_absolute_a_stall_is_counted_and_caught_up():

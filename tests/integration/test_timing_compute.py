@@ -6,26 +6,11 @@ import pytest
 
 from orchestrator.run_io.pacing import Pacer
 
-
-class StepClock:
-    """Time moves only when told: a sleep reaches its deadline, ``work`` takes its time."""
-
-    def __init__(self) -> None:
-        self.t = 10**12
-
-    def now_ns(self) -> int:
-        return self.t
-
-    def sleep_until(self, t_ns: int) -> bool:
-        self.t = max(self.t, t_ns)
-        return True
-
-    def work(self, ns: int) -> None:
-        self.t += ns
+from helpers.clocks import VirtualClock
 
 
 def test_each_point_says_how_long_its_step_took_and_what_was_left_of_the_period():
-    clock = StepClock()
+    clock = VirtualClock(tick_ns=0)  # time moves only when told
     pacer = Pacer(1.0, clock=clock)
     pacer.spin_ns = 0
     pacer.begin(1_000_000)  # 1 ms
