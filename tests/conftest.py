@@ -22,19 +22,30 @@ from helpers.pages import PageRunner, reproduce_block
 # slow for another reason (a venv, a foreign engine, a long co-simulation) say so themselves.
 SLOW_FIXTURES = frozenset({"run_cli", "cold_cli", "recording_under_way", "page_runner",
                            "reproduced", "mcap_js", "c_host", "threads_host", "faulty_fmu"})
-# The docs' pages run their blocks in order in one directory: under pytest-xdist, one worker
-# takes every test of them (--dist loadgroup), so the README tour and reproduce run once.
-PAGES_FIXTURES = frozenset({"page_runner", "reproduced"})
+# A docs page runs its blocks in order in one directory: under pytest-xdist, one worker takes
+# every test of a page (--dist loadgroup), so each page, the README tour and its reproduce run
+# once; different pages run on different workers.
+
+
+def _page_group(item) -> str | None:
+    """The page whose directory the test's examples run in (README.md for reproduce)."""
+    needs = set(getattr(item, "fixturenames", ()))
+    if "reproduced" in needs:
+        return reproduce_block()[0].id.split(":")[0]
+    if "page_runner" in needs:
+        block = item.callspec.params.get("block") if hasattr(item, "callspec") else None
+        return block.id.split(":")[0] if block else "pages"
+    return None
 
 
 def pytest_collection_modifyitems(config, items):
     parallel = config.pluginmanager.hasplugin("xdist")
     for item in items:
-        needs = set(getattr(item, "fixturenames", ()))
-        if needs & SLOW_FIXTURES:
+        if set(getattr(item, "fixturenames", ())) & SLOW_FIXTURES:
             item.add_marker(pytest.mark.slow)
-        if parallel and needs & PAGES_FIXTURES:
-            item.add_marker(pytest.mark.xdist_group("pages"))
+        group = _page_group(item) if parallel else None
+        if group:
+            item.add_marker(pytest.mark.xdist_group(group))
 
 
 def pytest_sessionfinish(session, exitstatus):

@@ -54,7 +54,8 @@ def test_measurements_through_the_fmus_are_the_papers(fmus):
 @pytest.mark.slow
 def test_sweeps_stability_and_the_index_are_the_papers(fmus):
     from orchestrator.studies.measure import loop_params
-    from orchestrator.studies.optimize import index_curves
+    from hapticfmu.analysis.weight import Weight
+    from orchestrator.studies.optimize import cosim_index, cosim_ise, index_curves
     from orchestrator.studies.stability import stability_map
     from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep
 
@@ -65,9 +66,15 @@ def test_sweeps_stability_and_the_index_are_the_papers(fmus):
     Ks = [3000.0, 3400.0, 3800.0]
     assert stability_map(RENAMED, loop_params(RENAMED), Ks, [1.0], stop_time=0.5) == \
         stability_map(PAPER, loop_params(PAPER), Ks, [1.0], stop_time=0.5)
-    a = index_curves(RENAMED, "transparency.Bc", (0.0, 4.0), points=2)
-    b = index_curves(PAPER, "controller.Bc", (0.0, 4.0), points=2)
-    assert a.rows == b.rows
+    a = index_curves(RENAMED, "transparency.Bc", (0.0, 4.0), points=2, cosim=False)
+    b = index_curves(PAPER, "controller.Bc", (0.0, 4.0), points=2, cosim=False)
+    assert a.rows == b.rows and a.minima == b.minima
+    # The co-simulated readings find the loop by role too: one value of each, not the
+    # minimizer's dozens of runs.
+    weight = Weight()
+    assert cosim_index(RENAMED, ["transparency.Bc=3"], "wall", weight) == \
+        cosim_index(PAPER, ["controller.Bc=3"], "wall", weight)
+    assert cosim_ise(RENAMED, ["transparency.Bc=3"]) == cosim_ise(PAPER, ["controller.Bc=3"])
 
 
 def test_the_command_line_finds_the_roles(run_cli):

@@ -93,12 +93,14 @@ def _run(p: Plant6DOF, seconds: float, dt: float = 1e-3, u=(0.0,) * 12):
 @pytest.mark.slow
 def test_energy_is_conserved_without_friction_and_damping():
     q0 = np.array([0.005, -0.004, 0.003, 0.03, -0.02, 0.04])
-    qd0 = np.array([0.002, 0.001, -0.0015, 0.01, 0.012, -0.008])
+    # Without gravity and friction a trajectory sped up k times is the same path in 1/k of
+    # the time: 1 s at these rates covers what 10 s at a tenth of them would.
+    qd0 = np.array([0.02, 0.01, -0.015, 0.1, 0.12, -0.08])
     p = plant(b_leg=0.0, f_coulomb=0.0, g_x=0.0, g_y=0.0, g_z=0.0,
               **{f"x0_{a}": q0[k] for k, a in enumerate(AXES)},
               **{f"v0_{a}": qd0[k] for k, a in enumerate(AXES)})
     e0 = p.device.energy(p.q, p.qd)
-    _run(p, 10.0)
+    _run(p, 1.0)
     assert np.max(np.abs(p.q - q0)) > 5e-3  # it did move through the workspace
     assert abs(p.device.energy(p.q, p.qd) - e0) < 1e-6 * e0
 

@@ -202,24 +202,40 @@ def _bundled_sources() -> list[tuple[Path, str]]:
     return [(f, f.relative_to(root).as_posix()) for f in files]
 
 
-def _digest(key: str) -> str:
+@functools.cache
+def _toolchain() -> str:
+    """What builds the FMUs besides their sources, once a process: asking the installed
+    packages' metadata and searching PATH cost ~10 ms, and every scenario prepared asks for
+    each of its FMUs (an analysis prepares hundreds)."""
     # The installed version, not pythonfmu.__version__: importing its builder costs ~15 ms
     from importlib.metadata import version
 
+    return (f"pythonfmu {version('pythonfmu')}\npython {sys.version_info[:2]} libpython "
+            f"{libpython()} cc {_c_compiler()}\n")
+
+
+@functools.cache
+def _source_files(key: str) -> tuple[Path, ...]:
+    """The files whose content makes the FMU ``key``: found once a process (a new file in
+    the installed package takes a new process, as a new version of the package does)."""
     script = fmu_sources_dir() / f"{_MODELS[key][0]}.py"
     runtime = (*RUNTIME_SOURCES, ENTRY_LAYERS[2], *RUNTIME_HEADERS, LOADER)
     parts = [script, fmu_sources_dir() / ADAPTER, *(fmu_sources_dir() / r for r in runtime),
              Path(__file__), Path(model_xml.__file__), Path(glibc.__file__),
              glibc.HEADER]
-    parts += [f for f, _ in _bundled_sources()]
-    header = (f"pythonfmu {version('pythonfmu')}\npython {sys.version_info[:2]} libpython "
-              f"{libpython()} cc {_c_compiler()}\n")
-    return _hash_sources(header, tuple(file_version(p) for p in parts))
+    return (*parts, *(f for f, _ in _bundled_sources()))
 
 
+def _digest(key: str) -> str:
+    # Each file's content is hashed once per version of it (stat decides): an edit between
+    # two runs of one process still makes a new FMU.
+    return _hash_sources(_toolchain(), tuple(map(file_version, _source_files(key))))
+
+
+@functools.lru_cache(maxsize=256)
 def _hash_sources(header: str, versions: tuple[tuple[str, int, int, int], ...]) -> str:
-    """The sources' content hash; each file is read once per version (the FMUs share most
-    of theirs, and a sweep asks at every point)."""
+    """The sources' content hash, once per version of them; each file is read once per
+    version (the FMUs share most of theirs, and a sweep asks at every point)."""
     h = hashlib.sha256()
     h.update(header.encode())
     for version in versions:
