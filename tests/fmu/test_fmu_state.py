@@ -1,6 +1,6 @@
 """FMU state of every component FMU, through fmpy: fmi2GetFMUstate & co.
 
-For each of the 16 FMUs, with some of its parameters set: drive its inputs, save at t1,
+For each of the 17 FMUs, with some of its parameters set: drive its inputs, save at t1,
 continue to t2 recording the outputs, restore, repeat, and the outputs are identical to the
 bit; serialized, deserialized into a new instance, it continues identically too; a tunable
 parameter changed after the save is back to its saved value after the restore; bad bytes
@@ -33,9 +33,11 @@ SETTINGS = {"zoh": {"Ts": 3e-3, "delay": 2, "bits": 10}, "plant": {"f_coulomb": 
             "operator": {"waveform": 1}, "operator6": {"waveform_y": 3},
             "zoh6": {"Ts_x": 2e-3, "delay_z": 1}, "hand": {"drive": 1, "waveform": 1},
             "coupling": {"velocity_from_position": True}, "plant6": {"f_coulomb": 0.1},
-            "tdpa": {"mode": 2, "velocity_from_position": True}}
+            "tdpa": {"mode": 2, "velocity_from_position": True},
+            "tdpa6": {"port": 1, "velocity_from_position_ry": True}}
 TUNABLE = {"wall": "K", "controller": "Bc", "dob": "cutoff", "wall6": "B_y",
-           "controller6": "Bc_rx", "dob6": "cutoff_z", "tdpa": "alpha_max"}
+           "controller6": "Bc_rx", "dob6": "cutoff_z", "tdpa": "alpha_max",
+           "tdpa6": "alpha_max_x"}
 
 
 class Host:

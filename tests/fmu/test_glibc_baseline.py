@@ -67,10 +67,10 @@ def built_binaries(fmus, fmus3, tmp_path_factory) -> dict[str, Path]:
 
 def test_every_built_binary_needs_at_most_glibc_2_17(built_binaries):
     names = set(built_binaries)
-    # the runtime of all sixteen FMUs in both versions, the 6-DOF plant's kernel and the
+    # the runtime of all seventeen FMUs in both versions, the 6-DOF plant's kernel and the
     # stepper: none missed
-    assert sum(n.endswith(".so") and ":binaries/linux64/" in n for n in names) == 16
-    assert sum(n.endswith(".so") and ":binaries/x86_64-linux/" in n for n in names) == 16
+    assert sum(n.endswith(".so") and ":binaries/linux64/" in n for n in names) == 17
+    assert sum(n.endswith(".so") and ":binaries/x86_64-linux/" in n for n in names) == 17
     assert "HapticPlant6.fmu:resources/hapticfmu/models/_plant6_kernel.so" in names
     assert "the stepper" in names
     too_new = {name: above_baseline(path) for name, path in built_binaries.items()}

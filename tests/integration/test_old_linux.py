@@ -33,5 +33,5 @@ def test_every_fmu_loads_on_debian_11_and_ends_where_it_ends_here(fmus):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "Debian 11   : Python 3.9" in proc.stdout and "glibc 2.31" in proc.stdout
     table = [line for line in proc.stdout.splitlines() if line.startswith(("fmi2/", "fmi3/"))]
-    assert len(table) == 32 and all(line.endswith("  ok") for line in table)  # 16 each
-    assert "32 of 32 FMUs load on Debian 11" in proc.stdout
+    assert len(table) == 34 and all(line.endswith("  ok") for line in table)  # 17 each
+    assert "34 of 34 FMUs load on Debian 11" in proc.stdout

@@ -159,6 +159,8 @@ CASES = {
     "tdpa": (models.PassivityControl, {}),
     "tdpa-bounding-encoder": (models.PassivityControl, {"mode": 2, "velocity_from_position": True,
                                                         "E_max": 1e-3}),
+    "tdpa6": (models.PassivityControl6, {"mode_rx": 2, "alpha_max_y": 5.0}),
+    "tdpa6-port": (models.PassivityControl6, {"port": 1, "mode_z": 0, "E_max_x": 1e-3}),
     "operator6": (models.Operator6, {}),
     "zoh6": (models.ZohDac6, {"Ts_y": 2e-3, "delay_rz": 1}),
     "dob6": (models.DisturbanceObserver6, {"velocity_from_position_x": True}),

@@ -12,6 +12,7 @@ __all__ = [
     "Operator",
     "Operator6",
     "PassivityControl",
+    "PassivityControl6",
     "Plant1DOF",
     "Plant6DOF",
     "PrescribedMotion",
@@ -31,6 +32,7 @@ _LAZY = {"Component": "base", "VelocityEstimate": "base", "VelocityFeedback": "b
          "Controller": "controller",
          "VirtualCoupling": "coupling", "DisturbanceObserver": "dob", "Hand": "hand",
          "PassivityControl": "passivity_control",
+         "PassivityControl6": "passivity_control6",
          "PrescribedMotion": "motion", "Operator": "operator", "Waveform": "operator",
          "Plant1DOF": "plant", "VirtualWall": "virtual_wall", "ZohDac": "zoh_dac",
          "Plant6DOF": "plant6", "Operator6": "axes", "ZohDac6": "axes",
@@ -46,6 +48,7 @@ if TYPE_CHECKING:
     from .motion import PrescribedMotion
     from .operator import Operator, Waveform
     from .passivity_control import PassivityControl
+    from .passivity_control6 import PassivityControl6
     from .plant import Plant1DOF
     from .plant6 import Plant6DOF
     from .virtual_wall import VirtualWall

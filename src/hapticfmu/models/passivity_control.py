@@ -98,10 +98,10 @@ class PassivityControl:
     def outputs(self, t: float, u: Sequence[float]) -> tuple[float, ...]:
         return self.evaluate(t, u)[0]
 
-    def evaluate(self, t: float, u: Sequence[float]
-                 ) -> tuple[tuple[float, ...], tuple[float, float]]:
-        """The outputs, and (the energy through t_k, the force) that ``commit`` keeps."""
-        x, f_env = u[0], u[2]
+    def observe(self, u: Sequence[float]) -> tuple[float, float, float]:
+        """The observer alone: (the energy through t_k, the velocity estimate v_k, the last
+        step's length h), before the controller (:mod:`.passivity_control6` sums the axes')."""
+        x = u[0]
         p, h = self.p, self._h
         stored = self._stored
         if h > 0.0:  # the step just ended: the held force's work, and the damping's share
@@ -111,7 +111,13 @@ class PassivityControl:
                 stored += p.b_device * dx * dx / h
         if p.E_max > 0.0:
             stored = min(stored, p.E_max)
-        v = self._velocity.value(x, u[1])
+        return stored, self._velocity.value(x, u[1]), h
+
+    def evaluate(self, t: float, u: Sequence[float]
+                 ) -> tuple[tuple[float, ...], tuple[float, float]]:
+        """The outputs, and (the energy through t_k, the force) that ``commit`` keeps."""
+        stored, v, h = self.observe(u)
+        p, f_env = self.p, u[2]
         raw = stored - f_env * v * h  # the step ahead predicted, assumed as long as the last
         alpha = 0.0
         if p.mode != OFF and raw < 0.0 and v != 0.0 and abs(v) > p.v_min:

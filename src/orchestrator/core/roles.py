@@ -27,7 +27,7 @@ class Role(Enum):
     CONTROLLER = ("transparency controller", ("controller", "controller6"))
     HAND = ("human hand", ("hand",))
     COUPLING = ("virtual coupling", ("coupling",))
-    PASSIVITY_CONTROL = ("passivity controller", ("tdpa",))
+    PASSIVITY_CONTROL = ("passivity controller", ("tdpa", "tdpa6"))
 
     @property
     def label(self) -> str:

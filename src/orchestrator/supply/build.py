@@ -51,6 +51,7 @@ _MODELS = {
     "dob6": ("hapticfmu_dob6", "DisturbanceObserver6"),
     "wall6": ("hapticfmu_wall6", "VirtualWall6"),
     "controller6": ("hapticfmu_controller6", "Controller6"),
+    "tdpa6": ("hapticfmu_tdpa6", "PassivityControl6"),
 }
 
 
