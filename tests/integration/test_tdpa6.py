@@ -79,5 +79,5 @@ def test_hapticfmu_tdpa_reads_the_6dof_loop_per_axis():
                                                                  (2, 0, True)]
     for r in rows[1:]:
         assert [a["axis"] for a in r["axes"]] == list(AXES)
-        assert min(a["observed_min"] for a in r["axes"]) >= -1e-9
-        assert r["observed_port_min"] >= -1e-9
+        assert min(a["observed_energy_min_J"] for a in r["axes"]) >= -1e-9
+        assert r["observed_port_energy_min_J"] >= -1e-9

@@ -78,13 +78,20 @@ def _number(value: float) -> str:
 def _six_dof(name: str, walls: list[float], assignments: list, stop_time: float,
              as_json: bool) -> None:
     """The 6-DOF loop's rows: the 6-D port's figures, x's, and the worst axis's."""
-    from dataclasses import asdict
-
     from ..studies.tdpa6 import price
 
     rows = price(name, walls, base=assignments, stop_time=stop_time)
     if as_json:
-        print_json({"scenario": name, "rows": [asdict(r) for r in rows]})
+        print_json({"scenario": name, "rows": [
+            {"K_x_N_per_m": r.K, "mode": r.mode, "port": r.port, "held": r.held,
+             "observed_port_energy_min_J": r.observed_port_min,
+             "controller_port_energy_min_J": r.controller_energy_min,
+             "display_energy_min_J": r.display_energy_min, "J_x_m2_per_s": r.J,
+             "force_error_x_N": r.force_error, "axes": [
+                 {"axis": a.axis, "observed_energy_min_J": a.observed_min,
+                  "controller_port_energy_min_J": a.controller_energy_min,
+                  "display_energy_min_J": a.display_energy_min, "chatter": a.chatter}
+                 for a in r.axes]} for r in rows]})
         return
     table = Table("K_x [N/m]", "mode", "held", "E_port min [J]", "E_axis min [J]",
                   "W_port min [J]", "W_axis min [J]", "J_x [m^2/s]", "force error x [N]",
