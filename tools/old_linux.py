@@ -6,7 +6,7 @@ Makes once (then reuses) a Debian 11 root: ``debootstrap --variant=minbase`` wit
 python3-venv and python3-pip (glibc 2.31, Python 3.9.2), and a venv in it holding fmpy from the
 package registry. Its default place is ``<cache>/old-linux/debian-11`` (the FMU cache,
 ``$HAPTICFMU_CACHE`` or ``~/.cache/hapticfmu``); ``$HAPTICFMU_OLD_LINUX_ROOT`` or ``--root``
-put it elsewhere. It builds the sixteen component FMUs in FMI 2.0 and in FMI 3.0 (or takes
+put it elsewhere. It builds the seventeen component FMUs in FMI 2.0 and in FMI 3.0 (or takes
 those of ``--fmus``), copies them in, and runs the same driver (tools/fmu_drive.py: every Real
 input a small sine, every output read after every step) in the root and here. Every FMU must
 load there and end where it ends here, each output to 1e-12 relative. Prints a table; exits 0
@@ -210,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--root", type=Path, default=None, help="the Debian 11 root")
     parser.add_argument("--fmus", type=Path, default=None,
-                        help="a folder of FMUs to check (default: build all sixteen, "
+                        help="a folder of FMUs to check (default: build all seventeen, "
                              "FMI 2 and 3)")
     args = parser.parse_args(argv)
     if os.geteuid() != 0:
