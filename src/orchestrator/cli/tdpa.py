@@ -60,7 +60,7 @@ def tdpa(
                 for r in rows]})
             return
         table = Table("K [N/m]", "mode", "held", "E observed min [J]", "display W min [J]",
-                      "controller W min [J]", "J [m^2/s]", "force error [N]", "chatter [N]",
+                      "controller W min [J]", r"J \[m^2/s]", "force error [N]", "chatter [N]",
                       title=f"{name}: the 2 N step behind time-domain passivity")
         for r in rows:
             held = "yes" if r.held else "no: diverged"
@@ -94,18 +94,19 @@ def _six_dof(name: str, walls: list[float], assignments: list, stop_time: float,
                  for a in r.axes]} for r in rows]})
         return
     table = Table("K_x [N/m]", "mode", "held", "E_port min [J]", "E_axis min [J]",
-                  "W_port min [J]", "W_axis min [J]", "J_x [m^2/s]", "force error x [N]",
+                  "W_port min [J]", "W_axis min [J]", r"J_x \[m^2/s]", "force error x [N]",
                   "chatter x [N]", "chatter, other axes", title=f"{name}: the 2 N step on x "
                   f"behind time-domain passivity ({'6-D port' if rows[0].port else 'per axis'})")
     for r in rows:
-        if not r.held:
+        if not r.axes:
             table.add_row(f"{r.K:g}", MODES.get(r.mode, str(r.mode)), "no: diverged",
                           *("-",) * 8)
             continue
         low_e = min(r.axes, key=lambda a: a.observed_min)
         low_w = min(r.axes, key=lambda a: a.controller_energy_min)
         other = max(r.axes[1:], key=lambda a: a.chatter)
-        table.add_row(f"{r.K:g}", MODES.get(r.mode, str(r.mode)), "yes",
+        table.add_row(f"{r.K:g}", MODES.get(r.mode, str(r.mode)),
+                      "yes" if r.held else "no: grows",
                       _number(r.observed_port_min), f"{_number(low_e.observed_min)} "
                       f"({low_e.axis})", _number(r.controller_energy_min),
                       f"{_number(low_w.controller_energy_min)} ({low_w.axis})", _number(r.J),
