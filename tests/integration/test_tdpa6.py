@@ -66,6 +66,14 @@ def test_the_per_axis_controller_holds_them_passive_on_every_axis(held):
     assert np.mean(y["tdpa.F_x"][t >= STOP - 0.2]) == pytest.approx(-2.0, rel=0.05)  # the push
 
 
+def test_on_the_6d_port_one_budget_holds_them_while_axes_exchange_energy():
+    y, _ = run(["tdpa.port=1"])
+    assert growth(y, "x") < 1.0 and growth(y, "ry") < 1.0
+    assert np.min(y["tdpa.E_port"]) >= -1e-9
+    assert np.min(y["tdpa.E_x"]) < -1e-4  # x active on what the z guide took in
+    assert np.max(y["tdpa.E_z"]) > 1e-4
+
+
 def test_hapticfmu_tdpa_reads_the_6dof_loop_per_axis():
     from typer.testing import CliRunner
 
