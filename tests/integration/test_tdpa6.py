@@ -89,3 +89,9 @@ def test_hapticfmu_tdpa_reads_the_6dof_loop_per_axis():
         assert [a["axis"] for a in r["axes"]] == list(AXES)
         assert min(a["observed_energy_min_J"] for a in r["axes"]) >= -1e-9
         assert r["observed_port_energy_min_J"] >= -1e-9
+    table = CliRunner().invoke(app, ["tdpa", "paper6-tdpa", "--K", "20000", "--stop-time",
+                                     "0.3"], env={"COLUMNS": "250"})
+    assert table.exit_code == 0, table.output
+    rows = [line for line in table.stdout.splitlines() if line.startswith("│ 20000")]
+    assert ["no: grows" in rows[0], "yes" in rows[1], "yes" in rows[2]] == [True] * 3
+    assert "(per axis)" in table.stdout and "J_x [m^2/s]" in table.stdout
