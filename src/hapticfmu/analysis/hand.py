@@ -65,11 +65,32 @@ def hand_loop(p: LoopParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         A, B (the intent: F* or x_d by ``hand.drive``) and C (rows x, v, F_h) over the state
         (the device loop's, x_h, v_h).
     """
-    hand = _hand_of(p)
     device = sampled_data_loop(p)
-    Ad, Bd, Cd = (np.asarray(device.A), np.asarray(device.B)[:, 0], np.asarray(device.C))
+    return close_with_hand(np.asarray(device.A), np.asarray(device.B)[:, 0],
+                           np.asarray(device.C), _hand_of(p), p.T)
+
+
+def close_with_hand(Ad: np.ndarray, Bd: np.ndarray, Cd: np.ndarray, hand: Hand,
+                    T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``hand_loop`` from the device loop (``sampled_data_loop``'s A, B[:, 0], C), which
+    does not depend on the hand: a study over many hands builds it once.
+
+    Parameters
+    ----------
+    Ad, Bd, Cd : ndarray
+        The device loop: state matrix, the input F_h, rows x and v.
+    hand : Hand
+        The hand.
+    T : float
+        The step [s].
+
+    Returns
+    -------
+    (ndarray, ndarray, ndarray)
+        As ``hand_loop``.
+    """
     n = Ad.shape[0]
-    phi, gamma = hand_step(hand, p.T)
+    phi, gamma = hand_step(hand, T)
     x_row, v_row = Cd[0], Cd[1]
     force = np.zeros(n + 2)  # F_h_k over the state (device, x_h, v_h)
     force[:n] = -hand.k_g * x_row - hand.b_g * v_row
