@@ -110,8 +110,8 @@ def test_every_table_of_the_report_renders_with_its_header_columns(reproduced):
     assert table_problems(text) == []
     tables = _tables(text)
     # responses, admittance, J, passivity, velocity filter, delay; readings, Z-width, DOB on;
-    # schemes, hand, quantization
-    assert len(tables) == 12
+    # schemes, hand, quantization (then "Beyond the paper": test_reproduce_beyond.py)
+    assert len(_tables(text.split("\n# Beyond the paper\n")[0])) == 12
     schemes = {cells[0]: cells for _, cells in tables[9][1:]}
     assert float(schemes["paper-coupling"][2]) == pytest.approx(12.0, abs=1e-3)  # in series
     hand = [cells for _, cells in tables[10][1:]]

@@ -32,6 +32,7 @@ from .measure import loop_params, measure_admittance
 from .optimize import cosim_index
 from .progress import each, stage
 from .report_text import markdown_table
+from .reproduce_beyond import beyond_section
 from .reproduce_figures import JCurve, admittance_figure, j_figure, response_figure
 from .reproduce_open import open_questions_section
 from .reproduce_passivity import bc_passive, passivity_of_bc, passivity_section
@@ -102,7 +103,7 @@ def reproduce(out: Path) -> Path:
                      *dob_passivity_section()]
         report.write_text(_report(recs, params, measured, curves, minima,
                                   passivity_section() + "\n" + "\n".join(questions))
-                          + "\n" + open_questions_section() + "\n"
+                          + "\n" + open_questions_section() + "\n" + beyond_section() + "\n"
                           + "\n".join(_files_section()) + "\n")  # the files at the end
     return report
 
