@@ -56,7 +56,7 @@ def coupling_design(
 
 
 def _as_json(name: str, box: dict, llewellyn: bool, c) -> dict:
-    from .robust import _method
+    from .robust import method_of
 
     worst = c.worst_hand
     return {"scenario": name, "K_vc_N_per_m": c.K_vc, "B_vc_Ns_per_m": c.B_vc,
@@ -67,7 +67,7 @@ def _as_json(name: str, box: dict, llewellyn: bool, c) -> dict:
             "box": {k: list(v) for k, v in box.items()},
             "worst_hand": None if worst is None else {
                 "at": worst.at, "stability_margin": worst.value,
-                "spectral_radius": 1.0 - worst.value, **_method(worst)}}
+                "spectral_radius": 1.0 - worst.value, **method_of(worst)}}
 
 
 def _as_text(name: str, c) -> str:

@@ -12,7 +12,8 @@ VARY_HELP = ("A parameter range COMPONENT.PARAMETER=LOW:HIGH (repeatable): the g
              "output.")
 
 
-def _method(worst) -> dict:
+def method_of(worst) -> dict:
+    """How the worst case was found, for a JSON answer (orchestrator.studies.robust)."""
     from ..studies.robust import COARSE, FINE
 
     return {"method": f"grid of {COARSE} per parameter, scipy's bounded Nelder-Mead from its "
@@ -32,7 +33,7 @@ def robust_stability(scenario: str, assignments: list[str], vary: list[str],
         print_json({"scenario": scenario, "box": {k: list(v) for k, v in box.items()},
                     "guaranteed": [{"B_Ns_per_m": B, "nominal_K_max_N_per_m": nominal,
                                     "guaranteed_K_max_N_per_m": worst.value,
-                                    "worst_at": worst.at, **_method(worst)}
+                                    "worst_at": worst.at, **method_of(worst)}
                                    for B, (nominal, worst) in rows.items()]})
         return
     table = Table("B [N s/m]", "nominal K_max [N/m]", "guaranteed K_max [N/m]", "worst at",
@@ -57,7 +58,7 @@ def robust_passivity_output(scenario: str, assignments: list[str], vary: list[st
         print_json({"scenario": scenario, "box": {k: list(v) for k, v in box.items()},
                     "condition": condition, "nominal_margin_Ns_per_m": nominal,
                     "worst_margin_Ns_per_m": worst.value, "worst_at": worst.at,
-                    "passive_over_the_box": worst.value >= 0.0, **_method(worst)})
+                    "passive_over_the_box": worst.value >= 0.0, **method_of(worst)})
         return
     verdict = "passive" if worst.value >= 0.0 else "not passive"
     out.print(f"{scenario}: {verdict} for every parameter set in "

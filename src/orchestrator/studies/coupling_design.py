@@ -11,8 +11,8 @@ hand or the operator a force source); (3) with a hand range (``box``), the loop 
 every hand in it: the least stability margin 1 - radius over the box by the robust method of
 ``orchestrator.studies.robust.worst_case`` (grid, bounded optimizer from its worst point,
 confirming local grid) positive. The grid's choice is then refined: K_vc is bisected, at
-its B_vc, towards the grid's next stiffer value (inadmissible by then) to ``RTOL``, so a
-coupling ``RTOL`` stiffer than the choice fails one of the conditions.
+its B_vc, towards the grid's next stiffer value (inadmissible by then) to ``RTOL``: the
+first coupling found inadmissible is within ``RTOL`` of the choice.
 """
 
 from __future__ import annotations

@@ -80,19 +80,19 @@ def optimum_section() -> list[str]:
     ise = {model: argmin(lambda bc, m=model: position_ise(replace(p, Bc=bc), 2.0, m), 1e-4)
            for model in ("sampled", "continuous")}
     db = {spacing: argmin(lambda bc, b=band, s=spacing: db_mismatch(replace(p, Bc=bc), b,
-                                                                    spacing=s), 1e-3)
+                                                                    spacing=s), 1e-2)
           for spacing, band in (("log", (1.0, 100.0)), ("linear", (0.1, 100.0)))}
     rows = [["position ISE of the 2 N step, exact sampled loop", f"{ise['sampled']:.4f}",
              "`hapticfmu optimize --no-cosim --json`"],
             ["position ISE of the 2 N step, Eq. 10", f"{ise['continuous']:.4f}", "the same"],
-            ["dB mismatch, 2000 log-spaced over 1-100 rad/s", f"{db['log']:.3f}",
+            ["dB mismatch, 2000 log-spaced over 1-100 rad/s", f"{db['log']:.2f}",
              "`hapticfmu optimize --no-cosim`"],
-            ["dB mismatch, 2000 equally spaced over 0.1-100 rad/s", f"{db['linear']:.3f}",
+            ["dB mismatch, 2000 equally spaced over 0.1-100 rad/s", f"{db['linear']:.2f}",
              "`hapticfmu optimize --no-cosim --db-grid linear --db-band 0.1 100`"]]
     lines = ["## Optima over Bc off the grid", "",
-             "The paper's proposed loop, Bc in 0..10, each optimum by scipy's bounded Brent (to "
-             "1e-4 N s/m for the ISE, 1e-3 for the dB mismatch), not a grid point (the grid's "
-             "Bc = 9 above):", ""]
+             "The paper's proposed loop, Bc in 0..10, each optimum by scipy's bounded Brent "
+             "(to 1e-4 N s/m for the ISE and 1e-2 for the dB mismatch, as `optimize` does), "
+             "not a grid point (the grid's Bc = 9 above):", ""]
     lines += markdown_table(["reading", "optimum Bc [N s/m]", "command"], rows)
     return lines + ["", "Through the FMUs the ISE is the exact loop's to 1e-9 (`hapticfmu "
                     "optimize --json`, its \"ISE co-sim\" curve, a run per point: too long "
