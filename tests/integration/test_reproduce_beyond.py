@@ -7,8 +7,7 @@ from __future__ import annotations
 import re
 
 import pytest
-
-from .test_reproduce_report import _tables, table_problems
+from test_reproduce_report import _tables, table_problems
 
 
 @pytest.fixture(scope="module")
