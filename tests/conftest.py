@@ -11,10 +11,18 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
+# One BLAS thread in the tests and every process they start, as the command line has
+# (orchestrator.cli.app.one_blas_thread): two workers of two BLAS threads each on two cores
+# made small matrix work up to 200x slower.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from helpers import TESTS
-from helpers.pages import PageRunner, reproduce_block
+import pytest  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+threadpool_limits(1, user_api="blas")  # the BLAS a plugin may have loaded before this file
+
+from helpers import TESTS  # noqa: E402
+from helpers.pages import PageRunner, reproduce_block  # noqa: E402
 
 # What makes a test slow, whatever its folder: the whole command line in a subprocess (each
 # start imports the stack, ~1 s), the docs' examples and the README tour (reproduce), a C host

@@ -53,8 +53,8 @@ def test_measurements_through_the_fmus_are_the_papers(fmus):
 
 @pytest.mark.slow
 def test_sweeps_stability_and_the_index_are_the_papers(fmus):
-    from orchestrator.studies.measure import loop_params
     from hapticfmu.analysis.weight import Weight
+    from orchestrator.studies.measure import loop_params
     from orchestrator.studies.optimize import cosim_index, cosim_ise, index_curves
     from orchestrator.studies.stability import stability_map
     from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep

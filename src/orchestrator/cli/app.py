@@ -234,7 +234,23 @@ def stdout_closed() -> int:
     return 0
 
 
+def one_blas_thread() -> None:
+    """One BLAS thread in this process and its children, unless the user chose a number:
+    the loop's matrices are 2x2 to 40x40, where OpenBLAS's threads cost more than they
+    save (a 6x6 expm took 7.9 ms with two threads on a busy 2-core machine, 39 us with one;
+    `reproduce` 82 -> 55 s of CPU), and sweeps run in parallel over processes instead.
+    The variable reaches the BLAS libraries loaded later (scipy brings its own) and the
+    workers; threadpoolctl limits the one numpy has loaded already."""
+    if "OPENBLAS_NUM_THREADS" in os.environ:
+        return
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1, user_api="blas")
+
+
 def main() -> None:
+    one_blas_thread()
     code = run_command(sys.argv[1:])
     sweep = sys.modules.get("orchestrator.studies.sweep")
     if sweep is not None:
