@@ -28,8 +28,8 @@ from helpers.pages import PageRunner, reproduce_block  # noqa: E402
 # start imports the stack, ~1 s), the docs' examples and the README tour (reproduce), a C host
 # or the TypeScript reader built here, a test-only FMU built by pythonfmu's command line. Tests
 # slow for another reason (a venv, a foreign engine, a long co-simulation) say so themselves.
-SLOW_FIXTURES = frozenset({"run_cli", "cold_cli", "recording_under_way", "page_runner",
-                           "reproduced", "mcap_js", "c_host", "threads_host", "faulty_fmu"})
+SLOW_FIXTURES = frozenset({"run_cli", "recording_under_way", "page_runner", "reproduced",
+                           "mcap_js", "c_host", "threads_host", "faulty_fmu"})
 # A docs page runs its blocks in order in one directory: under pytest-xdist, one worker takes
 # every test of a page (--dist loadgroup), so each page, the README tour and its reproduce run
 # once; different pages run on different workers.

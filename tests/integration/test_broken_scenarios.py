@@ -1,6 +1,8 @@
 """Every scenario in tests/data/broken is refused with one line naming its culprit, exit 2.
 
-Each file's first line says what the message must contain: ``# expect: a | b | c``.
+Each file's first line says what the message must contain: ``# expect: a | b | c``. The
+command line runs in this process (helpers.cli); the first file, through the real entry point
+in a subprocess as well.
 """
 
 from __future__ import annotations
@@ -8,6 +10,7 @@ from __future__ import annotations
 import pytest
 
 from helpers import DATA
+from helpers.cli import in_process
 
 BROKEN = sorted((DATA / "broken").glob("*.toml"))
 
@@ -18,9 +21,17 @@ def test_there_are_at_least_twenty_broken_scenarios():
 
 @pytest.mark.parametrize("path", BROKEN, ids=lambda p: p.stem)
 @pytest.mark.parametrize("command", ["check", "run"])
-def test_broken_scenario_is_refused_in_one_line(run_cli, path, command, tmp_path):
+def test_broken_scenario_is_refused_in_one_line(fmus, path, command, tmp_path):
+    _refused_in_one_line(in_process(command, str(path), cwd=tmp_path), path, tmp_path)
+
+
+@pytest.mark.parametrize("command", ["check", "run"])
+def test_the_entry_point_refuses_it_alike(run_cli, command, tmp_path):
+    _refused_in_one_line(run_cli(command, str(BROKEN[0]), cwd=tmp_path), BROKEN[0], tmp_path)
+
+
+def _refused_in_one_line(proc, path, tmp_path):
     expected = path.read_text().splitlines()[0].removeprefix("# expect:").split("|")
-    proc = run_cli(command, str(path), cwd=tmp_path)
     assert proc.returncode == 2, (proc.stdout, proc.stderr)
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()

@@ -1,6 +1,6 @@
 """The command line's messages: results that say what happened (an unstable loop, a run's
 name, final values), help and usage errors in the conventions' words, and errors that name
-what to do."""
+what to do. Messages a process does not change run in this process (helpers.cli)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 
 from hapticfmu.results import read, summarize
+
+from helpers.cli import in_process
 
 
 def _one_line(proc, code: int) -> str:
@@ -53,8 +55,8 @@ def test_a_six_dof_run_prints_its_final_values(run_cli, tmp_path):
                      re.M)
 
 
-def test_optimize_refuses_a_six_dof_loop_in_its_own_words(run_cli):
-    line = _one_line(run_cli("optimize", "paper6-proposed", "--no-cosim", "--points", "2"), 2)
+def test_optimize_refuses_a_six_dof_loop_in_its_own_words(fmus):
+    line = _one_line(in_process("optimize", "paper6-proposed", "--no-cosim", "--points", "2"), 2)
     assert line == ("hapticfmu: error: optimize: scenario 'paper6-proposed' is a 6-DOF loop; "
                     "the linear analysis models the 1-DOF loop")
     assert "--set" not in line
@@ -88,8 +90,8 @@ def test_plot_draws_a_window_with_its_legend_beside_the_data(run_cli, tmp_path):
 # --- a command line that follows the conventions ----------------------------------------------
 @pytest.mark.parametrize("command", ["run", "sweep", "stability", "optimize", "identify",
                                      "plot", "export", "export-ssp", "export-fmu", "scenarios"])
-def test_help_keeps_units_and_names_every_value(run_cli, command):
-    text = run_cli(command, "--help").stdout
+def test_help_keeps_units_and_names_every_value(fmus, command):
+    text = in_process(command, "--help").stdout
     assert not re.search(r"<[\w\[\], ]+>", text), text  # no "<float>", "<list[str]>", "<bool>"
     if command == "stability":
         assert "Each run [s]." in text
@@ -110,8 +112,8 @@ def test_version(run_cli):
                                     "export --help)"),
     (["bogus"], "No such command 'bogus'."),
 ])
-def test_a_usage_error_is_one_line(run_cli, args, said):
-    assert said in _one_line(run_cli(*args), 2)
+def test_a_usage_error_is_one_line(fmus, args, said):
+    assert said in _one_line(in_process(*args), 2)
 
 
 @pytest.mark.parametrize("args, said", [
@@ -121,23 +123,23 @@ def test_a_usage_error_is_one_line(run_cli, args, said):
     (["run", "--set", "wall.k=3"], "has no parameter 'k' (did you mean 'K'?)"),
     (["run", "--set", "wall.K=-3"], "parameter 'wall.K' = -3.0 must be at least 0.0"),
 ])
-def test_a_misspelling_gets_a_suggestion_and_limits_read_as_words(run_cli, args, said):
-    assert said in _one_line(run_cli(*args), 2)
+def test_a_misspelling_gets_a_suggestion_and_limits_read_as_words(fmus, args, said):
+    assert said in _one_line(in_process(*args), 2)
 
 
-def test_a_file_that_is_not_mcap_is_said_so(run_cli, tmp_path):
+def test_a_file_that_is_not_mcap_is_said_so(fmus, tmp_path):
     for content in (b"", b"ex", b"not an mcap file at all"):
         path = tmp_path / "x.mcap"
         path.write_bytes(content)
         for command in ("inspect", "plot"):
-            assert _one_line(run_cli(command, str(path)), 2) == \
+            assert _one_line(in_process(command, str(path)), 2) == \
                 f"hapticfmu: error: {path}: not an MCAP file"
 
 
-def test_an_extends_error_names_the_file_that_extends(run_cli, tmp_path):
+def test_an_extends_error_names_the_file_that_extends(fmus, tmp_path):
     scenario = tmp_path / "child.toml"
     scenario.write_text('extends = "paper-nope"\n')
-    line = _one_line(run_cli("check", str(scenario)), 2)
+    line = _one_line(in_process("check", str(scenario)), 2)
     assert line.startswith(f"hapticfmu: error: {scenario}: extends: unknown scenario "
                            "'paper-nope'")
 
@@ -156,15 +158,15 @@ def test_inspect_lists_each_channels_fields(run_cli, tmp_path):
     assert re.search(r"/plant .*\bx, v\b", text) and re.search(r"/dob .*\bF, d_hat\b", text)
 
 
-def test_scenarios_shows_a_builtin_to_copy(run_cli, tmp_path):
+def test_scenarios_shows_a_builtin_to_copy(fmus, tmp_path):
     from orchestrator.core.scenario import BUILTIN_DIR
 
-    proc = run_cli("scenarios", "--show", "paper-typical")
+    proc = in_process("scenarios", "--show", "paper-typical")
     assert proc.returncode == 0
     assert proc.stdout == (BUILTIN_DIR / "paper-typical.toml").read_text()
     copy = tmp_path / "mine.toml"
     copy.write_text(proc.stdout.replace('name = "paper-typical"', 'name = "mine"'))
-    assert run_cli("check", str(copy)).returncode == 0
+    assert in_process("check", str(copy)).returncode == 0
 
 
 def test_export_promises_log_csv_only_when_there_is_a_log(run_cli, tmp_path):

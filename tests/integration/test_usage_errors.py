@@ -8,6 +8,8 @@ import pytest
 from orchestrator.core.scenario import load_scenario
 from orchestrator.errors import ScenarioError
 
+from helpers.cli import in_process
+
 
 def _one_line_exit_2(proc) -> str:
     assert proc.returncode == 2, proc.stderr
@@ -45,18 +47,14 @@ def test_a_recording_given_as_a_scenario_is_named_as_one(run_cli, tmp_path):
 
 
 @pytest.fixture
-def cold_cli(tmp_path):
-    """The command line with an empty FMU cache of its own: what it builds is seen there."""
-    import os
-    import subprocess
-    import sys
-
+def cold_cli(tmp_path, monkeypatch):
+    """The command line (in this process) with an empty FMU cache of its own: what it builds
+    is seen there."""
     cache = tmp_path / "cache"
+    monkeypatch.setenv("HAPTICFMU_CACHE", str(cache))
 
     def run(*args: str):
-        env = {**os.environ, "HAPTICFMU_CACHE": str(cache)}
-        return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args],
-                              capture_output=True, text=True, env=env, timeout=1200)
+        return in_process(*args)
 
     run.built = lambda: sorted(p.name for p in cache.rglob("*.fmu"))  # type: ignore[attr-defined]
     return run
@@ -110,8 +108,8 @@ def recording(tmp_path_factory, fmus):
     (("--time", "2", "1"), "--time 2 1: START must be before END"),
     (("plant.y",), "{rec}: no recorded signal matches plant.y (recorded: operator.F, plant.x"),
 ])
-def test_plot_refuses_what_it_cannot_draw(run_cli, recording, tmp_path, args, message):
-    proc = run_cli("plot", str(recording), *args, cwd=tmp_path)
+def test_plot_refuses_what_it_cannot_draw(recording, tmp_path, args, message):
+    proc = in_process("plot", str(recording), *args, cwd=tmp_path)
     line = _one_line_exit_2(proc)
     assert line.startswith("hapticfmu: error: " + message.format(rec=recording)), line
     assert list(tmp_path.iterdir()) == []  # no picture, no empty axes
