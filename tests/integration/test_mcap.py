@@ -18,6 +18,7 @@ from hapticfmu.results import frames, read, summarize
 from hapticfmu.results.sink import run as run_sink
 
 from helpers import ROOT
+from helpers.cli import in_process
 
 LAYOUT = ROOT / "foxglove" / "hapticfmu-1dof.json"
 
@@ -145,8 +146,8 @@ def test_recorder_finalizes_the_file_when_the_run_process_is_killed(
     assert len(set(counts.values())) == 1 and min(counts.values()) > 100
 
 
-def test_export_csv_round_trips_exactly(run_cli, default_run, tmp_path):
-    proc = run_cli("export", str(default_run), "--csv", str(tmp_path))
+def test_export_csv_round_trips_exactly(default_run, tmp_path):
+    proc = in_process("export", str(default_run), "--csv", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
     rec = read(default_run)
     with open(tmp_path / "plant.csv") as f:
@@ -156,12 +157,12 @@ def test_export_csv_round_trips_exactly(run_cli, default_run, tmp_path):
     assert len(list(tmp_path.glob("*.csv"))) == 6
 
 
-def test_plot_writes_a_png_with_one_axis_per_unit(run_cli, default_run, tmp_path):
+def test_plot_writes_a_png_with_one_axis_per_unit(default_run, tmp_path):
     out = tmp_path / "fig.png"
-    proc = run_cli("plot", str(default_run), "plant.x", "wall.F", "-o", str(out))
+    proc = in_process("plot", str(default_run), "plant.x", "wall.F", "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
-    proc = run_cli("plot", str(default_run), "plant.q", "-o", str(out))
+    proc = in_process("plot", str(default_run), "plant.q", "-o", str(out))
     assert proc.returncode == 2 and "plant.q" in proc.stderr and "Traceback" not in proc.stderr
 
 
@@ -169,18 +170,18 @@ def test_plot_defaults_to_the_x_axis_of_a_six_dof_recording(run_cli, tmp_path):
     run6, only_v = tmp_path / "six.mcap", tmp_path / "v.mcap"
     assert run_cli("run", "paper6-typical", "--stop-time", "0.01", "-o", str(run6)).returncode == 0
     out = tmp_path / "six.png"
-    proc = run_cli("plot", str(run6), "-o", str(out))
+    proc = in_process("plot", str(run6), "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert run_cli("run", "--stop-time", "0.01", "--record", "plant.v", "-o",
                    str(only_v)).returncode == 0
-    proc = run_cli("plot", str(only_v), "-o", str(out))
+    proc = in_process("plot", str(only_v), "-o", str(out))
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert "records none of the default signals" in proc.stderr and "plant.v" in proc.stderr
 
 
-def test_inspect_shows_rates_and_outcome(run_cli, default_run):
-    proc = run_cli("inspect", str(default_run))
+def test_inspect_shows_rates_and_outcome(default_run):
+    proc = in_process("inspect", str(default_run))
     assert proc.returncode == 0
     assert "1000" in proc.stdout and "outcome: completed" in proc.stdout
 
