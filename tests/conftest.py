@@ -68,9 +68,11 @@ def pytest_unconfigure(config):
     its reports sent by then (pytest_sessionfinish)."""
     status = config.stash.get(_EXIT_STATUS, None)
     if status is not None:
-        sweep = sys.modules.get("orchestrator.studies.sweep")
-        if sweep is not None:
-            sweep.release_instances()  # the sweeps' kept workers and extracted FMUs
+        app = sys.modules.get("orchestrator.cli.app")
+        if app is not None:
+            app.release_instances()  # the sweeps' workers, the kept FMUs and their files
+        elif (fmu := sys.modules.get("orchestrator.core.fmu")) is not None:
+            fmu.close_pool()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)

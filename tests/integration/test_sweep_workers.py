@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.studies import sweep, sweep_local, sweep_point
+from orchestrator.core import fmu
+from orchestrator.studies import sweep, sweep_local
 from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep
 
 # Every test here forks sweep workers or starts a fresh process
@@ -33,10 +34,10 @@ def finals(results):
 
 def test_a_second_sweep_reuses_every_instance_and_gives_the_same_results(fresh_process_state):
     first = run_sweep(SweepJob("paper-proposed", stop_time=0.5), POINTS)
-    made = sweep_point._pool._made
+    made = fmu._pool._made
     assert made == 6  # one instance per component, for all four points
     again = run_sweep(SweepJob("paper-proposed", stop_time=0.5), POINTS)
-    assert sweep_point._pool._made == made
+    assert fmu._pool._made == made
     assert finals(again) == finals(first)
 
 
@@ -51,7 +52,7 @@ def test_workers_are_kept_for_the_next_sweep_while_their_environment_holds(
     third = run_sweep(SweepJob("paper-proposed", stop_time=0.5), POINTS, jobs=2)
     assert sweep_local._workers[1] is not workers
     assert finals(first) == finals(second) == finals(third) == finals(serial)
-    folder = Path(sweep_point._pool._dir.name)
+    folder = Path(fmu._pool._dir.name)
     assert {p.name.split("-")[0] for p in folder.iterdir()} >= {str(os.getpid())}
     sweep.release_instances()
     assert sweep_local._workers is None and not folder.exists()  # the workers' files went too
@@ -137,10 +138,11 @@ def test_kept_workers_end_with_the_process_that_ended_without_stopping_them(fmus
     import sys
 
     script = ("import os\n"
-              "from orchestrator.studies import sweep, sweep_local, sweep_point\n"
+              "from orchestrator.core import fmu\n"
+              "from orchestrator.studies import sweep, sweep_local\n"
               "sweep.run_sweep(sweep.SweepJob('paper-proposed', stop_time=0.1),"
               " sweep.grid_points(['wall.K=300,900']), jobs=2)\n"
-              "print(sweep_point._pool._dir.name, *sweep_local._workers[1]._processes,"
+              "print(fmu._pool._dir.name, *sweep_local._workers[1]._processes,"
               " flush=True)\n"
               "os._exit(0)\n")
     # a hang guard: run() returns once every holder of the stdout has closed it

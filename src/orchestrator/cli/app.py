@@ -249,12 +249,21 @@ def one_blas_thread() -> None:
     threadpool_limits(1, user_api="blas")
 
 
+def release_instances() -> None:
+    """Stop the sweeps' workers and free the FMU instances this process kept, with their
+    extracted files (os._exit skips the interpreter's cleanup)."""
+    sweep = sys.modules.get("orchestrator.studies.sweep")
+    if sweep is not None:
+        sweep.release_instances()
+    fmu = sys.modules.get("orchestrator.core.fmu")
+    if fmu is not None:
+        fmu.close_pool()
+
+
 def main() -> None:
     one_blas_thread()
     code = run_command(sys.argv[1:])
-    sweep = sys.modules.get("orchestrator.studies.sweep")
-    if sweep is not None:
-        sweep.release_instances()  # the FMU files sweeps extracted (os._exit skips cleanup)
+    release_instances()
     # pythonfmu 0.7.0's libraries sometimes corrupt the heap in their teardown at process exit:
     # an abort after all work is done ("corrupted double-linked list" in OpenBLAS's thread
     # teardown, 2-5 of 12 processes of 6-DOF runs; pythonfmu issue #228 reports the same).

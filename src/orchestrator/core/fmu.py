@@ -390,3 +390,24 @@ class InstancePool:
         for inst in instances:
             inst.close()
         self._dir.cleanup()
+
+
+_pool: InstancePool | None = None
+
+
+def process_pool() -> InstancePool:
+    """This process's FMU instances, reused from run to run (a study's runs, a sweep's points,
+    later sweeps): fmi2Reset, no extraction, no instantiation (a 1 ms run of paper-proposed
+    119 -> 4 ms of CPU); workers forked from this process inherit the free ones."""
+    global _pool
+    if _pool is None:
+        _pool = InstancePool()
+    return _pool
+
+
+def close_pool() -> None:
+    """Free this process's kept FMU instances and their extracted files."""
+    global _pool
+    if _pool is not None:
+        _pool.close()
+        _pool = None

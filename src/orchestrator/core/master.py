@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import outcome_of
 from . import checkpoint, hot_path
-from .fmu import FmuInstance, InstancePool
+from .fmu import FmuInstance, InstancePool, process_pool
 from .observers import (
     ArrayRecorder,
     Channel,
@@ -282,7 +282,10 @@ def _finish(observers: Sequence[Observer], result: RunResult, raise_errors: bool
 
 
 def simulate_to_arrays(system: System) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """Run ``system`` keeping every point in memory: ({"comp.var": values}, time [s])."""
+    """Run ``system`` keeping every point in memory: ({"comp.var": values}, time [s]).
+
+    The studies' run: on this process's kept FMU instances (``fmu.process_pool``), reset
+    rather than loaded again, as a study runs the same FMUs tens to hundreds of times."""
     rec = ArrayRecorder()
-    simulate(system, [rec])
+    simulate(system, [rec], pool=process_pool())
     return rec.arrays(), np.asarray(rec.time_ns) * 1e-9

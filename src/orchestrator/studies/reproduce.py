@@ -25,6 +25,7 @@ from hapticfmu.analysis.weight import Weight
 from hapticfmu.results import read
 
 from ..core.changes import Changes
+from ..core.fmu import process_pool
 from ..core.master import simulate, simulate_to_arrays
 from ..run_io.recorder import McapRecorder
 from ..runner import prepare
@@ -76,7 +77,7 @@ def reproduce(out: Path) -> Path:
     recs = {}
     for scheme in each("Figs. 10, 11, 13: the three schemes' runs", SCHEMES):
         path = out / f"{scheme}.mcap"
-        simulate(prepare(scheme), [McapRecorder(path)])
+        simulate(prepare(scheme), [McapRecorder(path)], pool=process_pool())
         recs[scheme] = read(path)
     response_figure(recs["paper-typical"], "Fig. 10: typical scheme (wall only)",
                     out / "fig10_typical_response.png")

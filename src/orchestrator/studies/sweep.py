@@ -13,6 +13,7 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
+from ..core.fmu import close_pool
 from ..core.master import StopRequest
 from ..errors import FmuError, HapticFmuError, ScenarioError
 from .sweep_grid import axis_values, grid_points, parse_axis
@@ -22,7 +23,6 @@ from .sweep_point import (
     PointResult,
     SweepControl,
     SweepJob,
-    close_pool,
     metric_signals,
 )
 

@@ -18,6 +18,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from threadpoolctl import threadpool_limits
 
+from ..core.fmu import process_pool
 from ..errors import FmuError, Interrupted
 from .sweep_point import (
     ANALYSIS_MODULE,
@@ -26,7 +27,6 @@ from .sweep_point import (
     SweepControl,
     SweepJob,
     analyse_point,
-    process_pool,
 )
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.changes import Changes, parse_value
+from ..core.fmu import process_pool
 from ..core.master import StopRequest
 from ..core.roles import Role, by_role, force_source, is_six_dof, role_parameters
 from ..errors import DivergenceError, FmuError, ScenarioError
@@ -233,24 +234,3 @@ def point_file_name(point: Point) -> str:
     return re.sub(r"[^A-Za-z0-9._+-]", "_", name) + ".mcap"
 
 
-_pool = None
-
-
-def process_pool():
-    """This process's FMU instances, reused from point to point and from sweep to sweep
-    (fmi2Reset: no extraction, no instantiation); workers forked from this process inherit
-    the free ones."""
-    global _pool
-    if _pool is None:
-        from ..core.fmu import InstancePool
-
-        _pool = InstancePool()
-    return _pool
-
-
-def close_pool() -> None:
-    """Free this process's kept FMU instances and their extracted files."""
-    global _pool
-    if _pool is not None:
-        _pool.close()
-        _pool = None
