@@ -28,8 +28,8 @@ from helpers.pages import PageRunner, reproduce_block  # noqa: E402
 # start imports the stack, ~1 s), the docs' examples and the README tour (reproduce), a C host
 # or the TypeScript reader built here, a test-only FMU built by pythonfmu's command line. Tests
 # slow for another reason (a venv, a foreign engine, a long co-simulation) say so themselves.
-SLOW_FIXTURES = frozenset({"run_cli", "cold_cli", "recording_under_way", "page_runner",
-                           "reproduced", "mcap_js", "c_host", "threads_host", "faulty_fmu"})
+SLOW_FIXTURES = frozenset({"run_cli", "recording_under_way", "page_runner", "reproduced",
+                           "mcap_js", "c_host", "threads_host", "faulty_fmu"})
 # A docs page runs its blocks in order in one directory: under pytest-xdist, one worker takes
 # every test of a page (--dist loadgroup), so each page, the README tour and its reproduce run
 # once; different pages run on different workers.
@@ -68,9 +68,11 @@ def pytest_unconfigure(config):
     its reports sent by then (pytest_sessionfinish)."""
     status = config.stash.get(_EXIT_STATUS, None)
     if status is not None:
-        sweep = sys.modules.get("orchestrator.studies.sweep")
-        if sweep is not None:
-            sweep.release_instances()  # the sweeps' kept workers and extracted FMUs
+        app = sys.modules.get("orchestrator.cli.app")
+        if app is not None:
+            app.release_instances()  # the sweeps' workers, the kept FMUs and their files
+        elif (fmu := sys.modules.get("orchestrator.core.fmu")) is not None:
+            fmu.close_pool()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)
