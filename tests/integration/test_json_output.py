@@ -8,7 +8,8 @@ import pytest
 
 
 def test_stability_json_holds_each_boundary(run_cli, tmp_path):
-    proc = run_cli("stability", "--K", "2800,3000,3200,3400", "--B", "0", "--stop-time", "1",
+    # the two grid points either side of the boundary (3133 N/m) are all the claim needs
+    proc = run_cli("stability", "--K", "3000,3200", "--B", "0", "--stop-time", "1",
                    "--set", "plant.load=0", "-o", str(tmp_path / "map.png"), "--json")
     assert proc.returncode == 0, proc.stderr
     (b,) = json.loads(proc.stdout)["boundaries"]

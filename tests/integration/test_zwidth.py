@@ -49,8 +49,10 @@ def test_a_delay_halves_the_edge_and_a_filter_moves_it():
 def test_the_zwidth_curve_and_its_passive_region():
     """K_max(B) = 2(b + B)/T at small B (0.1 %), the cliff at the edge for the sampled
     velocity; the passive region is K < 2b/T (sampled velocity) or b > KT/2 + B (backward
-    difference), clipped to the stable region, and closes at B = b for the latter."""
-    z = zwidth(P)
+    difference), clipped to the stable region, and closes at B = b for the latter. Ten B
+    values hold every claim (four of them below 10 N s/m, the edge's cliff points always)."""
+    z = zwidth(P, points=10)
+    assert len([r for r in z.points if 0 < r.B < 10]) >= 4
     assert z.points[0].B == 0.0 and z.points[-1].B == pytest.approx(z.edge_B)
     assert z.points[-1].pole_K == 0.0 and z.points[-2].pole_K > 1e6  # the cliff
     small = [r for r in z.points if 0 < r.B < 10]
@@ -58,7 +60,7 @@ def test_the_zwidth_curve_and_its_passive_region():
         assert r.pole_K == pytest.approx(2 * (P.b + r.B) / P.T, rel=2e-3)
         assert r.condition_K == pytest.approx(2 * P.b / P.T, rel=1e-9)
     assert all(r.passive_K <= r.pole_K for r in z.points)
-    bd = zwidth(replace(P, wall_bd=True))
+    bd = zwidth(replace(P, wall_bd=True), points=10)
     for r in bd.points:
         assert r.condition_K == pytest.approx(max(2 * (P.b - r.B) / P.T, 0.0), abs=1e-6)
     assert bd.velocity == "backward difference"
@@ -78,8 +80,9 @@ def test_the_large_damping_edge_through_the_fmus(fmus):
         assert [r.metrics["stable"] for r in rows] == [1.0, 0.0], extra
 
 
-def test_stability_json_holds_the_zwidth(run_cli, tmp_path):
-    proc = run_cli("stability", "--K", "2000,4000", "--B", "0", "--stop-time", "0.5",
+def test_stability_json_holds_the_zwidth_and_its_closure(run_cli, tmp_path):
+    """One K is enough: the Z-width and its closure are exact, whatever the co-simulated grid."""
+    proc = run_cli("stability", "--K", "2000", "--B", "0", "--stop-time", "0.3",
                    "--set", "wall.velocity_from_position=true", "-o", str(tmp_path / "m.png"),
                    "--json")
     assert proc.returncode == 0, proc.stderr
@@ -89,6 +92,8 @@ def test_stability_json_holds_the_zwidth(run_cli, tmp_path):
         damping_edge(replace(P, wall_bd=True)), rel=1e-9)
     Bs = np.array([r["B_Ns_per_m"] for r in report["zwidth"]])
     assert Bs[0] == 0.0 and np.all(np.diff(Bs) > 0)
+    # b for the backward difference (tests/integration/test_zwidth_closure.py: why)
+    assert report["passive_closure_B_Ns_per_m"] == pytest.approx(1.566, rel=1e-8)
 
 
 @pytest.mark.parametrize("p", [P, replace(P, dob=True, Bc=3.0, wall_bd=True, delay=1,

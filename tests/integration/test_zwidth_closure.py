@@ -4,7 +4,6 @@ b coth(bT/2m) for the sampled velocity, whose condition K < 2b/T holds up to it)
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import replace
 
@@ -17,7 +16,8 @@ from orchestrator.studies.zwidth import zwidth
 @pytest.mark.slow  # seconds of exact loops over a grid or an optimizer
 @pytest.mark.parametrize("delay", [0, 1])
 def test_the_backward_differences_region_closes_at_b_not_at_a_grid_point(delay):
-    z = zwidth(replace(LoopParams(), wall_bd=True, delay=delay), points=20)
+    # 10 points: the grid's last passive B is further from b, the exact closure the same
+    z = zwidth(replace(LoopParams(), wall_bd=True, delay=delay), points=10)
     grid = max(r.B for r in z.points if r.passive_K > 0)
     assert grid < 1.4 and z.closure_B == pytest.approx(1.566, rel=1e-8)
 
@@ -26,12 +26,5 @@ def test_the_backward_differences_region_closes_at_b_not_at_a_grid_point(delay):
 def test_the_sampled_velocitys_region_reaches_the_damping_edge():
     p = LoopParams()
     edge = p.b / math.tanh(p.b * p.T / (2 * p.m))
-    assert zwidth(p, points=20).closure_B == pytest.approx(edge, rel=1e-8)
+    assert zwidth(p, points=10).closure_B == pytest.approx(edge, rel=1e-8)
 
-
-def test_stability_json_gives_the_closure(run_cli, tmp_path):
-    proc = run_cli("stability", "--K", "2000", "--B", "0", "--stop-time", "0.3", "--set",
-                   "wall.velocity_from_position=true", "-o", str(tmp_path / "m.png"), "--json")
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["passive_closure_B_Ns_per_m"] == pytest.approx(1.566,
-                                                                                rel=1e-8)
