@@ -8,15 +8,18 @@ import math
 
 import pytest
 
+from helpers.cli import run_in_process
+
 ENCODER = ["--set", "wall.velocity_from_position=true",
            "--set", "controller.velocity_from_position=true"]
 
 
-def test_passivity_json_for_an_encoder_velocity(run_cli):
+@pytest.mark.slow  # the whole report: the energy tests through the FMUs, the Bc table
+def test_passivity_json_for_an_encoder_velocity(fmus, tmp_path):
     """Colgate & Schenkel for the backward difference: margin b - KT/2 - |B| = 0.466 N s/m,
     which is also the largest passive Bc; the least-dissipating motion's energy through the
     FMUs is positive at every frequency, as the condition says."""
-    proc = run_cli("passivity", "paper-typical", *ENCODER, "--json")
+    proc = run_in_process("passivity", "paper-typical", *ENCODER, "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["velocity"] == "backward difference of position"
@@ -39,9 +42,11 @@ def test_passivity_of_the_proposed_scheme_with_an_encoder_is_said_in_words(run_c
     assert "largest passive controller damping: Bc = 0.466 N s/m" in proc.stdout
 
 
-def test_passivity_with_the_sampled_velocity_and_a_filter(run_cli):
-    proc = run_cli("passivity", "paper-proposed", "--set", "wall.velocity_cutoff=100",
-                   "--set", "controller.velocity_cutoff=100", "--json")
+@pytest.mark.slow  # the whole report: the energy tests through the FMUs, the Bc table
+def test_passivity_with_the_sampled_velocity_and_a_filter(fmus, tmp_path):
+    proc = run_in_process("passivity", "paper-proposed", "--set", "wall.velocity_cutoff=100",
+                          "--set", "controller.velocity_cutoff=100", "--json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["velocity"] == "sampled velocity, low-passed at 100 Hz"
     assert report["largest_passive_Bc_Ns_per_m"] == "inf"  # K < 2b/T, whatever Bc
