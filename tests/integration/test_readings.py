@@ -14,6 +14,8 @@ from hapticfmu.analysis import LoopParams, index_frequency_domain, sampled_data_
 from hapticfmu.analysis.transparency import band_index_discrete, db_mismatch
 from hapticfmu.analysis.weight import Weight
 
+from helpers.cli import run_in_process
+
 BAND = Weight.parse("band:12-25")
 PROPOSED = LoopParams(dob=True, Bc=3.0)
 
@@ -94,7 +96,8 @@ def test_each_readings_minimum_and_its_depth(fmus):
     weight falls to the end of the range."""
     from orchestrator.studies.optimize import index_curves
 
-    curves = index_curves("paper-proposed", "controller.Bc", (0.0, 40.0), points=41,
+    # 21 points: the basin's edge, interpolated between them, is still 1.1 J_min to 3e-4
+    curves = index_curves("paper-proposed", "controller.Bc", (0.0, 40.0), points=21,
                           weight=BAND, cosim=False)
     x, j = curves.minima["dB mismatch"]
     assert x == pytest.approx(5.45, abs=0.02) and curves.notes["dB mismatch"] == ""
@@ -115,9 +118,9 @@ def test_the_band_weight_through_the_fmus_is_the_exact_loops(fmus):
     assert measured == pytest.approx(exact, rel=1e-9)
 
 
-def test_optimize_takes_the_band_and_the_db_band(run_cli):
-    proc = run_cli("optimize", "--weight", "band:12-25", "--db-band", "10", "60", "--points",
-                   "2", "--no-cosim", "--json")
+def test_optimize_takes_the_band_and_the_db_band(fmus, tmp_path):
+    proc = run_in_process("optimize", "--weight", "band:12-25", "--db-band", "10", "60",
+                          "--points", "2", "--no-cosim", "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["weight"] == "band:12-25" and report["db_band_rad_per_s"] == [10.0, 60.0]
@@ -134,8 +137,10 @@ def test_optimize_takes_the_band_and_the_db_band(run_cli):
     (("--weight", "hann:3"), "--weight 'hann:3': expected lowpass:HZ or band:LOW-HIGH"),
     (("--db-band", "100", "10"), "--db-band 100 10: expected 0 < LOW < HIGH"),
 ])
-def test_optimize_refuses_a_bad_weight_in_one_line(run_cli, args, message):
-    proc = run_cli("optimize", *args, "--no-cosim", "--points", "2")
+def test_optimize_refuses_a_bad_weight_in_one_line(fmus, tmp_path, args, message):
+    """In this process: the refusal's line and code are run_command's (test_optimize_readings
+    refuses --db-grid through the real entry point)."""
+    proc = run_in_process("optimize", *args, "--no-cosim", "--points", "2", cwd=tmp_path)
     assert proc.returncode == 2
     (line,) = proc.stderr.strip().splitlines()
     assert message in line
