@@ -11,6 +11,8 @@ import pytest
 from hapticfmu.results import summarize
 from hapticfmu.results.growth import growth
 
+from helpers.cli import run_in_process
+
 T = 1e-3
 t = np.arange(5000) * T
 
@@ -64,16 +66,23 @@ def _verdict(run_cli, tmp_path, *args):
     return proc, summarize(out)["metadata"]["hapticfmu.run"]["verdict"]
 
 
+@pytest.fixture
+def in_process(fmus, tmp_path):
+    """``hapticfmu`` run in this process (tests/helpers/cli.py): the verdict is the run's, not
+    the process's; the unstable and the diverged runs below keep the real entry point."""
+    return lambda *args: run_in_process(*args, cwd=tmp_path)
+
+
 @pytest.mark.parametrize("omega", ["61", "100", "150"])
-def test_a_stable_loop_driven_by_a_sine_is_stable(run_cli, tmp_path, omega):
-    proc, verdict = _verdict(run_cli, tmp_path, "paper-proposed", "--set", "operator.waveform=1",
+def test_a_stable_loop_driven_by_a_sine_is_stable(in_process, tmp_path, omega):
+    proc, verdict = _verdict(in_process, tmp_path, "paper-proposed", "--set", "operator.waveform=1",
                              "--set", f"operator.omega={omega}", "--set",
                              "operator.amplitude=1")
     assert verdict == "stable" and "warning" not in proc.stderr, proc.stderr
 
 
-def test_a_chirp_through_the_resonance_of_a_stable_loop_is_stable(run_cli, tmp_path):
-    _, verdict = _verdict(run_cli, tmp_path, "paper-typical", "--set", "operator.waveform=3",
+def test_a_chirp_through_the_resonance_of_a_stable_loop_is_stable(in_process, tmp_path):
+    _, verdict = _verdict(in_process, tmp_path, "paper-typical", "--set", "operator.waveform=3",
                           "--set", "operator.omega=1", "--set", "operator.omega_end=18")
     assert verdict == "stable"
 
@@ -87,25 +96,25 @@ def test_an_unstable_loop_whose_plant_steps_slower_is_unstable(run_cli, tmp_path
     assert "warning: the loop is unstable" in proc.stderr
 
 
-def test_an_unstable_axis_of_a_six_dof_loop_is_found(run_cli, tmp_path):
+def test_an_unstable_axis_of_a_six_dof_loop_is_found(in_process, tmp_path):
     """K_ry = 40 N m/rad with no damping is past the ry axis's Z-width (2 b_ry / T = 33); the
     x axis, where the step acts, stays bounded."""
-    _, verdict = _verdict(run_cli, tmp_path, "paper6-typical", "--set", "wall.K_ry=40",
+    _, verdict = _verdict(in_process, tmp_path, "paper6-typical", "--set", "wall.K_ry=40",
                           "--set", "wall.B_ry=0", "--stop-time", "3")
     assert verdict.startswith("unstable: plant.v_"), verdict
     assert not verdict.startswith("unstable: plant.v_x")
 
 
-def test_what_cannot_be_judged_says_so(run_cli, tmp_path):
-    _, short = _verdict(run_cli, tmp_path, "paper-typical", "--stop-time", "0.01")
+def test_what_cannot_be_judged_says_so(run_cli, in_process, tmp_path):
+    _, short = _verdict(in_process, tmp_path, "paper-typical", "--stop-time", "0.01")
     assert short == "not judged: fewer than 16 steps recorded"
     proc, failed = _verdict(run_cli, tmp_path, "paper-typical", "--set", "wall.K=1e9")
     assert proc.returncode == 4 and failed.startswith("unstable: diverged")
 
 
-def test_a_sweep_records_the_runs_verdict(run_cli, tmp_path):
+def test_a_sweep_records_the_runs_verdict(in_process, tmp_path):
     """The sweep's stable column is the run's verdict, and each recorded point carries it."""
-    proc = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,8000", "--mcap-dir",
+    proc = in_process("sweep", "paper-typical", "--set-grid", "wall.K=200,8000", "--mcap-dir",
                    str(tmp_path), "-o", str(tmp_path / "sweep.csv"))
     assert proc.returncode == 0, proc.stderr
     rows = (tmp_path / "sweep.csv").read_text().splitlines()
@@ -155,11 +164,11 @@ def test_a_long_run_is_judged_over_its_last_window_and_keeps_a_bounded_trace(fmu
     assert result.verdict.startswith(expected) and result.verdict == watch.verdict("completed")
 
 
-def test_a_mode_the_run_hardly_excites_is_found_by_the_linear_model(run_cli, tmp_path):
+def test_a_mode_the_run_hardly_excites_is_found_by_the_linear_model(in_process, tmp_path):
     """K = 4451 behind the virtual coupling: the exact loop's spectral radius is 1.0020 (a
     52 Hz mode grows 1.65x every 0.25 s) while 2 s of the step response show no growth. The
     run says both, and which to trust; the model is numpy alone (tests/fmu/test_startup.py)."""
-    proc, verdict = _verdict(run_cli, tmp_path, "paper-coupling", "--set", "wall.K=4451",
+    proc, verdict = _verdict(in_process, tmp_path, "paper-coupling", "--set", "wall.K=4451",
                              "--stop-time", "2")
     assert proc.returncode == 0, proc.stderr
     assert verdict.startswith("unstable by the linear model (spectral radius 1.0020: a 52.5 "
@@ -171,16 +180,16 @@ def test_a_mode_the_run_hardly_excites_is_found_by_the_linear_model(run_cli, tmp
     assert "verdict: stable" not in proc.stdout
 
 
-def test_where_both_agree_the_verdict_stands_and_the_model_is_beside_it(run_cli, tmp_path):
+def test_where_both_agree_the_verdict_stands_and_the_model_is_beside_it(in_process, tmp_path):
     out = tmp_path / "run.mcap"
-    proc = run_cli("run", "paper-coupling", "--stop-time", "2", "-o", str(out))
+    proc = in_process("run", "paper-coupling", "--stop-time", "2", "-o", str(out))
     run = summarize(out)["metadata"]["hapticfmu.run"]
     assert run["verdict"] == "stable" and "verdict: stable" in proc.stdout
     assert run["linear_verdict"].startswith("spectral radius 0.9981: its slowest mode decays "
                                             "to half in 0.373 s")
     # a 6-DOF loop is not one the analysis models: no linear model
     out6 = tmp_path / "six.mcap"
-    run_cli("run", "paper6-typical", "--stop-time", "0.1", "-o", str(out6))
+    in_process("run", "paper6-typical", "--stop-time", "0.1", "-o", str(out6))
     assert summarize(out6)["metadata"]["hapticfmu.run"]["linear_verdict"] == ""
 
 
