@@ -16,6 +16,8 @@ from orchestrator.runner import prepare
 from orchestrator.studies.measure import loop_params, measure_admittance
 from orchestrator.studies.passivity import energy_test
 
+from helpers.cli import run_in_process
+
 
 def test_the_handle_rests_where_the_wall_and_coupling_springs_in_series_hold_the_push():
     y, _ = simulate_to_arrays(prepare("paper-coupling", stop_time=10.0))
@@ -86,13 +88,15 @@ def test_the_verdict_sees_the_coupled_loops_instability_within_two_seconds():
     assert result.verdict.startswith("unstable: plant.v oscillates with a growing amplitude")
 
 
-def test_hapticfmu_passivity_behind_a_coupling_states_the_couplings_condition(run_cli):
+@pytest.mark.slow  # the whole passivity report: energy tests through the FMUs, the Bc table
+def test_hapticfmu_passivity_behind_a_coupling_states_the_couplings_condition(fmus, tmp_path):
     """Before, the command judged the wall's law on the handle, which the device does not
     feel behind the coupling."""
     import json
 
-    proc = run_cli("passivity", "paper-coupling", "--set", "coupling.velocity_from_position=true",
-                   "--set", "controller.velocity_from_position=true", "--json")
+    proc = run_in_process("passivity", "paper-coupling", "--set",
+                          "coupling.velocity_from_position=true", "--set",
+                          "controller.velocity_from_position=true", "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert "virtual coupling" in report["condition"]
@@ -103,8 +107,10 @@ def test_hapticfmu_passivity_behind_a_coupling_states_the_couplings_condition(ru
     assert min(r["least_dissipating_J"] for r in report["energy_test"]) >= 0.0
 
 
-def test_behind_a_coupling_an_unstable_virtual_side_is_not_passive_and_does_not_crash(run_cli):
-    proc = run_cli("passivity", "paper-coupling", "--set", "wall.K=5000", "--set", "wall.B=0")
+def test_behind_a_coupling_an_unstable_virtual_side_is_not_passive_and_does_not_crash(
+        fmus, tmp_path):
+    proc = run_in_process("passivity", "paper-coupling", "--set", "wall.K=5000", "--set",
+                          "wall.B=0", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "not passive" in proc.stdout and "tool and wall behind it are unstable" in proc.stdout
 
