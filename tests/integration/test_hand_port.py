@@ -20,6 +20,8 @@ from hapticfmu.analysis.passivity import (
 )
 from hapticfmu.analysis.stability import damping_edge
 
+from helpers.cli import run_in_process
+
 ENCODER = ["wall.velocity_from_position=true", "controller.velocity_from_position=true"]
 DOB_ENCODER = ["dob.velocity_from_position=true", *ENCODER]
 
@@ -96,8 +98,10 @@ def test_the_dob_on_bound_is_where_the_fmus_energy_turns_negative(fmus, factor, 
     assert measured[1].energy_per_cycle > 0  # the damping at 314 rad/s
 
 
-def test_passivity_cli_reports_the_hand_port_with_the_dob_on(run_cli):
-    proc = run_cli("passivity", "--set", "dob.velocity_from_position=true", "--json")
+@pytest.mark.slow  # the whole passivity report: energy tests through the FMUs, the Bc table
+def test_passivity_cli_reports_the_hand_port_with_the_dob_on(fmus, tmp_path):
+    proc = run_in_process("passivity", "--set", "dob.velocity_from_position=true", "--json",
+                          cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     hand = json.loads(proc.stdout)["hand_port"]
     p = LoopParams(dob=True, dob_bd=True, Bc=3.0)
@@ -110,11 +114,12 @@ def test_passivity_cli_reports_the_hand_port_with_the_dob_on(run_cli):
         assert energy == pytest.approx(hand_energy_per_cycle(p, omega, 1.0), rel=1e-5)
 
 
-def test_a_loop_that_settles_too_slowly_is_not_energy_tested(run_cli):
+@pytest.mark.slow  # the whole passivity report: energy tests through the FMUs, the Bc table
+def test_a_loop_that_settles_too_slowly_is_not_energy_tested(fmus, tmp_path):
     """K = 3100 N/m, B = 0 is just inside the Z-width: its slowest mode takes ~27 min to
     settle, so the hand's energy test says why it did not run instead of running for hours."""
-    proc = run_cli("passivity", "paper-typical", "--set", "wall.K=3100", "--set", "wall.B=0",
-                   "--json")
+    proc = run_in_process("passivity", "paper-typical", "--set", "wall.K=3100", "--set",
+                          "wall.B=0", "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     hand = json.loads(proc.stdout)["hand_port"]
     assert hand["energy_test"] == [] and "s to settle" in hand["energy_test_not_run"]
