@@ -19,6 +19,8 @@ from hapticfmu.analysis.matrices import loop_matrices
 from hapticfmu.analysis.position_ise import position_ise
 from hapticfmu.analysis.transparency import db_mismatch
 
+from helpers.cli import run_in_process
+
 
 def simulated_ise(bc: float, steps: int = 20000) -> float:
     """The exact loop stepped 20 s from rest under 2 N, against scipy's ZOH of 1/(Bs + K)."""
@@ -61,7 +63,8 @@ def test_the_continuous_ise_is_parseval_on_eq10(bc):
 def test_the_ise_optimum_over_bc_is_9_010_sampled_and_9_010_continuous(fmus):
     from orchestrator.studies.optimize import index_curves
 
-    independent = minimize_scalar(simulated_ise, bounds=(8.5, 9.5), method="bounded",
+    # bounds 0.2 wide around it: fewer 20 s loops stepped out in Python than over (8.5, 9.5)
+    independent = minimize_scalar(simulated_ise, bounds=(8.9, 9.1), method="bounded",
                                   options={"xatol": 1e-5}).x
     assert independent == pytest.approx(9.0100, abs=1e-4)
     curves = index_curves("paper-proposed", "controller.Bc", (0.0, 10.0), points=3,
@@ -92,9 +95,10 @@ def test_the_db_mismatch_on_a_linear_grid_is_the_plain_mean_and_moves_the_optimu
     assert best == pytest.approx(3.47, abs=0.01)
 
 
-def test_optimize_takes_the_db_grid_by_option_and_refuses_another(run_cli):
-    proc = run_cli("optimize", "--points", "2", "--no-cosim", "--db-grid", "linear",
-                   "--db-band", "0.1", "100", "--json")
+def test_optimize_takes_the_db_grid_by_option_and_refuses_another(run_cli, tmp_path):
+    # the reading in this process (run_command); the refusal through the real entry point
+    proc = run_in_process("optimize", "--points", "2", "--no-cosim", "--db-grid", "linear",
+                          "--db-band", "0.1", "100", "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     minima = {m["curve"]: m for m in report["minima"]}
