@@ -16,6 +16,8 @@ from orchestrator.errors import DivergenceError
 from orchestrator.runner import prepare
 from orchestrator.studies.robust import loop_setter, robust_passivity, robust_zwidth
 
+from helpers.cli import run_in_process
+
 HANDS = {"hand.k_g": (500.0, 5000.0), "hand.m_h": (0.1, 0.6)}
 
 
@@ -67,14 +69,16 @@ def test_the_worst_passivity_margin_over_the_wall_stiffness_is_b_less_kt_over_2(
     assert nominal == pytest.approx(1.566 - 200.0 * 1e-3 / 2, rel=1e-9)
 
 
-def test_stability_vary_json_and_its_refusals(run_cli):
-    proc = run_cli("stability", "paper-hand", "--vary", "hand.k_g=500:5000", "--B", "1",
-                   "--json")
+def test_stability_vary_json_and_its_refusals(run_cli, tmp_path):
+    # the guarantee and one refusal in this process (run_command), the other refusal through
+    # the real entry point
+    proc = run_in_process("stability", "paper-hand", "--vary", "hand.k_g=500:5000", "--B", "1",
+                          "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     (row,) = json.loads(proc.stdout)["guaranteed"]
     assert row["guaranteed_K_max_N_per_m"] < row["nominal_K_max_N_per_m"]
     assert row["confirmed_by_fine_grid"] and row["evaluations"] >= 9  # grids overlap
     proc = run_cli("passivity", "paper-typical", "--vary", "hand.k_g=500:5000")
     assert proc.returncode == 2 and "--vary hand.k_g: not a parameter" in proc.stderr
-    proc = run_cli("stability", "paper-hand", "--vary", "hand.k_g=5000:500")
+    proc = run_in_process("stability", "paper-hand", "--vary", "hand.k_g=5000:500", cwd=tmp_path)
     assert proc.returncode == 2 and "LOW < HIGH" in proc.stderr
