@@ -8,15 +8,24 @@ import re
 
 import pytest
 
+from helpers.cli import run_in_process
+
+
+@pytest.fixture
+def in_process(fmus, tmp_path):
+    """``hapticfmu`` in this process (tests/helpers/cli.py): the text and the JSON are
+    run_command's; the failed run's exit 4 keeps the real entry point."""
+    return lambda *args: run_in_process(*args, cwd=tmp_path)
+
 
 def _numbers(line: str) -> list[float]:
     return [float(n) for n in re.findall(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?", line)]
 
 
-def test_run_json_is_the_summary_at_full_precision(run_cli, tmp_path):
+def test_run_json_is_the_summary_at_full_precision(in_process, tmp_path):
     args = ("run", "paper-typical", "--stop-time", "0.3")
-    text = run_cli(*args, "-o", str(tmp_path / "t.mcap"))
-    proc = run_cli(*args, "-o", str(tmp_path / "j.mcap"), "--json")
+    text = in_process(*args, "-o", str(tmp_path / "t.mcap"))
+    proc = in_process(*args, "-o", str(tmp_path / "j.mcap"), "--json")
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
     report = json.loads(proc.stdout)
     lines = dict(line.split(": ", 1) for line in text.stdout.splitlines()[1:])
@@ -45,9 +54,9 @@ def test_a_failed_runs_json_says_how_it_ended(run_cli, tmp_path):
     assert proc.stderr.startswith("hapticfmu: error: component 'wall'")
 
 
-def test_check_json_holds_what_was_checked(run_cli):
-    text = run_cli("check", "paper-typical").stdout
-    report = json.loads(run_cli("check", "paper-typical", "--json").stdout)
+def test_check_json_holds_what_was_checked(in_process):
+    text = in_process("check", "paper-typical").stdout
+    report = json.loads(in_process("check", "paper-typical", "--json").stdout)
     assert text.startswith(f"{report['source']}: ok: {len(report['components'])} components, "
                            f"{report['connections']} connections, {report['master']}, step "
                            f"{report['step_s']:g} s, {report['start_time_s']:g} to "
@@ -56,11 +65,12 @@ def test_check_json_holds_what_was_checked(run_cli):
     assert report["components"] == ["operator", "plant", "wall", "controller", "dob", "zoh"]
 
 
-def test_inspect_json_holds_the_channels_and_metadata(run_cli, tmp_path):
+def test_inspect_json_holds_the_channels_and_metadata(in_process, tmp_path):
     out = tmp_path / "r.mcap"
-    assert run_cli("run", "paper-typical", "--stop-time", "0.2", "-o", str(out)).returncode == 0
-    text = run_cli("inspect", str(out)).stdout
-    report = json.loads(run_cli("inspect", str(out), "--json").stdout)
+    assert in_process("run", "paper-typical", "--stop-time", "0.2", "-o", str(out)).returncode \
+        == 0
+    text = in_process("inspect", str(out)).stdout
+    report = json.loads(in_process("inspect", str(out), "--json").stdout)
     plant = next(c for c in report["channels"] if c["topic"] == "/plant")
     assert plant["messages"] == 201 and plant["rate_hz"] == 1000.0
     assert plant["fields"] == ["x", "v", "x_true"] and plant["schema"] == "hapticfmu.HapticPlant"
@@ -71,11 +81,11 @@ def test_inspect_json_holds_the_channels_and_metadata(run_cli, tmp_path):
     assert run["scenario"] == "paper-typical" and f"  scenario = {run['scenario']}" in text
 
 
-def test_sweep_json_holds_every_row_at_full_precision(run_cli, tmp_path):
+def test_sweep_json_holds_every_row_at_full_precision(in_process, tmp_path):
     args = ("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time", "0.5",
             "-j", "1")
-    text = run_cli(*args).stdout
-    proc = run_cli(*args, "--json", "-o", str(tmp_path / "t.csv"))
+    text = in_process(*args).stdout
+    proc = in_process(*args, "--json", "-o", str(tmp_path / "t.csv"))
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["points"] == 2 and report["table"] == str(tmp_path / "t.csv")
