@@ -18,6 +18,8 @@ from orchestrator.core.master import ArrayRecorder, simulate_to_arrays
 from orchestrator.errors import FmuError
 from orchestrator.supply.build import BUILTIN_FMUS, ensure_fmu
 
+from helpers.cli import run_in_process
+
 MULTI_RATE = """extends = "paper-proposed"
 [experiment]
 stop_time = 0.3
@@ -61,15 +63,18 @@ def test_the_scenario_key_and_the_option_choose_the_version(run_cli, fmus3, tmp_
     assert {c.fmu_path for c in system.components.values()} == \
         {ensure_fmu(k, fmi=3) for k in ("operator", "plant", "zoh", "dob", "wall", "controller")}
     assert prepare(str(scenario), fmi=2).components["plant"].fmu_path == ensure_fmu("plant")
-    proc = run_cli("run", str(scenario), "-o", str(tmp_path / "three.mcap"))
+    # the runs and the scenario's refusal in this process (run_command); --fmi 4 through the
+    # real entry point
+    proc = run_in_process("run", str(scenario), "-o", str(tmp_path / "three.mcap"),
+                          cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     from hapticfmu.results import read
 
     versions = read(tmp_path / "three.mcap").metadata["hapticfmu.run"]["fmi_versions"].split()
     assert len(versions) == 6 and all(v.endswith("=3.0") for v in versions)
     for fmi in ("3", "2"):
-        twin = run_cli("run", "paper-proposed", "--fmi", fmi, "--stop-time", "0.2", "-o",
-                       str(tmp_path / f"fmi{fmi}.mcap"))
+        twin = run_in_process("run", "paper-proposed", "--fmi", fmi, "--stop-time", "0.2", "-o",
+                              str(tmp_path / f"fmi{fmi}.mcap"), cwd=tmp_path)
         assert twin.returncode == 0, twin.stderr
         assert proc.stdout.splitlines()[1] == twin.stdout.splitlines()[1]  # the final values
     two, three = read(tmp_path / "fmi2.mcap"), read(tmp_path / "fmi3.mcap")
@@ -79,7 +84,7 @@ def test_the_scenario_key_and_the_option_choose_the_version(run_cli, fmus3, tmp_
     bad = run_cli("run", "--fmi", "4", "-o", str(tmp_path / "x.mcap"))
     assert bad.returncode == 2 and "--fmi" in bad.stderr
     scenario.write_text('extends = "paper-proposed"\n[experiment]\nfmi = "3"\n')
-    bad = run_cli("check", str(scenario))
+    bad = run_in_process("check", str(scenario), cwd=tmp_path)
     assert bad.returncode == 2 and "'experiment.fmi'" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
 
@@ -131,8 +136,9 @@ def test_an_fmi3_fmu_asking_to_stop_stops_the_run_from_c_and_from_python(
 
 def test_a_saved_fmi3_run_continues_on_the_fmi3_fmus_only(run_cli, fmus3, tmp_path):
     state = tmp_path / "three.hfstate"
-    proc = run_cli("run", "--fmi", "3", "--stop-time", "0.2", "-o", str(tmp_path / "a.mcap"),
-                   "--save-state", str(state), "--at", "0.1")
+    proc = run_in_process("run", "--fmi", "3", "--stop-time", "0.2", "-o",
+                          str(tmp_path / "a.mcap"), "--save-state", str(state), "--at", "0.1",
+                          cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     manifest = json.loads(zipfile.ZipFile(state).read("manifest.json"))
     assert manifest["experiment"]["fmi"] == 3
@@ -166,10 +172,11 @@ def test_an_fmi3_array_the_run_would_exchange_is_refused_in_one_line(stop_fmu3, 
 
 
 @pytest.fixture(scope="module")
-def exported3(run_cli, fmus3, tmp_path_factory):
+def exported3(fmus3, tmp_path_factory):
+    """An export in this process (run_command): the archive is what these tests are about."""
     def export(command: str, scenario: str, suffix: str) -> Path:
         out = tmp_path_factory.mktemp(command) / f"{scenario}.{suffix}"
-        proc = run_cli(command, scenario, "--fmi", "3", "-o", str(out))
+        proc = run_in_process(command, scenario, "--fmi", "3", "-o", str(out), cwd=out.parent)
         assert proc.returncode == 0, proc.stderr
         return out
 
