@@ -6,6 +6,8 @@ import json
 
 import pytest
 
+from helpers.cli import run_in_process
+
 
 def test_stability_json_holds_each_boundary(run_cli, tmp_path):
     # the two grid points either side of the boundary (3133 N/m) are all the claim needs
@@ -19,8 +21,9 @@ def test_stability_json_holds_each_boundary(run_cli, tmp_path):
     assert (tmp_path / "map.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_optimize_json_says_what_qualifies_each_minimum(run_cli):
-    proc = run_cli("optimize", "--points", "3", "--no-cosim", "--json")
+def test_optimize_json_says_what_qualifies_each_minimum(fmus, tmp_path):
+    # optimize and identify in this process (run_command), stability through the entry point
+    proc = run_in_process("optimize", "--points", "3", "--no-cosim", "--json", cwd=tmp_path)
     report = json.loads(proc.stdout)
     assert [r["value"] for r in report["rows"]] == [0.0, 5.0, 10.0]
     minima = {m["curve"]: m for m in report["minima"]}
@@ -35,15 +38,15 @@ def test_optimize_json_says_what_qualifies_each_minimum(run_cli):
     assert report["weight"] == "lowpass:60" and report["db_band_rad_per_s"] == [1.0, 100.0]
 
 
-def test_optimize_json_writes_an_infinite_index_as_text(run_cli):
-    report = json.loads(run_cli("optimize", "--reading", "paper", "--points", "2",
-                                "--no-cosim", "--json").stdout)
+def test_optimize_json_writes_an_infinite_index_as_text(fmus, tmp_path):
+    report = json.loads(run_in_process("optimize", "--reading", "paper", "--points", "2",
+                                       "--no-cosim", "--json", cwd=tmp_path).stdout)
     assert report["rows"][0]["J Eq.12 sampled"] == "inf"  # Yv = s/(Bc s) at Bc = 0
 
 
-def test_identify_json_gives_the_axis_mass_and_damping(run_cli):
+def test_identify_json_gives_the_axis_mass_and_damping(fmus, tmp_path):
     """The paper's locked-axis identification of x at home: m = 0.6576 kg, b = 1.566 N s/m."""
-    proc = run_cli("identify", "--axis", "x", "--json")
+    proc = run_in_process("identify", "--axis", "x", "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["M"] == pytest.approx(0.6576, rel=0.01)
