@@ -54,7 +54,9 @@ def test_the_stability_map_with_one_sample_of_delay(fmus):
     from orchestrator.studies.stability import stability_map
 
     base = loop_params("paper-typical", ["plant.load=0", "zoh.delay=1"])
-    Ks = np.arange(800.0, 2201.0, 100.0).tolist()
+    # the grid's points either side of each boundary (1044 at B = 0, 1711 at B = 1), the
+    # same bracket the 100 N/m grid from 800 to 2200 gave, with 8 co-simulations for 30
+    Ks = [1000.0, 1200.0, 1600.0, 1800.0]
     (b0, b1) = stability_map("paper-typical", base, Ks, [0.0, 1.0],
                              assignments=["plant.load=0", "zoh.delay=1"], stop_time=2.0,
                              jobs=2)
