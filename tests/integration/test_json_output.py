@@ -21,6 +21,7 @@ def test_stability_json_holds_each_boundary(run_cli, tmp_path):
     assert (tmp_path / "map.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow  # seconds of exact loops and scipy minimizers, in this process
 def test_optimize_json_says_what_qualifies_each_minimum(fmus, tmp_path):
     # optimize and identify in this process (run_command), stability through the entry point
     proc = run_in_process("optimize", "--points", "3", "--no-cosim", "--json", cwd=tmp_path)
@@ -38,12 +39,14 @@ def test_optimize_json_says_what_qualifies_each_minimum(fmus, tmp_path):
     assert report["weight"] == "lowpass:60" and report["db_band_rad_per_s"] == [1.0, 100.0]
 
 
+@pytest.mark.slow  # seconds of exact loops and scipy minimizers, in this process
 def test_optimize_json_writes_an_infinite_index_as_text(fmus, tmp_path):
     report = json.loads(run_in_process("optimize", "--reading", "paper", "--points", "2",
                                        "--no-cosim", "--json", cwd=tmp_path).stdout)
     assert report["rows"][0]["J Eq.12 sampled"] == "inf"  # Yv = s/(Bc s) at Bc = 0
 
 
+@pytest.mark.slow  # a chirp through the 6-DOF FMUs and the fit, in this process
 def test_identify_json_gives_the_axis_mass_and_damping(fmus, tmp_path):
     """The paper's locked-axis identification of x at home: m = 0.6576 kg, b = 1.566 N s/m."""
     proc = run_in_process("identify", "--axis", "x", "--json", cwd=tmp_path)

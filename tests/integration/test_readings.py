@@ -118,6 +118,7 @@ def test_the_band_weight_through_the_fmus_is_the_exact_loops(fmus):
     assert measured == pytest.approx(exact, rel=1e-9)
 
 
+@pytest.mark.slow  # seconds of exact loops and scipy minimizers, in this process
 def test_optimize_takes_the_band_and_the_db_band(fmus, tmp_path):
     proc = run_in_process("optimize", "--weight", "band:12-25", "--db-band", "10", "60",
                           "--points", "2", "--no-cosim", "--json", cwd=tmp_path)
