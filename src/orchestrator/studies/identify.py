@@ -15,7 +15,8 @@ too), by linear least squares over the chirp's band
 
 Gravity would push every axis off the home pose against its spring, and the fit would then
 describe that pose. A short run without excitation first measures the offsets, and each wall
-position is moved by minus its axis's offset, so the experiment happens at the home pose.
+position is moved by minus its axis's offset, so the experiment happens at the home pose (or
+at the pose asked for: the plant starts there, the locks hold it there, moved by the sag).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from __future__ import annotations
 import math
 import numbers
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -68,11 +70,15 @@ def _kind(axis: str) -> str:
 
 
 def experiment(roles: dict[Role, str], axis: str, omega: tuple[float, float],
-               duration: float, wall_positions: dict[str, float] | None = None) -> Changes:
-    """The changes of the identification run on ``axis`` (every other axis locked)."""
+               duration: float, wall_positions: dict[str, float] | None = None,
+               pose: Sequence[float] | None = None) -> Changes:
+    """The changes of the identification run on ``axis`` (every other axis locked); with
+    ``pose``, the plant starts there (its ``x0_*``)."""
     wall, dob, controller, operator = (roles[r] for r in (Role.WALL, Role.DOB, Role.CONTROLLER,
                                                          Role.OPERATOR))
     values: dict[str, bool | int | float] = {}
+    if pose is not None:
+        values.update({f"{roles[Role.PLANT]}.x0_{a}": float(v) for a, v in zip(AXES, pose)})
     for a in AXES:
         K, B = (CENTRING if a == axis else LOCK)[_kind(a)]
         values.update({f"{wall}.K_{a}": K, f"{wall}.B_{a}": B,
@@ -99,7 +105,8 @@ def _six_dof_loop(system: System) -> dict[Role, str]:
 
 def identify(scenario: str = "paper6-typical", axis: str = "x", *,
              omega: tuple[float, float] = (1.0, 60.0), duration: float = 6.0,
-             tail: float = 2.0, base: Base = ()) -> Identification:
+             tail: float = 2.0, base: Base = (),
+             pose: Sequence[float] | None = None) -> Identification:
     """The nominal mass and damping of one axis of a 6-DOF loop, as the paper's Sec. 2.
 
     Parameters
@@ -114,6 +121,9 @@ def identify(scenario: str = "paper6-typical", axis: str = "x", *,
         The chirp's length and the quiet record after it [s].
     base : sequence of str or Changes
         Changes to the scenario, under the experiment's.
+    pose : sequence of 6 float, optional
+        The pose to identify at [m, m, m, rad, rad, rad] from home: the plant starts there
+        and the locks hold it there (default: home, as the paper).
 
     Returns
     -------
@@ -126,14 +136,17 @@ def identify(scenario: str = "paper6-typical", axis: str = "x", *,
     roles = _six_dof_loop(prepare(scenario, changes=base))
     plant, zoh, operator = roles[Role.PLANT], roles[Role.ZOH], roles[Role.OPERATOR]
     quiet = Changes({f"{operator}.amplitude_{axis}": 0.0}, origin="identify")
-    static = prepare(scenario, changes=[experiment(roles, axis, omega, duration), *base, quiet],
-                     stop_time=STATIC_TIME)
+    held = None if pose is None else dict(zip(AXES, map(float, pose)))
+    static = prepare(scenario, changes=[experiment(roles, axis, omega, duration, held, pose),
+                                        *base, quiet], stop_time=STATIC_TIME)
     advance = task(f"{scenario}: identify {axis}, the rest then the chirp", 2)
     rest, _ = simulate_to_arrays(static)
     advance()
     offsets = {a: -float(rest[f"{plant}.x_{a}"][-1]) for a in AXES}
-    system = prepare(scenario, changes=[experiment(roles, axis, omega, duration, offsets),
-                                        *base], stop_time=duration + tail)
+    if held is not None:  # the locks moved by the sag gravity gave them at the pose
+        offsets = {a: held[a] + (held[a] + offsets[a]) for a in AXES}
+    system = prepare(scenario, changes=[experiment(roles, axis, omega, duration, offsets,
+                                                   pose), *base], stop_time=duration + tail)
     arrays, t = simulate_to_arrays(system)
     advance()
     T = float(system.scenario.spec.experiment.step)
