@@ -112,7 +112,8 @@ METAVARS = {
     "axis": "x|y|z|rx|ry|rz", "omega_min": "RAD/S", "omega_max": "RAD/S",
     "duration": "SECONDS", "time_window": "START END", "show": "NAME", "realtime": "[FACTOR]",
     "live": "[HOST:PORT]", "save_state": "FILE", "from_state": "FILE", "at": "SECONDS",
-    "scene_rate": "HZ",
+    "scene_rate": "HZ", "translation": "M", "rotation": "RAD", "levels": "N", "stroke": "M",
+    "table": "FILE",
 }
 
 
