@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hapticfmu.analysis.poses import HALF_WIDTHS, axis_models, pose_grid, reach
+from hapticfmu.analysis.poses import HALF_WIDTHS, axis_models, pose_grid, pose_name, reach
 from hapticfmu.models.axis_names import AXES, HOME_DAMPING, HOME_MASS
 from hapticfmu.models.plant6 import Plant6DOFParams, device
 from hapticfmu.models.stewart_layout import joint_coordinates
@@ -96,8 +96,9 @@ def test_the_grid_is_home_the_axis_lines_and_the_corners():
     assert len(grid) == 1 + 6 * 2 * 2 + 8 + 8
     assert grid[0].name == "home" and not any(grid[0].q)
     names = {p.name for p in grid}
-    assert {"x+20mm", "x-10mm", "ry-0.15rad", "rz+0.075rad", "x+20mm y-20mm z+20mm",
-            "rx-0.075rad ry+0.075rad rz-0.075rad"} <= names
+    assert {"x+20mm", "x-10mm", "ry-0.15rad", "rz+0.075rad", "x+20 y-20 z+20mm",
+            "rx-0.075 ry+0.075 rz-0.075rad"} <= names
+    assert pose_name((0.01, 0.0, 0.0, 0.0, -0.15, 0.0)) == "x+10mm ry-0.15rad"
     assert len(pose_grid(levels=1, corners=False)) == 13
     with pytest.raises(ValueError, match="levels 0"):
         pose_grid(levels=0)

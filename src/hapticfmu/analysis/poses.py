@@ -39,10 +39,12 @@ class Pose:
 
 
 def pose_name(q: Sequence[float]) -> str:
-    """``home``, or its non-zero coordinates: ``x+20mm ry-0.15rad``."""
-    parts = [f"{a}{v * 1e3:+g}mm" if k < 3 else f"{a}{v:+g}rad"
-             for k, (a, v) in enumerate(zip(AXES, q)) if v != 0.0]
-    return " ".join(parts) or "home"
+    """``home``, or its non-zero coordinates, each kind's unit once: ``x+20mm``,
+    ``x+20 y-20 z+20mm``, ``rx-0.075 ry+0.075rad``, ``z+10mm ry-0.15rad``."""
+    moved = [(a, v) for a, v in zip(AXES, q) if v != 0.0]
+    kinds = [(" ".join(f"{a}{v * 1e3:+g}" for a, v in moved if len(a) == 1), "mm"),
+             (" ".join(f"{a}{v:+g}" for a, v in moved if len(a) == 2), "rad")]
+    return " ".join(text + unit for text, unit in kinds if text) or "home"
 
 
 def pose_grid(half_widths: Sequence[float] = HALF_WIDTHS, levels: int = 2,

@@ -85,6 +85,7 @@ def _as_json(result, found, figure: Path) -> dict:
     from ..studies.workspace import rows
 
     pose, axis, ratio = result.worst_overall()
+    passive, passive_axis, passive_ratio = result.worst_overall("K_passive")
     return {"scenario": result.scenario, "stroke_m": result.stroke,
             "max_condition": result.max_condition, "figure": str(figure),
             "poses": rows(result),
@@ -93,6 +94,10 @@ def _as_json(result, found, figure: Path) -> dict:
             "worst": {a: result.worst(a).pose.name for a in result.poses[0].axes},
             "worst_overall": {"pose": pose.pose.name, "q": list(pose.pose.q), "axis": axis,
                               "K_stable_vs_home": ratio},
+            "worst_passive": {a: result.worst(a, "K_passive").pose.name
+                              for a in result.poses[0].axes},
+            "worst_overall_passive": {"pose": passive.pose.name, "q": list(passive.pose.q),
+                                      "axis": passive_axis, "K_passive_vs_home": passive_ratio},
             "identified": [{"pose": i.pose.name, "axis": i.axis, "M": i.M, "B": i.B,
                             "m_analytic": i.m_analytic, "b_analytic": i.b_analytic,
                             "fit_error": i.fit_error} for i in found]}
@@ -112,12 +117,16 @@ def _print(result, found, figure: Path) -> None:
     for a in chosen:
         w = result.worst(a)
         b = w.axes[a]["locked"]
+        p = result.worst(a, "K_passive")
         out.print(f"worst pose for {a}: {w.pose.name}: K stable {b.K_stable:.5g} "
-                  f"({result.loss(w, a) - 1:+.1%} of home), passive below {b.K_passive:.5g}, "
-                  f"m = {b.m:.6g}, b = {b.b:.6g}", markup=False)
+                  f"({result.loss(w, a) - 1:+.1%} of home), m = {b.m:.6g}, b = {b.b:.6g}; "
+                  f"least passive K {p.axes[a]['locked'].K_passive:.5g} at {p.pose.name} "
+                  f"({result.loss(p, a, 'K_passive') - 1:+.1%})", markup=False)
     pose, axis, ratio = result.worst_overall()
-    out.print(f"worst pose overall: {pose.pose.name} ({axis}: {ratio - 1:+.1%} of home)",
-              markup=False)
+    passive, passive_axis, passive_ratio = result.worst_overall("K_passive")
+    out.print(f"worst pose overall: {pose.pose.name} ({axis}'s stable K {ratio - 1:+.1%} of "
+              f"home); by the passivity bound {passive.pose.name} ({passive_axis}: "
+              f"{passive_ratio - 1:+.1%})", markup=False)
     for i in found:
         out.print(f"identified at {i.pose.name}, {i.axis}: M = {i.M:.6g} "
                   f"({i.M / i.m_analytic - 1:+.2%} of M(q)'s {i.m_analytic:.6g}), B = "

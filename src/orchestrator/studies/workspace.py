@@ -4,8 +4,9 @@ and the other axes free beside it), its Z-width and passivity bound by the 1-DOF
 (``pole_boundary``, ``damping_edge``, ``passivity_boundary``, as ``studies.zwidth``), the rest
 of the loop (wall, controller, DOB, DAC) the scenario's own on that axis. The worst pose of
 an axis is the one with the least stable K at the wall's B; the worst overall the one whose
-worst axis has lost most against home. Identification through the FMUs at chosen poses
-(``studies.identify`` with ``pose``) is the independent check of the reduction.
+worst axis has lost most against home (and the same by the passivity bound). Identification
+through the FMUs at chosen poses (``studies.identify`` with ``pose``) is the independent check
+of the reduction.
 """
 
 from __future__ import annotations
@@ -60,17 +61,18 @@ class WorkspaceMap:
     poses: list[PoseBounds]  # the reachable ones, home first
     unreachable: list[tuple[Pose, Reach]]
 
-    def worst(self, axis: str, reduction: str = "locked") -> PoseBounds:
-        """The pose with the least stable K on ``axis``."""
-        return min(self.poses, key=lambda p: p.axes[axis][reduction].K_stable)
+    def worst(self, axis: str, bound: str = "K_stable") -> PoseBounds:
+        """The pose with the least ``bound`` (a field of Bounds, locked) on ``axis``."""
+        return min(self.poses, key=lambda p: getattr(p.axes[axis]["locked"], bound))
 
-    def loss(self, pose: PoseBounds, axis: str, reduction: str = "locked") -> float:
-        """K_stable at ``pose`` over K_stable at home, on ``axis``."""
-        return pose.axes[axis][reduction].K_stable / self.poses[0].axes[axis][reduction].K_stable
+    def loss(self, pose: PoseBounds, axis: str, bound: str = "K_stable") -> float:
+        """``bound`` at ``pose`` over ``bound`` at home, on ``axis`` (locked)."""
+        return (getattr(pose.axes[axis]["locked"], bound)
+                / getattr(self.poses[0].axes[axis]["locked"], bound))
 
-    def worst_overall(self, reduction: str = "locked") -> tuple[PoseBounds, str, float]:
-        """The pose, its axis and the ratio to home where some axis's K_stable falls most."""
-        return min(((p, a, self.loss(p, a, reduction)) for p in self.poses for a in p.axes),
+    def worst_overall(self, bound: str = "K_stable") -> tuple[PoseBounds, str, float]:
+        """The pose, its axis and the ratio to home where some axis's ``bound`` falls most."""
+        return min(((p, a, self.loss(p, a, bound)) for p in self.poses for a in p.axes),
                    key=lambda item: item[2])
 
 
@@ -220,5 +222,6 @@ def rows(result: WorkspaceMap) -> list[dict[str, object]]:
                         "b_free": free.b, "K_stable": locked.K_stable,
                         "K_stable_free": free.K_stable, "K_passive": locked.K_passive,
                         "edge_B": locked.edge_B, "edge_B_free": free.edge_B,
-                        "K_stable_vs_home": result.loss(pose, axis)})
+                        "K_stable_vs_home": result.loss(pose, axis),
+                        "K_passive_vs_home": result.loss(pose, axis, "K_passive")})
     return out

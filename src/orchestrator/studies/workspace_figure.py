@@ -11,9 +11,10 @@ from .workspace import WorkspaceMap
 
 
 def plot_workspace(result: WorkspaceMap, out: Path) -> None:
-    """One panel per axis analysed: the stable K at each reachable pose by the locked
-    reduction (dots) and the free one (crosses), the passivity bound (squares), home's stable K
-    as a line and the axis's worst pose in red; the poses along the bottom, by name."""
+    """One panel per axis analysed: at each reachable pose, the change from home of the stable
+    K by the locked reduction (dots) and the free one (crosses; both against the locked home)
+    and of the passivity bound (squares), the axis's worst pose in red; the poses along the
+    bottom, by name."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -28,22 +29,29 @@ def plot_workspace(result: WorkspaceMap, out: Path) -> None:
     index = range(len(result.poses))
     for k, axis in enumerate(axes):
         ax = panels[k // columns, k % columns]
-        locked = [p.axes[axis]["locked"] for p in result.poses]
-        ax.plot(index, [b.K_stable for b in locked], "o", color="C0", markersize=4,
-                label="stable below, locked axes (diagonal)")
-        ax.plot(index, [p.axes[axis]["free"].K_stable for p in result.poses], "x",
-                color="C1", markersize=4, label="stable below, other axes free")
-        ax.plot(index, [b.K_passive for b in locked], "s", color="C2", markersize=3,
-                label="passive below (Colgate & Schenkel), locked")
-        ax.axhline(locked[0].K_stable, color="0.5", linewidth=0.8, label="home, stable")
+        home = result.poses[0].axes[axis]
+
+        def change(reduction: str, name: str, axis: str = axis, home=home) -> list[float]:
+            base = getattr(home["locked"], name)
+            return [100.0 * (getattr(p.axes[axis][reduction], name) / base - 1.0)
+                    for p in result.poses]
+
+        ax.plot(index, change("locked", "K_stable"), "o", color="C0", markersize=4,
+                label="stable K, other axes locked (the diagonal)")
+        ax.plot(index, change("free", "K_stable"), "x", color="C1", markersize=4,
+                label="stable K, other axes free")
+        ax.plot(index, change("locked", "K_passive"), "s", color="C2", markersize=3,
+                label="passive K (Colgate & Schenkel), locked")
+        ax.axhline(0.0, color="0.5", linewidth=0.8)
         worst = result.worst(axis)
         i = result.poses.index(worst)
-        ax.plot([i], [worst.axes[axis]["locked"].K_stable], "o", color="red", markersize=7,
-                fillstyle="none", label="worst pose")
+        ax.plot([i], [100.0 * (result.loss(worst, axis) - 1.0)], "o", color="red",
+                markersize=8, fillstyle="none", label="worst pose (least stable K)")
         unit = axis_unit("N/m", axis)
-        ax.set_title(f"{axis}: worst {worst.pose.name} "
-                     f"({result.loss(worst, axis) - 1:+.1%} of home)", fontsize="small")
-        ax.set_ylabel(f"K [{unit}]")
+        ax.set_title(f"{axis}: home stable below {home['locked'].K_stable:.5g}, passive below "
+                     f"{home['locked'].K_passive:.4g} {unit}\nworst {worst.pose.name} "
+                     f"({result.loss(worst, axis) - 1:+.1%})", fontsize="small")
+        ax.set_ylabel("change from home [%]")
         ax.grid(True, alpha=0.3)
     for k in range(len(axes), rows * columns):
         panels[k // columns, k % columns].set_visible(False)
@@ -59,6 +67,6 @@ def plot_workspace(result: WorkspaceMap, out: Path) -> None:
     fig.suptitle(f"{result.scenario}: the Z-width at the wall's B over {len(result.poses)} "
                  f"poses, T = {loop.T:g} s\n{len(result.unreachable)} poses beyond the legs' "
                  f"reach (stroke +-{result.stroke * 1e3:g} mm) not drawn", fontsize="medium")
-    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 1.05 / fig.get_figheight()))
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.7 / fig.get_figheight()))
     fig.savefig(out, dpi=120)
     plt.close(fig)
