@@ -22,29 +22,33 @@ Z_UP = Pose("z+20mm", (0.0, 0.0, 0.02, 0.0, 0.0, 0.0))  # the x axis's worst pos
 
 @pytest.fixture(scope="module")
 def small_map(fmus):
-    """x and ry over home and the six translations of 20 mm (no corners, no rotation)."""
+    """x over home and the six translations of 20 mm (no corners, no rotation)."""
     from orchestrator.studies.workspace import workspace_map
 
     grid = pose_grid((0.02, 0.02, 0.02, 0.0, 0.0, 0.0), levels=1, corners=False)
-    return workspace_map("paper6-typical", grid, axes=("x", "ry"))
+    return workspace_map("paper6-typical", grid, axes=("x",))
 
 
 def test_each_pose_axis_is_the_one_dof_analysis_of_its_mass_and_damping(small_map):
+    from orchestrator.studies.workspace import workspace_map
+
     params = Plant6DOFParams()
     assert [p.pose.name for p in small_map.poses] == [
         "home", "x-20mm", "x+20mm", "y-20mm", "y+20mm", "z-20mm", "z+20mm"]
-    for pose in (small_map.poses[0], small_map.poses[-1]):
+    rotational = workspace_map("paper6-typical", [Z_UP], axes=("ry",))
+    for pose, axis in ((small_map.poses[0], "x"), (small_map.poses[-1], "x"),
+                       (rotational.poses[0], "ry"), (rotational.poses[-1], "ry")):
         models = axis_models(device(params), params.b_leg, pose.pose.q)
         # paper6-typical's walls: x 200 N/m, 1 N s/m; ry the guide's 20 N m/rad, 0.2 N m s/rad
-        for axis, K, B in (("x", 200.0, 1.0), ("ry", 20.0, 0.2)):
-            loop = LoopParams(m=models[axis].m_locked, b=models[axis].b_locked, K=K, B=B,
-                              T=1e-3)  # the DOB off: its nominal model does not enter
-            got = pose.axes[axis]["locked"]
-            assert got.K_stable == pole_boundary(loop)
-            assert got.K_passive == min(passivity_boundary(loop, False), got.K_stable)
-            assert got.edge_B == damping_edge(loop)
-            free = replace(loop, m=models[axis].m_free, b=models[axis].b_free)
-            assert pose.axes[axis]["free"].K_stable == pole_boundary(free)
+        K, B = {"x": (200.0, 1.0), "ry": (20.0, 0.2)}[axis]
+        loop = LoopParams(m=models[axis].m_locked, b=models[axis].b_locked, K=K, B=B,
+                          T=1e-3)  # the DOB off: its nominal model does not enter
+        got = pose.axes[axis]["locked"]
+        assert got.K_stable == pole_boundary(loop)
+        assert got.K_passive == min(passivity_boundary(loop, False), got.K_stable)
+        assert got.edge_B == damping_edge(loop)
+        free = replace(loop, m=models[axis].m_free, b=models[axis].b_free)
+        assert pose.axes[axis]["free"].K_stable == pole_boundary(free)
     home_x = small_map.poses[0].axes["x"]["locked"]
     assert home_x.K_stable == pytest.approx(5134.04, abs=0.01)  # the 1-DOF loop's Z-width
     assert home_x.b == pytest.approx(HOME_DAMPING["x"], abs=5e-4)
