@@ -39,8 +39,19 @@ class Pose:
 
 
 def pose_name(q: Sequence[float]) -> str:
-    """``home``, or its non-zero coordinates, each kind's unit once: ``x+20mm``,
-    ``x+20 y-20 z+20mm``, ``rx-0.075 ry+0.075rad``, ``z+10mm ry-0.15rad``."""
+    """A pose's name.
+
+    Parameters
+    ----------
+    q : sequence of 6 float
+        The pose from home [m, m, m, rad, rad, rad].
+
+    Returns
+    -------
+    str
+        ``home``, or its non-zero coordinates, each kind's unit once: ``x+20mm``,
+        ``x+20 y-20 z+20mm``, ``rx-0.075 ry+0.075rad``, ``z+10mm ry-0.15rad``.
+    """
     moved = [(a, v) for a, v in zip(AXES, q) if v != 0.0]
     kinds = [(" ".join(f"{a}{v * 1e3:+g}" for a, v in moved if len(a) == 1), "mm"),
              (" ".join(f"{a}{v:+g}" for a, v in moved if len(a) == 2), "rad")]
@@ -49,10 +60,24 @@ def pose_name(q: Sequence[float]) -> str:
 
 def pose_grid(half_widths: Sequence[float] = HALF_WIDTHS, levels: int = 2,
               corners: bool = True) -> list[Pose]:
-    """Home; each axis alone at ``levels`` evenly spaced values either side up to its
-    half-width (the axis lines, where each coordinate's own effect shows); with ``corners``,
-    the corners of the translation cube at the half-widths and of the rotation cube at half of
-    them (where the effects combine and the legs are longest or shortest)."""
+    """Home, the axis lines and the corners of the two cubes.
+
+    Parameters
+    ----------
+    half_widths : sequence of 6 float
+        How far each axis goes from home [m, m, m, rad, rad, rad].
+    levels : int
+        Poses on each axis line either side of home, evenly spaced up to its half-width (the
+        lines show each coordinate's own effect).
+    corners : bool
+        Also the 8 corners of the translation cube at the half-widths and the 8 of the rotation
+        cube at half of them (where the effects combine, the legs longest or shortest).
+
+    Returns
+    -------
+    list of Pose
+        Home first, then the lines axis by axis, then the corners.
+    """
     if levels < 1:
         raise ValueError(f"levels {levels}: at least 1")
     qs: list[tuple[float, ...]] = [(0.0,) * 6]
@@ -81,10 +106,27 @@ class Reach:
 
 def reach(device, q: Sequence[float], stroke: float = STROKE,
           max_condition: float = MAX_CONDITION) -> Reach:
-    """Whether the legs reach pose ``q``: every length within ``stroke`` of its home length,
-    the forward kinematics from home converging back to ``q`` (the same assembly), and the leg
-    Jacobian, its rotational columns scaled by the platform radius, conditioned within
-    ``max_condition``."""
+    """Whether the legs reach pose ``q``.
+
+    Parameters
+    ----------
+    device : hapticfmu.models.stewart.StewartGough
+        The device.
+    q : sequence of 6 float
+        The pose from home [m, m, m, rad, rad, rad].
+    stroke : float
+        Each leg's travel either side of its home length [m].
+    max_condition : float
+        The largest condition number of the leg Jacobian, its rotational columns scaled by the
+        platform radius, taken as well conditioned.
+
+    Returns
+    -------
+    Reach
+        Reachable when every leg is within ``stroke``, the Jacobian within ``max_condition``
+        and the forward kinematics from home returns to ``q`` to 1e-9 (the same assembly);
+        else why not, naming the leg. The lengths [m] and the condition either way.
+    """
     pose = np.asarray(q, dtype=float)
     home = device.inverse_kinematics(np.zeros(6))
     lengths = device.inverse_kinematics(pose)
@@ -119,7 +161,23 @@ class AxisModel:
 
 
 def axis_models(device, b_leg: float, q: Sequence[float]) -> dict[str, AxisModel]:
-    """Each axis's mass and damping at pose ``q``, locked and free (see the module)."""
+    """Each axis's mass and damping at pose ``q``, locked and free (see the module).
+
+    Parameters
+    ----------
+    device : hapticfmu.models.stewart.StewartGough
+        The device.
+    b_leg : float
+        Viscous friction of each actuator [N s/m]: B(q) = b_leg J^T J.
+    q : sequence of 6 float
+        The pose from home [m, m, m, rad, rad, rad].
+
+    Returns
+    -------
+    dict of str to AxisModel
+        By axis name: the diagonal M_ii, B_ii and, the other axes free, 1/(M^-1)_ii and
+        (M^-1 B M^-1)_ii / ((M^-1)_ii)^2 [kg or kg m2, N s/m or N m s/rad].
+    """
     t = device.terms(np.asarray(q, dtype=float), np.zeros(6))
     B = b_leg * t.J.T @ t.J
     M_inv = np.linalg.inv(t.M)

@@ -195,7 +195,26 @@ class Identified:
 
 def identify_at(scenario: str, poses: Sequence[Pose], axes: Sequence[str] = AXES, *,
                 base: Base = (), duration: float = 6.0) -> list[Identified]:
-    """``studies.identify`` at each pose and axis (the plant started and locked there)."""
+    """Identification through the FMUs at each pose and axis, against the diagonal there.
+
+    Parameters
+    ----------
+    scenario : str
+        A 6-DOF scenario file or built-in name.
+    poses : sequence of Pose
+        Where (``studies.identify`` with ``pose``: the plant started and locked there).
+    axes : sequence of str
+        The axes identified at each pose.
+    base : sequence of str or Changes
+        Changes to the scenario.
+    duration : float
+        The chirp [s] (then a 2 s quiet tail).
+
+    Returns
+    -------
+    list of Identified
+        The fitted M, B and fit error beside M_ii(q), B_ii(q), pose by pose, axis by axis.
+    """
     from .identify import identify
 
     system = prepare(scenario, changes=as_changes(base))
