@@ -72,6 +72,17 @@ def test_identification_at_a_pose_off_home_finds_its_mass_and_damping(fmus):
     assert found.fit_error < 0.01
 
 
+def test_through_the_fmus_the_worst_pose_rings_down_below_its_stable_k_and_grows_above(
+        small_map):
+    """At z+20 mm, the other axes locked, a kick of the x handle against the wall 5 % below the
+    map's stable K (4557 N/m) rings down and 5 % above grows (one 6 s run each)."""
+    from orchestrator.studies.workspace_cosim import decay_rate
+
+    K = small_map.poses[-1].axes["x"]["locked"].K_stable
+    assert decay_rate("paper6-typical", Z_UP.q, "x", 0.95 * K) < -0.05
+    assert decay_rate("paper6-typical", Z_UP.q, "x", 1.05 * K) > 0.02
+
+
 def test_the_command_prints_the_map_as_json_and_writes_its_table(fmus, tmp_path, capsys):
     from orchestrator.cli.app import run_command
 
