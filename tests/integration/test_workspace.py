@@ -72,18 +72,8 @@ def test_identification_at_a_pose_off_home_finds_its_mass_and_damping(fmus):
     assert found.fit_error < 0.01
 
 
-def test_through_the_fmus_the_worst_pose_rings_down_below_its_stable_k_and_grows_above(
-        small_map):
-    """At z+20 mm, the other axes locked, a kick of the x handle against the wall 5 % below the
-    map's stable K (4557 N/m) rings down and 5 % above grows (one 6 s run each)."""
-    from orchestrator.studies.workspace_cosim import decay_rate
-
-    K = small_map.poses[-1].axes["x"]["locked"].K_stable
-    assert decay_rate("paper6-typical", Z_UP.q, "x", 0.95 * K) < -0.05
-    assert decay_rate("paper6-typical", Z_UP.q, "x", 1.05 * K) > 0.02
-
-
-def test_the_command_prints_the_map_as_json_and_writes_its_table(fmus, tmp_path, capsys):
+def test_the_command_prints_the_map_as_json_confirms_it_and_writes_its_table(fmus, tmp_path,
+                                                                             capsys):
     from orchestrator.cli.app import run_command
 
     args = ["workspace", "--axis", "x", "--rotation", "0", "--levels", "1", "--no-corners",
@@ -91,6 +81,12 @@ def test_the_command_prints_the_map_as_json_and_writes_its_table(fmus, tmp_path,
     assert run_command([*args, "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["worst_overall"]["pose"] == "z+20mm" and data["worst"] == {"x": "z+20mm"}
+    # through the FMUs at z+20mm, the other axes locked, 5 % below the map's 4557 N/m the
+    # wall's mode rings down and 5 % above it grows (one 6 s run each)
+    confirmed = data["confirmed"]
+    assert (confirmed["pose"], confirmed["axis"]) == ("z+20mm", "x")
+    assert confirmed["K_stable"] == pytest.approx(4557.36, abs=0.01)
+    assert confirmed["rate_below_per_s"] < -0.05 and confirmed["rate_above_per_s"] > 0.02
     assert len(data["poses"]) == 7 and data["unreachable"] == [] and data["identified"] == []
     assert (tmp_path / "w.png").stat().st_size > 10_000
     rows = (tmp_path / "w.csv").read_text().splitlines()

@@ -39,6 +39,10 @@ def workspace(
         "the worst pose, against the analytic mass and damping.")] = True,
     duration: Annotated[float, typer.Option(
         "--duration", min=0.1, help="The identification's chirp [s].")] = 6.0,
+    confirm: Annotated[bool, typer.Option(
+        "--confirm/--no-confirm", help="At the worst pose and axis, the wall 5 % below and "
+        "above the map's stable K through the FMUs, the other axes locked: its mode's growth "
+        "rate.")] = True,
     assignments: Assignments = None,
     output: Annotated[Path, typer.Option("-o", "--output", help="The figure.")] = Path(
         "workspace.png"),
@@ -72,13 +76,27 @@ def workspace(
             poses = [result.poses[0].pose] + ([worst[0].pose] if any(worst[0].pose.q) else [])
             found = identify_at(name, poses, chosen, base=assignments or [],
                                 duration=duration) if identify else []
+            rates = _confirmed(name, result, assignments or []) if confirm else None
         plot_workspace(result, output)
         if table is not None:
             _write_table(result, table)
         if as_json:
-            print_json(_as_json(result, found, output))
+            print_json({**_as_json(result, found, output), "confirmed": rates})
         else:
-            _print(result, found, output)
+            _print(result, found, output, rates)
+
+
+def _confirmed(scenario: str, result, base: list[str]) -> dict:
+    """The growth rates 5 % below and above the stable K at the worst pose and axis."""
+    from ..studies.progress import each
+    from ..studies.workspace_cosim import decay_rate
+
+    pose, axis, _ = result.worst_overall()
+    K = pose.axes[axis]["locked"].K_stable
+    below, above = (decay_rate(scenario, pose.pose.q, axis, f * K, base=base)
+                    for f in each(f"{scenario}: the worst pose through the FMUs", (0.95, 1.05)))
+    return {"pose": pose.pose.name, "axis": axis, "K_stable": K,
+            "rate_below_per_s": below, "rate_above_per_s": above}
 
 
 def _as_json(result, found, figure: Path) -> dict:
@@ -103,7 +121,7 @@ def _as_json(result, found, figure: Path) -> dict:
                             "fit_error": i.fit_error} for i in found]}
 
 
-def _print(result, found, figure: Path) -> None:
+def _print(result, found, figure: Path, rates: dict | None) -> None:
     chosen = list(result.poses[0].axes)
     grid = Table("pose", *(f"{a}: K stable (vs home)" for a in chosen),
                  title=f"{result.scenario}: the stable K at the wall's B per axis, locked "
@@ -132,6 +150,13 @@ def _print(result, found, figure: Path) -> None:
                   f"({i.M / i.m_analytic - 1:+.2%} of M(q)'s {i.m_analytic:.6g}), B = "
                   f"{i.B:.6g} ({i.B / i.b_analytic - 1:+.2%} of {i.b_analytic:.6g}), fit error "
                   f"{i.fit_error:.1e}", markup=False)
+    if rates is not None:
+        out.print(f"through the FMUs at {rates['pose']}, {rates['axis']}, the other axes locked: "
+                  f"the wall 5 % below the stable K {rates['K_stable']:.5g} "
+                  f"{'rings down' if rates['rate_below_per_s'] < 0 else 'GROWS'} (rate "
+                  f"{rates['rate_below_per_s']:+.3g} 1/s), 5 % above "
+                  f"{'grows' if rates['rate_above_per_s'] > 0 else 'RINGS DOWN'} "
+                  f"({rates['rate_above_per_s']:+.3g} 1/s)", markup=False)
     out.print(f"figure: {figure}", markup=False)
 
 
