@@ -23,13 +23,14 @@ def _sections(text: str) -> dict[str, str]:
 
 def test_every_section_gives_its_commands_and_renders(beyond):
     sections = _sections(beyond)
-    assert len(sections) == 6 and table_problems(beyond) == []
+    assert len(sections) == 7 and table_problems(beyond) == []
     for title, body in sections.items():
         assert re.search(r"`(hapticfmu [a-z-]+|python -c) [^`]*`", body), title
 
 
 def test_the_numbers_are_the_studies(beyond):
-    tdpa, optima, hands, llewellyn, delays = _tables(beyond)
+    tdpa, optima, hands, llewellyn, delays, _ = _tables(beyond)  # the last: the workspace's
+    # (tests/integration/test_reproduce_workspace.py)
     modes = {cells[0]: cells for _, cells in tdpa[1:]}
     assert modes["plain"][1] == "no: diverges"
     for mode in ("PO/PC", "energy bounding"):  # held, the observed energy never below -1e-9 J

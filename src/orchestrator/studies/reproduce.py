@@ -37,7 +37,6 @@ from .reproduce_figures import JCurve, admittance_figure, j_figure, response_fig
 from .reproduce_open import open_questions_section
 from .reproduce_passivity import bc_passive, passivity_of_bc, passivity_section
 from .reproduce_questions import dob_passivity_section, readings_section, zwidth_section
-from .reproduce_workspace import workspace_section
 
 SCHEMES = ("paper-typical", "paper-dob", "paper-proposed")  # built-in: their components are
 # named by role (operator, plant, wall, controller, dob, zoh), so the figures read them so
@@ -101,7 +100,7 @@ def reproduce(out: Path) -> Path:
     report = out / "report.md"
     with stage("the report's questions"):
         questions = [*readings_section(curves, minima, BC_GRID), *zwidth_section(out),
-                     *dob_passivity_section(), *workspace_section()]
+                     *dob_passivity_section()]
         report.write_text(_report(recs, params, measured, curves, minima,
                                   passivity_section() + "\n" + "\n".join(questions))
                           + "\n" + open_questions_section() + "\n" + beyond_section() + "\n"

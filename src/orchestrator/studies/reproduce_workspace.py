@@ -38,5 +38,8 @@ def workspace_section(scenario: str = "paper6-typical") -> list[str]:
                             rows)
     return lines + ["", f"Of these the worst is {worst.pose.name}: raised, the legs stand "
                     "steeper and b_xx falls, and the stable K (about 2(b + B)/T) with it. "
-                    "Over every axis and 41 poses (`hapticfmu workspace`, docs/analysis.md) "
-                    "it is the worst pose of the device too.", ""]
+                    "These poses are among the 13 of `hapticfmu workspace --axis x --levels 1 "
+                    "--no-corners --no-identify`; over every axis and 41 poses (`hapticfmu "
+                    "workspace`, docs/analysis.md) it is the worst pose of the device too, and "
+                    "through the FMUs, the other axes locked, the x wall 5 % below its stable "
+                    "K there rings down and 5 % above it grows.", ""]
