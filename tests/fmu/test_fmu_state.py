@@ -31,7 +31,8 @@ SETTINGS = {"zoh": {"Ts": 3e-3, "delay": 2, "bits": 10}, "plant": {"f_coulomb": 
             "dob": {"velocity_from_position": True, "velocity_cutoff": 50.0},
             "wall": {"velocity_from_position": True}, "controller": {"Bc": 3.0},
             "operator": {"waveform": 1}, "operator6": {"waveform_y": 3},
-            "zoh6": {"Ts_x": 2e-3, "delay_z": 1}, "hand": {"drive": 1, "waveform": 1},
+            "zoh6": {"Ts_x": 2e-3, "delay_z": 1, "jitter_y": 3, "jitter_seed_y": 5},
+            "hand": {"drive": 1, "waveform": 1},
             "coupling": {"velocity_from_position": True}, "plant6": {"f_coulomb": 0.1},
             "tdpa": {"mode": 2, "velocity_from_position": True},
             "tdpa6": {"port": 1, "velocity_from_position_ry": True}}

@@ -138,6 +138,7 @@ CASES = {
     "zoh": (models.ZohDac, {}),
     "zoh-slow-delayed-quantized": (models.ZohDac, {"Ts": 3e-3, "delay": 2, "bits": 8,
                                                    "limit": 2.0}),
+    "zoh-jittered": (models.ZohDac, {"jitter": 5, "command_period": 3, "jitter_seed": 9}),
     "dob": (models.DisturbanceObserver, {}),
     "dob-encoder-filtered": (models.DisturbanceObserver, {"velocity_from_position": True,
                                                           "velocity_cutoff": 40.0, "order": 3}),

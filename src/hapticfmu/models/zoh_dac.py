@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..signals import Signal, param
+from .latency import extra_latency
 
 
 @dataclass(frozen=True)
@@ -20,6 +21,18 @@ class ZohDacParams:
     limit: float = param(0.0, "N", "Saturation of the force magnitude; 0 is no saturation", min=0.0)
     delay: int = param(0, "1", "Computation delay: samples by which the output lags the "
                        "command it converts", min=0, max=1000)
+    jitter: int = param(0, "1", "Largest extra latency of a command, in samples, drawn per "
+                        "command; 0 is none", min=0, max=1000)
+    jitter_distribution: int = param(0, "1", "Law of the extra latency: 0 uniform over "
+                                     "0..jitter, 1 two-point (0, or jitter with probability "
+                                     "jitter_late)", min=0, max=1)
+    jitter_late: float = param(0.5, "1", "Two-point law: probability that a command is late "
+                               "by jitter samples", min=0.0, max=1.0)
+    jitter_seed: int = param(0, "1", "Seed of the latency draws (splitmix64)", min=0,
+                             max=2**31 - 1)
+    command_period: int = param(1, "1", "Samples per controller command: with jitter, the "
+                                "DAC takes a command at samples 0, P, 2P, ...", min=1,
+                                max=1000)
 
 
 class ZohDac:
@@ -30,6 +43,13 @@ class ZohDac:
     step) and no saturation or quantization it is the identity. With ``delay`` = d > 0 the
     output at sample n is the input converted at sample n - d (0 before the first d): the
     computation delay of a controller whose command is ready only d samples later.
+
+    With ``jitter`` = J > 0 the DAC takes a command at every ``command_period`` = P-th sample
+    (the controller's, when the DAC runs P times faster) and applies the command taken at
+    sample n from sample n + d + j on, j drawn per command (:mod:`.latency`, seeded; the
+    draws' count is state). A command never overtakes the one before: one drawn to arrive
+    earlier arrives with it, and then the newer is what the DAC holds (a register written
+    twice before it is read). Between arrivals the output holds.
     """
 
     Params = ZohDacParams
@@ -39,7 +59,7 @@ class ZohDac:
         Signal("F", "output", "N", "Held actuator force command", depends_on=("F_in",)),
     )
 
-    STATE = ("_t0", "_n_next", "_held", "_pending")
+    STATE = ("_t0", "_n_next", "_held", "_pending", "_arrivals", "_count", "_draws", "_last")
 
     def __init__(self, params: ZohDacParams) -> None:
         self.p = params
@@ -47,6 +67,7 @@ class ZohDac:
         # The common case, a sample at every step converted as is, without a call per step.
         self._every_step = params.Ts <= 0.0
         self._converts = params.limit > 0.0 or self._lsb > 0.0
+        self._jitters = params.jitter > 0
         self.reset(0.0)
 
     def reset(self, t0: float) -> None:
@@ -54,6 +75,11 @@ class ZohDac:
         self._n_next = 0  # index of the next sample instant t0 + n*Ts
         self._held = 0.0
         self._pending = deque([0.0] * self.p.delay)  # converted, not yet output: oldest first
+        # With jitter: (the sample it is applied at, the converted command), oldest first
+        self._arrivals: deque[tuple[int, float]] = deque()
+        self._count = 0  # samples taken
+        self._draws = 0  # the latency generator's counter
+        self._last = 0  # the sample the newest command taken is applied at
 
     def convert(self, value: float) -> float:
         p = self.p
@@ -71,6 +97,8 @@ class ZohDac:
         return t >= self._t0 + self._n_next * self.p.Ts - 1e-9 * self.p.Ts
 
     def _sample(self, u: Sequence[float]) -> float:
+        if self._jitters:
+            return self._jittered(u)
         if self._pending:
             return self._pending[0]
         return self.convert(u[0]) if self._converts else u[0]
@@ -92,9 +120,40 @@ class ZohDac:
         """``advance``, with the memo of ``evaluate`` at these inputs and this state (at any
         time: the sample does not depend on it, only whether t is an instant)."""
         if self._every_step or self._is_sample_instant(t):
-            self._held = self._sample(u) if memo is None else memo
-            if self._pending:
-                self._pending.popleft()
-                self._pending.append(self.convert(u[0]))
+            if self._jitters:
+                self._take(u)
+            else:
+                self._held = self._sample(u) if memo is None else memo
+                if self._pending:
+                    self._pending.popleft()
+                    self._pending.append(self.convert(u[0]))
             if self.p.Ts > 0.0:
                 self._n_next = math.floor((t - self._t0) / self.p.Ts + 1e-9) + 1
+
+    def _arrival(self) -> tuple[int, int]:
+        """When a command taken now is applied (a sample index), and the next draw's index."""
+        p = self.p
+        extra, draws = extra_latency(p.jitter_distribution, p.jitter, p.jitter_late,
+                                     p.jitter_seed, self._draws)
+        return max(self._count + p.delay + extra, self._last), draws
+
+    def _jittered(self, u: Sequence[float]) -> float:
+        """The output at this sample with jitter (pure): the newest command applied by now."""
+        n, value = self._count, self._held
+        for at, command in self._arrivals:
+            if at > n:
+                break
+            value = command
+        if n % self.p.command_period == 0 and self._arrival()[0] <= n:
+            value = self.convert(u[0])  # no latency: the command taken now
+        return value
+
+    def _take(self, u: Sequence[float]) -> None:
+        n = self._count
+        if n % self.p.command_period == 0:
+            self._last, self._draws = self._arrival()
+            self._arrivals.append((self._last, self.convert(u[0])))
+        arrivals = self._arrivals
+        while arrivals and arrivals[0][0] <= n:
+            self._held = arrivals.popleft()[1]
+        self._count = n + 1
