@@ -1,0 +1,176 @@
+"""Jitter: a computation delay drawn afresh for every sample, analysed as a jump linear system.
+
+The command computed at t_k reaches the device tau_k = (D + j_k) h later, h = T/P the DAC's
+step (P fine steps a sample), j_k i.i.d. from a finite set with probabilities p_j (the ZOH/DAC's
+``jitter`` laws, :mod:`hapticfmu.models.latency`). While every latency keeps the same whole
+part d = floor((D + j)/P), the step over [t_k, t_k+1) is the fractional delay's
+(:func:`~hapticfmu.analysis.fractional_delay.delayed_loop` at tau = (D + j_{k-d}) h), so
+
+    s_{k+1} = A_{j_{k-d}} s_k,   the modes i.i.d. over k.
+
+- Mean-square stability (E|s_k|^2 -> 0): E[s s^T] evolves, vectorised, by
+  M = sum_j p_j A_j (x) A_j (Kronecker); stable iff rho(M) < 1.
+- Almost-sure (sample-path) stability: the top Lyapunov exponent
+  lambda = lim (1/N) log |A_{j_N} ... A_{j_1} s_0| < 0, estimated here over seeded products.
+  Mean-square stability implies it; the converse fails (rare long stretches of bad modes
+  make E|s|^2 grow while almost every path decays).
+
+A range of latencies that straddles a sample boundary makes a step depend on two draws (a
+Markov chain, not i.i.d. modes): refused. Modelled as the fractional delay is: the DOB off,
+no velocity filter.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .bisection import narrow
+from .fractional_delay import delayed_loop, delayed_pole_boundary
+from .loop import LoopParams
+
+
+@dataclass(frozen=True)
+class Latency:
+    """The law of a command's latency: ``steps`` [fine steps of T/``fine``] with
+    ``probabilities``; a sample is ``fine`` steps."""
+
+    steps: tuple[int, ...]
+    probabilities: tuple[float, ...]
+    fine: int
+
+    def __post_init__(self) -> None:
+        if len(self.steps) != len(self.probabilities) or not self.steps:
+            raise ValueError("a latency law needs as many probabilities as latencies")
+        if min(self.steps) < 0 or self.fine < 1 or min(self.probabilities) < 0.0:
+            raise ValueError(f"latencies {self.steps} and fine {self.fine}: none negative")
+        if abs(sum(self.probabilities) - 1.0) > 1e-12:
+            raise ValueError(f"probabilities {self.probabilities} do not sum to 1")
+        whole = {s // self.fine for s, q in zip(self.steps, self.probabilities) if q > 0.0}
+        if len(whole) > 1:
+            raise ValueError(f"latencies {min(self.steps)}..{max(self.steps)} fine steps "
+                             f"straddle a sample of {self.fine}: a step would depend on two "
+                             "draws (not i.i.d. modes)")
+
+    @property
+    def mean(self) -> float:
+        """The mean latency [fine steps]."""
+        return float(np.dot(self.steps, self.probabilities))
+
+    @property
+    def worst(self) -> int:
+        return max(s for s, q in zip(self.steps, self.probabilities) if q > 0.0)
+
+
+def uniform(most: int, fine: int, delay: int = 0) -> Latency:
+    """``delay`` plus a latency uniform over 0..``most`` fine steps (the DAC's law 0)."""
+    return Latency(tuple(delay + j for j in range(most + 1)), (1.0 / (most + 1),) * (most + 1),
+                   fine)
+
+
+def two_point(most: int, late: float, fine: int, delay: int = 0) -> Latency:
+    """``delay``, plus ``most`` fine steps with probability ``late`` (the DAC's law 1)."""
+    return Latency((delay, delay + most), (1.0 - late, late), fine)
+
+
+def mode_matrices(p: LoopParams, latency: Latency) -> list[np.ndarray]:
+    """A_j, the loop's step with each latency of the law (the fractional delay's matrices)."""
+    return [delayed_loop(p, s * p.T / latency.fine) for s in latency.steps]
+
+
+def second_moment_operator(p: LoopParams, latency: Latency) -> np.ndarray:
+    """sum_j p_j A_j (x) A_j: vec(E[s_k s_k^T]) to vec(E[s_k+1 s_k+1^T])."""
+    return sum(q * np.kron(A, A) for q, A in
+               zip(latency.probabilities, mode_matrices(p, latency)))  # type: ignore[return-value]
+
+
+def second_moment_radius(p: LoopParams, latency: Latency) -> float:
+    """rho of the second-moment operator: below 1 is mean-square stable."""
+    return float(max(abs(np.linalg.eigvals(second_moment_operator(p, latency)))))
+
+
+def lyapunov_exponents(p: LoopParams, latency: Latency, *, runs: int = 8,
+                       samples: int = 20000, seed: int = 0) -> np.ndarray:
+    """The top Lyapunov exponent [1/s] of each of ``runs`` seeded products of ``samples``
+    modes (numpy's PCG64 from ``seed``, s_0 a random unit vector, renormalised each sample).
+
+    The growth is read over the last 4/5 of the product (the first fifth lets the fast modes
+    die out) in the device's energy norm sqrt(K x^2 + m v^2), which the slow oscillation of the
+    Z-width's edge keeps within a cycle: a plain norm of (x, v, x_prev, u) swings by K/(B w)
+    over each cycle and biases a finite product by its log."""
+    matrices = np.array(mode_matrices(p, latency))
+    rng = np.random.default_rng(seed)
+    modes = rng.choice(len(matrices), size=(runs, samples), p=latency.probabilities)
+    s = rng.normal(size=(runs, matrices.shape[1]))
+    s /= np.linalg.norm(s, axis=1, keepdims=True)
+    rows, burn = np.arange(runs), samples // 5
+    weights = np.sqrt([max(p.K, 1e-12), p.m])
+
+    def energy(states: np.ndarray) -> np.ndarray:
+        return np.log(np.linalg.norm(states[:, :2] * weights, axis=1))
+
+    log_growth = np.zeros(runs)
+    for k in range(samples):
+        if k == burn:
+            log_growth = -energy(s)
+        s = np.einsum("rij,rj->ri", matrices[modes[rows, k]], s)
+        norm = np.linalg.norm(s, axis=1)
+        log_growth += np.log(norm)
+        s /= norm[:, None]
+    return (log_growth + energy(s)) / ((samples - burn) * p.T)
+
+
+def _boundary(stable: Callable[[float], bool], K_high: float, rtol: float) -> float:
+    """The largest K [N/m] with ``stable(K)``, stable from K = 0 up, to ``rtol``."""
+    low, high = 0.0, 1.0
+    while stable(high):
+        low, high = high, 2.0 * high
+        if high > K_high:
+            return math.inf
+    low, high = narrow(stable, low, high, rtol=rtol)
+    return 0.5 * (low + high)
+
+
+def mean_square_boundary(p: LoopParams, latency: Latency, K_high: float = 1e6) -> float:
+    """The largest mean-square stable K [N/m] (rho(sum_j p_j A_j (x) A_j) < 1), to 1e-9
+    relative."""
+    return _boundary(lambda K: second_moment_radius(replace(p, K=K), latency) < 1.0, K_high,
+                     1e-9)
+
+
+def almost_sure_boundary(p: LoopParams, latency: Latency, *, runs: int = 8,
+                         samples: int = 20000, seed: int = 0, K_high: float = 1e6) -> float:
+    """The largest K [N/m] whose mean estimated Lyapunov exponent over the seeded products is
+    negative (the same draws at every K, so the estimate is one function of K), to 1e-4
+    relative: finer than the estimate's own spread over seeds."""
+    def stable(K: float) -> bool:
+        exponents = lyapunov_exponents(replace(p, K=K), latency, runs=runs, samples=samples,
+                                       seed=seed)
+        return bool(np.mean(exponents) < 0.0)
+
+    return _boundary(stable, K_high, 1e-4)
+
+
+@dataclass(frozen=True)
+class JitterBoundaries:
+    """K_max [N/m] under a latency law: mean-square, almost-sure (estimated), and a constant
+    delay at the law's mean and at its worst latency."""
+
+    mean_square: float
+    almost_sure: float
+    at_mean: float
+    at_worst: float
+
+
+def boundaries(p: LoopParams, latency: Latency, *, runs: int = 8, samples: int = 20000,
+               seed: int = 0) -> JitterBoundaries:
+    """Every boundary of :class:`JitterBoundaries` for the loop ``p`` (its K ignored)."""
+    h = p.T / latency.fine
+    return JitterBoundaries(
+        mean_square=mean_square_boundary(p, latency),
+        almost_sure=almost_sure_boundary(p, latency, runs=runs, samples=samples, seed=seed),
+        at_mean=delayed_pole_boundary(p, latency.mean * h),
+        at_worst=delayed_pole_boundary(p, latency.worst * h))

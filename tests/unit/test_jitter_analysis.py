@@ -1,0 +1,67 @@
+"""Jitter as a jump linear system (hapticfmu.analysis.jitter): a law of one latency is the
+constant delay exactly, the Kronecker second moment is what a Monte-Carlo of the same
+matrices (written here again in numpy) measures, and the Lyapunov estimate reads the
+growth of one matrix exactly."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hapticfmu.analysis import LoopParams
+from hapticfmu.analysis.fractional_delay import delayed_pole_boundary
+from hapticfmu.analysis.jitter import (
+    Latency,
+    lyapunov_exponents,
+    mean_square_boundary,
+    mode_matrices,
+    second_moment_operator,
+    two_point,
+    uniform,
+)
+
+
+@pytest.mark.parametrize(("bd", "steps"), [(False, 0), (False, 7), (True, 13)])
+def test_a_single_latency_is_the_constant_delay(bd, steps):
+    p = LoopParams(wall_bd=bd)
+    point = Latency((steps,), (1.0,), 10)
+    assert mean_square_boundary(p, point) == pytest.approx(
+        delayed_pole_boundary(p, steps * 1e-4), rel=1e-8)
+
+
+def test_a_law_across_a_sample_boundary_is_refused():
+    with pytest.raises(ValueError, match="straddle a sample"):
+        uniform(5, 10, delay=7)
+    assert uniform(4, 10, delay=15).worst == 19 and two_point(9, 0.25, 10).mean == 2.25
+
+
+@pytest.mark.parametrize(("K", "B"), [(3000.0, 1.0), (20000.0, 8.0)])
+def test_the_second_moment_is_the_monte_carlo_of_the_same_matrices(K, B):
+    p = replace(LoopParams(), K=K, B=B)
+    law = two_point(9, 0.5, 10)
+    A = np.array(mode_matrices(p, law))
+    n, steps, paths = A.shape[1], 300, 20000
+    s0 = np.zeros(n)
+    s0[0] = s0[2] = 1e-3  # 1 mm, at rest
+    rng = np.random.default_rng(42)
+    s = np.tile(s0, (paths, 1))
+    for _ in range(steps):
+        s = np.einsum("rij,rj->ri", A[rng.integers(0, 2, size=paths)], s)
+    squares = s[:, 0] ** 2
+    measured, error = squares.mean(), squares.std() / np.sqrt(paths)
+    M = second_moment_operator(p, law)
+    kronecker = (np.linalg.matrix_power(M, steps) @ np.kron(s0, s0))[0]
+    mean_path = np.linalg.matrix_power(A.mean(axis=0), steps) @ s0
+    assert abs(measured - kronecker) < 4 * error
+    assert abs(measured - mean_path[0] ** 2) > 8 * error  # the spread's own share is seen
+
+
+def test_the_lyapunov_exponent_of_one_latency_is_its_spectral_radius():
+    p = replace(LoopParams(), K=3000.0)
+    for steps in (0, 5):
+        point = Latency((steps,), (1.0,), 10)
+        radius = max(abs(np.linalg.eigvals(mode_matrices(p, point)[0])))
+        exponents = lyapunov_exponents(p, point, runs=2, samples=3000)
+        assert exponents == pytest.approx(np.log(radius) / p.T, rel=2e-3, abs=2e-3)
