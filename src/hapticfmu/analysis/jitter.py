@@ -92,10 +92,27 @@ def second_moment_radius(p: LoopParams, latency: Latency) -> float:
     return float(max(abs(np.linalg.eigvals(second_moment_operator(p, latency)))))
 
 
+def _product(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The products A_N ... A_1 of each run's (runs, N, n, n) matrices, pairwise in log2 N
+    batched levels: the log of their scale and the product over it (max |entry| 1)."""
+    logs = np.zeros(matrices.shape[:2])
+    while matrices.shape[1] > 1:
+        if matrices.shape[1] % 2:  # the last one waits a level
+            eye = np.broadcast_to(np.eye(matrices.shape[2]), (matrices.shape[0], 1)
+                                  + matrices.shape[2:])
+            matrices = np.concatenate([matrices, eye], axis=1)
+            logs = np.concatenate([logs, np.zeros((logs.shape[0], 1))], axis=1)
+        matrices = matrices[:, 1::2] @ matrices[:, 0::2]  # the later one on the left
+        scale = np.abs(matrices).max(axis=(2, 3))
+        matrices = matrices / scale[:, :, None, None]
+        logs = logs[:, 0::2] + logs[:, 1::2] + np.log(scale)
+    return logs[:, 0], matrices[:, 0]
+
+
 def lyapunov_exponents(p: LoopParams, latency: Latency, *, runs: int = 8,
                        samples: int = 20000, seed: int = 0) -> np.ndarray:
     """The top Lyapunov exponent [1/s] of each of ``runs`` seeded products of ``samples``
-    modes (numpy's PCG64 from ``seed``, s_0 a random unit vector, renormalised each sample).
+    modes (numpy's PCG64 from ``seed``; s_0 a random unit vector).
 
     The growth is read over the last 4/5 of the product (the first fifth lets the fast modes
     die out) in the device's energy norm sqrt(K x^2 + m v^2), which the slow oscillation of the
@@ -105,29 +122,26 @@ def lyapunov_exponents(p: LoopParams, latency: Latency, *, runs: int = 8,
     rng = np.random.default_rng(seed)
     modes = rng.choice(len(matrices), size=(runs, samples), p=latency.probabilities)
     s = rng.normal(size=(runs, matrices.shape[1]))
-    s /= np.linalg.norm(s, axis=1, keepdims=True)
-    rows, burn = np.arange(runs), samples // 5
+    burn = samples // 5
+    _, early = _product(matrices[modes[:, :burn]])
+    log_scale, late = _product(matrices[modes[:, burn:]])
     weights = np.sqrt([max(p.K, 1e-12), p.m])
 
     def energy(states: np.ndarray) -> np.ndarray:
         return np.log(np.linalg.norm(states[:, :2] * weights, axis=1))
 
-    log_growth = np.zeros(runs)
-    for k in range(samples):
-        if k == burn:
-            log_growth = -energy(s)
-        s = np.einsum("rij,rj->ri", matrices[modes[rows, k]], s)
-        norm = np.linalg.norm(s, axis=1)
-        log_growth += np.log(norm)
-        s /= norm[:, None]
-    return (log_growth + energy(s)) / ((samples - burn) * p.T)
+    start = np.einsum("rij,rj->ri", early, s)
+    end = np.einsum("rij,rj->ri", late, start)
+    return (log_scale + energy(end) - energy(start)) / ((samples - burn) * p.T)
 
 
-def _boundary(stable: Callable[[float], bool], K_high: float, rtol: float) -> float:
-    """The largest K [N/m] with ``stable(K)``, stable from K = 0 up, to ``rtol``."""
-    low, high = 0.0, 1.0
+def _boundary(stable: Callable[[float], bool], K_high: float, rtol: float,
+              start: float = 1.0, factor: float = 2.0) -> float:
+    """The largest K [N/m] with ``stable(K)``, stable from K = 0 up, to ``rtol``: from
+    ``start``, up by ``factor`` while stable, then by bisection."""
+    low, high = 0.0, start
     while stable(high):
-        low, high = high, 2.0 * high
+        low, high = high, factor * high
         if high > K_high:
             return math.inf
     low, high = narrow(stable, low, high, rtol=rtol)
@@ -142,16 +156,18 @@ def mean_square_boundary(p: LoopParams, latency: Latency, K_high: float = 1e6) -
 
 
 def almost_sure_boundary(p: LoopParams, latency: Latency, *, runs: int = 8,
-                         samples: int = 20000, seed: int = 0, K_high: float = 1e6) -> float:
+                         samples: int = 20000, seed: int = 0, K_high: float = 1e6,
+                         near: float = 1.0) -> float:
     """The largest K [N/m] whose mean estimated Lyapunov exponent over the seeded products is
     negative (the same draws at every K, so the estimate is one function of K), to 1e-4
-    relative: finer than the estimate's own spread over seeds."""
+    relative: finer than the estimate's own spread over seeds. ``near``: a K [N/m] to start
+    from (the mean-square boundary, below which it is stable), up by 5 % while stable."""
     def stable(K: float) -> bool:
         exponents = lyapunov_exponents(replace(p, K=K), latency, runs=runs, samples=samples,
                                        seed=seed)
         return bool(np.mean(exponents) < 0.0)
 
-    return _boundary(stable, K_high, 1e-4)
+    return _boundary(stable, K_high, 1e-4, 0.98 * near, 1.05)
 
 
 @dataclass(frozen=True)
@@ -169,8 +185,10 @@ def boundaries(p: LoopParams, latency: Latency, *, runs: int = 8, samples: int =
                seed: int = 0) -> JitterBoundaries:
     """Every boundary of :class:`JitterBoundaries` for the loop ``p`` (its K ignored)."""
     h = p.T / latency.fine
+    mean_square = mean_square_boundary(p, latency)
     return JitterBoundaries(
-        mean_square=mean_square_boundary(p, latency),
-        almost_sure=almost_sure_boundary(p, latency, runs=runs, samples=samples, seed=seed),
+        mean_square=mean_square,
+        almost_sure=almost_sure_boundary(p, latency, runs=runs, samples=samples, seed=seed,
+                                         near=mean_square),
         at_mean=delayed_pole_boundary(p, latency.mean * h),
         at_worst=delayed_pole_boundary(p, latency.worst * h))

@@ -4,7 +4,7 @@ Errors the user can fix are reported as one line on stderr, naming the culprit, 
 codes of :data:`orchestrator.errors.EXIT_CODES`; ``--debug`` shows the traceback instead.
 """
 
-from . import commands, exchange, sweep, analysis, passivity, tdpa, coupling_design  # noqa: F401, I001 - they register their commands, in this order
+from . import commands, exchange, sweep, analysis, passivity, tdpa, coupling_design, jitter  # noqa: F401, I001 - they register their commands, in this order
 from .app import app, main
 
 __all__ = ["app", "main"]
