@@ -98,10 +98,10 @@ def _product(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     logs = np.zeros(matrices.shape[:2])
     while matrices.shape[1] > 1:
         if matrices.shape[1] % 2:  # the last one waits a level
-            eye = np.broadcast_to(np.eye(matrices.shape[2]), (matrices.shape[0], 1)
-                                  + matrices.shape[2:])
+            runs, _, n, _ = matrices.shape
+            eye = np.broadcast_to(np.eye(n), (runs, 1, n, n))
             matrices = np.concatenate([matrices, eye], axis=1)
-            logs = np.concatenate([logs, np.zeros((logs.shape[0], 1))], axis=1)
+            logs = np.concatenate([logs, np.zeros((runs, 1))], axis=1)
         matrices = matrices[:, 1::2] @ matrices[:, 0::2]  # the later one on the left
         scale = np.abs(matrices).max(axis=(2, 3))
         matrices = matrices / scale[:, :, None, None]
