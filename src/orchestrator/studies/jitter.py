@@ -51,10 +51,12 @@ class JitterLoop:
 
 def jitter_loop(system: System) -> JitterLoop:
     """The loop and latency law of a prepared multi-rate scenario (see the module)."""
-    names = by_role(system, ORIGIN, (Role.PLANT, Role.WALL, Role.ZOH), (Role.CONTROLLER,))
+    names = by_role(system, ORIGIN, (Role.PLANT, Role.WALL, Role.ZOH),
+                    (Role.CONTROLLER, Role.DOB))
     plant, wall, zoh = names[Role.PLANT], names[Role.WALL], names[Role.ZOH]
     values = {k: float(v) if v not in ("true", "false") else float(v == "true")
               for k, v in system.parameter_values().items()}
+    _refuse_unmodelled(system, names, values)
     P = int(values[f"{zoh}.command_period"])
     wall_steps = system.components[wall].decimation
     if wall_steps != P or system.components[zoh].decimation != 1:
@@ -75,6 +77,24 @@ def jitter_loop(system: System) -> JitterLoop:
     except ValueError as exc:
         raise ScenarioError(f"{ORIGIN}: {zoh}: {exc}") from None
     return JitterLoop(loop, latency, wall, zoh, plant)
+
+
+def _refuse_unmodelled(system: System, names: dict[Role, str],
+                       values: dict[str, float]) -> None:
+    """A ScenarioError for what the jump-linear loop leaves out: an active DOB, a velocity
+    filter, a controller reading velocity otherwise than the wall, a quantizing DAC."""
+    wall, controller, dob = names[Role.WALL], names.get(Role.CONTROLLER), names.get(Role.DOB)
+    zoh = names[Role.ZOH]
+    unmodelled = [f"{dob}.enabled"] if dob and values.get(f"{dob}.enabled", 0.0) else []
+    unmodelled += [f"{c}.velocity_cutoff" for c in (wall, controller)
+                   if c and values.get(f"{c}.velocity_cutoff", 0.0) > 0.0]
+    if controller and values.get(f"{controller}.velocity_from_position", 0.0) != values.get(
+            f"{wall}.velocity_from_position", 0.0):
+        unmodelled.append(f"{controller}.velocity_from_position")
+    unmodelled += [f"{zoh}.{k}" for k in ("bits", "limit", "Ts") if values.get(f"{zoh}.{k}")]
+    if unmodelled:
+        raise ScenarioError(f"{ORIGIN}: {system.scenario.source}: the jump-linear analysis "
+                            f"does not model {', '.join(unmodelled)}")
 
 
 def fine_steps(system: System, option: str, samples: float) -> int:
