@@ -113,6 +113,8 @@ METAVARS = {
     "duration": "SECONDS", "time_window": "START END", "show": "NAME", "realtime": "[FACTOR]",
     "live": "[HOST:PORT]", "save_state": "FILE", "from_state": "FILE", "at": "SECONDS",
     "scene_rate": "HZ",
+    "most": "SAMPLES", "delay": "SAMPLES", "law": "uniform|two-point", "late": "P",
+    "runs": "N", "seed": "S",
 }
 
 
