@@ -9,6 +9,9 @@ import re
 import pytest
 from test_reproduce_report import _tables, table_problems
 
+from hapticfmu.analysis import LoopParams
+from hapticfmu.analysis.jitter import mean_square_boundary, uniform
+
 
 @pytest.fixture(scope="module")
 def beyond(reproduced) -> str:
@@ -23,13 +26,13 @@ def _sections(text: str) -> dict[str, str]:
 
 def test_every_section_gives_its_commands_and_renders(beyond):
     sections = _sections(beyond)
-    assert len(sections) == 6 and table_problems(beyond) == []
+    assert len(sections) == 7 and table_problems(beyond) == []
     for title, body in sections.items():
         assert re.search(r"`(hapticfmu [a-z-]+|python -c) [^`]*`", body), title
 
 
 def test_the_numbers_are_the_studies(beyond):
-    tdpa, optima, hands, llewellyn, delays = _tables(beyond)
+    tdpa, optima, hands, llewellyn, delays, jitter = _tables(beyond)
     modes = {cells[0]: cells for _, cells in tdpa[1:]}
     assert modes["plain"][1] == "no: diverges"
     for mode in ("PO/PC", "energy bounding"):  # held, the observed energy never below -1e-9 J
@@ -50,3 +53,6 @@ def test_the_numbers_are_the_studies(beyond):
     for samples in ("0.25", "0.5", "0.75", "1.5"):  # (b + B)/(T/2 + tau) within 0.5 %
         assert float(b_zero[samples]) == pytest.approx(
             1.566 / (0.5e-3 + float(samples) * 1e-3), rel=5e-3)
+    laws = {cells[0]: cells for _, cells in jitter[1:]}
+    assert float(laws["uniform 0..0.5 T"][1]) == pytest.approx(mean_square_boundary(
+        LoopParams(), uniform(5, 10)), abs=0.05)  # mean-square, to its one decimal

@@ -1,10 +1,10 @@
 """The report's sections on the studies beyond the paper (issue 25): time-domain passivity, the
 position ISE's optimum, the dB mismatch on a linear grid, where ``passivity`` says the loop
 turns unstable, the Z-width guaranteed over a hand range, Llewellyn's test of the coupling,
-coupling-design and the fractional delay. Each number with the command that gives it; the
-costly searches (the whole hand box, the FMU-measured ISE, the longer tdpa runs) as their
-command and where docs/analysis.md has their figures. Each section costs well under 2 s of
-CPU (the small matrices on one BLAS thread)."""
+coupling-design, the fractional delay and jitter (reproduce_jitter). Each number with the
+command that gives it; the costly searches (the whole hand box, the FMU-measured ISE, the longer
+tdpa runs) as their command and where docs/analysis.md has their figures. Each section costs
+well under 2 s of CPU (the small matrices on one BLAS thread)."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from hapticfmu.analysis import LoopParams
 
 from .measure import loop_params
 from .report_text import markdown_table
+from .reproduce_jitter import jitter_section
 
 HAND_BOX = {"hand.k_g": (500.0, 5000.0), "hand.m_h": (0.1, 0.6), "hand.b_g": (1.0, 10.0)}
 DELAYS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0)  # [samples]
@@ -204,4 +205,4 @@ def beyond_section() -> str:
     with threadpool_limits(1):
         return "\n".join(["# Beyond the paper", "", *tdpa_section(), *optimum_section(),
                           *unstable_bc_section(), *hand_range_section(), *coupling_section(),
-                          *fractional_delay_section()])
+                          *fractional_delay_section(), *jitter_section()])
