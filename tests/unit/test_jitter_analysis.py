@@ -32,9 +32,18 @@ def test_a_single_latency_is_the_constant_delay(bd, steps):
 
 
 def test_a_law_across_a_sample_boundary_is_refused():
-    with pytest.raises(ValueError, match="straddle a sample"):
-        uniform(5, 10, delay=7)
+    for most, delay in ((5, 7), (11, 0), (10, 11)):
+        with pytest.raises(ValueError, match="straddle a sample"):
+            uniform(most, 10, delay)
     assert uniform(4, 10, delay=15).worst == 19 and two_point(9, 0.25, 10).mean == 2.25
+
+
+@pytest.mark.parametrize(("late", "steps"), [(0.0, 0), (1.0, 10)])
+def test_a_law_that_ends_on_a_sample_holds_both_of_its_windows_modes(late, steps):
+    p = LoopParams()
+    law = two_point(10, late, 10)  # modes of 0 and of 1 whole sample in one state
+    assert mean_square_boundary(p, law) == pytest.approx(
+        delayed_pole_boundary(p, steps * 1e-4), rel=1e-8)
 
 
 @pytest.mark.parametrize(("K", "B"), [(3000.0, 1.0), (20000.0, 8.0)])

@@ -2,8 +2,8 @@
 
 The command computed at t_k reaches the device tau_k = (D + j_k) h later, h = T/P the DAC's
 step (P fine steps a sample), j_k i.i.d. from a finite set with probabilities p_j (the ZOH/DAC's
-``jitter`` laws, :mod:`hapticfmu.models.latency`). While every latency keeps the same whole
-part d = floor((D + j)/P), the step over [t_k, t_k+1) is the fractional delay's
+``jitter`` laws, :mod:`hapticfmu.models.latency`). While every latency lies in one window
+d T..(d + 1) T (both ends included), the step over [t_k, t_k+1) is the fractional delay's
 (:func:`~hapticfmu.analysis.fractional_delay.delayed_loop` at tau = (D + j_{k-d}) h), so
 
     s_{k+1} = A_{j_{k-d}} s_k,   the modes i.i.d. over k.
@@ -15,9 +15,9 @@ part d = floor((D + j)/P), the step over [t_k, t_k+1) is the fractional delay's
   Mean-square stability implies it; the converse fails (rare long stretches of bad modes
   make E|s|^2 grow while almost every path decays).
 
-A range of latencies that straddles a sample boundary makes a step depend on two draws (a
-Markov chain, not i.i.d. modes): refused. Modelled as the fractional delay is: the DOB off,
-no velocity filter.
+A range of latencies wider than d T..(d + 1) T straddles a sample boundary: a step would
+depend on two draws (a Markov chain, not i.i.d. modes), refused. Modelled as the fractional
+delay is: the DOB off, no velocity filter.
 """
 
 from __future__ import annotations
@@ -49,11 +49,11 @@ class Latency:
             raise ValueError(f"latencies {self.steps} and fine {self.fine}: none negative")
         if abs(sum(self.probabilities) - 1.0) > 1e-12:
             raise ValueError(f"probabilities {self.probabilities} do not sum to 1")
-        whole = {s // self.fine for s, q in zip(self.steps, self.probabilities) if q > 0.0}
-        if len(whole) > 1:
-            raise ValueError(f"latencies {min(self.steps)}..{max(self.steps)} fine steps "
-                             f"straddle a sample of {self.fine}: a step would depend on two "
-                             "draws (not i.i.d. modes)")
+        drawn = [s for s, q in zip(self.steps, self.probabilities) if q > 0.0]
+        if max(drawn) > (min(drawn) // self.fine + 1) * self.fine:
+            raise ValueError(f"latencies {min(drawn)}..{max(drawn)} fine steps straddle a "
+                             f"sample of {self.fine}: a step would depend on two draws (not "
+                             "i.i.d. modes)")
 
     @property
     def mean(self) -> float:
@@ -77,8 +77,18 @@ def two_point(most: int, late: float, fine: int, delay: int = 0) -> Latency:
 
 
 def mode_matrices(p: LoopParams, latency: Latency) -> list[np.ndarray]:
-    """A_j, the loop's step with each latency of the law (the fractional delay's matrices)."""
-    return [delayed_loop(p, s * p.T / latency.fine) for s in latency.steps]
+    """A_j, the loop's step with each latency of the law (the fractional delay's matrices).
+
+    A law that ends on a sample, d T..(d + 1) T, has modes of d and of d + 1 whole samples:
+    those of d get the state's one more command, u_{k-d-2}, shifted in and never read."""
+    modes = [delayed_loop(p, s * p.T / latency.fine) for s in latency.steps]
+    n = max(A.shape[0] for A in modes)
+    for i, A in enumerate(modes):
+        if A.shape[0] < n:
+            modes[i] = np.zeros((n, n))
+            modes[i][:-1, :-1] = A
+            modes[i][-1, -2] = 1.0
+    return modes
 
 
 def second_moment_operator(p: LoopParams, latency: Latency) -> np.ndarray:
