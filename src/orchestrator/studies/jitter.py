@@ -82,7 +82,8 @@ def jitter_loop(system: System) -> JitterLoop:
 def _refuse_unmodelled(system: System, names: dict[Role, str],
                        values: dict[str, float]) -> None:
     """A ScenarioError for what the jump-linear loop leaves out: an active DOB, a velocity
-    filter, a controller reading velocity otherwise than the wall, a quantizing DAC."""
+    filter, a controller reading velocity otherwise than the wall or with a spring Kc, a
+    quantizing, saturating or slower DAC, a unilateral wall, friction, an encoder."""
     wall, controller, dob = names[Role.WALL], names.get(Role.CONTROLLER), names.get(Role.DOB)
     zoh = names[Role.ZOH]
     unmodelled = [f"{dob}.enabled"] if dob and values.get(f"{dob}.enabled", 0.0) else []
@@ -91,7 +92,10 @@ def _refuse_unmodelled(system: System, names: dict[Role, str],
     if controller and values.get(f"{controller}.velocity_from_position", 0.0) != values.get(
             f"{wall}.velocity_from_position", 0.0):
         unmodelled.append(f"{controller}.velocity_from_position")
-    unmodelled += [f"{zoh}.{k}" for k in ("bits", "limit", "Ts") if values.get(f"{zoh}.{k}")]
+    unmodelled += [name for name in (f"{zoh}.bits", f"{zoh}.limit", f"{zoh}.Ts",
+                                     f"{controller}.Kc", f"{wall}.unilateral",
+                                     f"{names[Role.PLANT]}.f_coulomb",
+                                     f"{names[Role.PLANT]}.resolution") if values.get(name)]
     if unmodelled:
         raise ScenarioError(f"{ORIGIN}: {system.scenario.source}: the jump-linear analysis "
                             f"does not model {', '.join(unmodelled)}")
