@@ -35,6 +35,7 @@ from .progress import each
 SCENARIO = "paper-jitter"
 ORIGIN = "the jitter study"
 STOP_TIME = 3.0  # [s]: growth read over [2, 2.5) and [2.5, 3]
+K_HIGH = 1e7  # [N/m]: stable beyond it, K_max is reported as inf
 
 
 @dataclass(frozen=True)
@@ -145,12 +146,14 @@ def growth(system: System, plant: str) -> float:
 def cosimulated_boundary(grows: Callable[[float], float], bracket: tuple[float, float],
                          rtol: float) -> float:
     """The largest K [N/m] whose growth is below 1, by bisection within ``bracket`` (widened
-    by 10 % at a time until it holds the change)."""
+    by 10 % at a time until it holds the change; inf if still stable past ``K_HIGH``)."""
     low, high = bracket
     while grows(low) >= 1.0:
         low *= 0.9
     while grows(high) < 1.0:
         high *= 1.1
+        if high > K_HIGH:
+            return math.inf
     low, high = narrow(lambda K: grows(K) < 1.0, low, high, rtol=rtol)
     return 0.5 * (low + high)
 
