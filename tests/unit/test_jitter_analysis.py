@@ -14,6 +14,7 @@ from hapticfmu.analysis import LoopParams
 from hapticfmu.analysis.fractional_delay import delayed_pole_boundary
 from hapticfmu.analysis.jitter import (
     Latency,
+    boundaries,
     lyapunov_exponents,
     mean_square_boundary,
     mode_matrices,
@@ -31,10 +32,15 @@ def test_a_single_latency_is_the_constant_delay(bd, steps):
         delayed_pole_boundary(p, steps * 1e-4), rel=1e-8)
 
 
-def test_a_law_across_a_sample_boundary_is_refused():
+def test_a_law_across_a_sample_boundary_has_only_its_constant_delays():
+    p = LoopParams()
     for most, delay in ((5, 7), (11, 0), (10, 11)):
+        wide = uniform(most, 10, delay)
         with pytest.raises(ValueError, match="straddle a sample"):
-            uniform(most, 10, delay)
+            mode_matrices(p, wide)
+        found = boundaries(p, wide)
+        assert np.isnan(found.mean_square) and np.isnan(found.almost_sure)
+        assert found.at_worst == delayed_pole_boundary(p, (most + delay) * 1e-4)
     assert uniform(4, 10, delay=15).worst == 19 and two_point(9, 0.25, 10).mean == 2.25
 
 

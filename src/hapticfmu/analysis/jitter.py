@@ -16,8 +16,8 @@ d T..(d + 1) T (both ends included), the step over [t_k, t_k+1) is the fractiona
   make E|s|^2 grow while almost every path decays).
 
 A range of latencies wider than d T..(d + 1) T straddles a sample boundary: a step would
-depend on two draws (a Markov chain, not i.i.d. modes), refused. Modelled as the fractional
-delay is: the DOB off, no velocity filter.
+depend on two draws (a Markov chain, not i.i.d. modes), not analysed here. Modelled as the
+fractional delay is: the DOB off, no velocity filter.
 """
 
 from __future__ import annotations
@@ -49,11 +49,23 @@ class Latency:
             raise ValueError(f"latencies {self.steps} and fine {self.fine}: none negative")
         if abs(sum(self.probabilities) - 1.0) > 1e-12:
             raise ValueError(f"probabilities {self.probabilities} do not sum to 1")
-        drawn = [s for s, q in zip(self.steps, self.probabilities) if q > 0.0]
-        if max(drawn) > (min(drawn) // self.fine + 1) * self.fine:
-            raise ValueError(f"latencies {min(drawn)}..{max(drawn)} fine steps straddle a "
-                             f"sample of {self.fine}: a step would depend on two draws (not "
-                             "i.i.d. modes)")
+
+    @property
+    def drawn(self) -> list[int]:
+        """The latencies of non-zero probability [fine steps]."""
+        return [s for s, q in zip(self.steps, self.probabilities) if q > 0.0]
+
+    @property
+    def in_one_window(self) -> bool:
+        """Every latency within one d T..(d + 1) T: the modes are i.i.d."""
+        return max(self.drawn) <= (min(self.drawn) // self.fine + 1) * self.fine
+
+    def check_window(self) -> None:
+        """A ValueError unless :attr:`in_one_window`."""
+        if not self.in_one_window:
+            raise ValueError(f"latencies {min(self.drawn)}..{max(self.drawn)} fine steps "
+                             f"straddle a sample of {self.fine}: a step would depend on two "
+                             "draws (not i.i.d. modes)")
 
     @property
     def mean(self) -> float:
@@ -62,7 +74,7 @@ class Latency:
 
     @property
     def worst(self) -> int:
-        return max(s for s, q in zip(self.steps, self.probabilities) if q > 0.0)
+        return max(self.drawn)
 
 
 def uniform(most: int, fine: int, delay: int = 0) -> Latency:
@@ -80,7 +92,9 @@ def mode_matrices(p: LoopParams, latency: Latency) -> list[np.ndarray]:
     """A_j, the loop's step with each latency of the law (the fractional delay's matrices).
 
     A law that ends on a sample, d T..(d + 1) T, has modes of d and of d + 1 whole samples:
-    those of d get the state's one more command, u_{k-d-2}, shifted in and never read."""
+    those of d get the state's one more command, u_{k-d-2}, shifted in and never read. A
+    law outside one window is a ValueError."""
+    latency.check_window()
     modes = [delayed_loop(p, s * p.T / latency.fine) for s in latency.steps]
     n = max(A.shape[0] for A in modes)
     for i, A in enumerate(modes):
@@ -193,12 +207,17 @@ class JitterBoundaries:
 
 def boundaries(p: LoopParams, latency: Latency, *, runs: int = 8, samples: int = 20000,
                seed: int = 0) -> JitterBoundaries:
-    """Every boundary of :class:`JitterBoundaries` for the loop ``p`` (its K ignored)."""
+    """Every boundary of :class:`JitterBoundaries` for the loop ``p`` (its K ignored); for a
+    law outside one window (:attr:`Latency.in_one_window`) the mean-square and almost-sure
+    ones are nan."""
     h = p.T / latency.fine
-    mean_square = mean_square_boundary(p, latency)
+    mean_square = almost_sure = math.nan  # a law across a sample: no i.i.d. modes
+    if latency.in_one_window:
+        mean_square = mean_square_boundary(p, latency)
+        almost_sure = almost_sure_boundary(p, latency, runs=runs, samples=samples, seed=seed,
+                                           near=mean_square)
     return JitterBoundaries(
         mean_square=mean_square,
-        almost_sure=almost_sure_boundary(p, latency, runs=runs, samples=samples, seed=seed,
-                                         near=mean_square),
+        almost_sure=almost_sure,
         at_mean=delayed_pole_boundary(p, latency.mean * h),
         at_worst=delayed_pole_boundary(p, latency.worst * h))

@@ -101,5 +101,9 @@ def _table(name: str, result) -> None:
                                      "20000 samples)"),
                      ("constant_delay_at_mean", "a constant delay at the mean latency"),
                      ("constant_delay_at_worst", "a constant delay at the worst latency")):
-        table.add_row(f"{data[key + '_K_max_N_per_m']:.5g}", how)
+        value = data[key + "_K_max_N_per_m"]
+        if value != value:  # nan: the law straddles a sample
+            table.add_row("-", how + ": not analysed, the law straddles a sample")
+        else:
+            table.add_row(f"{value:.5g}", how)
     out.print(table)

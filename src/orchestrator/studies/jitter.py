@@ -180,7 +180,8 @@ def jitter_zwidth(scenario: str = SCENARIO, base: Base = (), *, runs: int = 8, s
     found = jitter_loop(system)
     analysis = boundaries(found.loop, found.latency, runs=runs, seed=seed)
     seeds = tuple(range(seed, seed + runs)) if cosimulate else ()
-    bracket = (0.97 * analysis.almost_sure, 1.03 * analysis.almost_sure)
+    centre = analysis.almost_sure if math.isfinite(analysis.almost_sure) else analysis.at_mean
+    bracket = (0.97 * centre, 1.03 * centre)
     K_max = []
     for s in each("the Z-width under jitter: seeds co-simulated", seeds):
         def grows(K: float, s: int = s) -> float:
