@@ -15,9 +15,10 @@ d T..(d + 1) T (both ends included), the step over [t_k, t_k+1) is the fractiona
   Mean-square stability implies it; the converse fails (rare long stretches of bad modes
   make E|s|^2 grow while almost every path decays).
 
-A range of latencies wider than d T..(d + 1) T straddles a sample boundary: a step would
-depend on two draws (a Markov chain, not i.i.d. modes), not analysed here. Modelled as the
-fractional delay is: the DOB off, no velocity filter.
+A range of latencies wider than d T..(d + 1) T straddles a sample boundary: a step depends on
+two draws, a Markov chain of pairs (:mod:`.jitter_across`); one wider than a sample lets
+commands overtake, not analysed. Modelled as the fractional delay is: the DOB off, no
+velocity filter.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from . import jitter_across
 from .bisection import narrow
 from .fractional_delay import delayed_loop, delayed_pole_boundary
 from .loop import LoopParams
@@ -59,6 +61,12 @@ class Latency:
     def in_one_window(self) -> bool:
         """Every latency within one d T..(d + 1) T: the modes are i.i.d."""
         return max(self.drawn) <= (min(self.drawn) // self.fine + 1) * self.fine
+
+    @property
+    def analysable(self) -> bool:
+        """No command can overtake another: the spread is at most a sample (within one
+        window the modes are i.i.d., across one a chain of pairs, :mod:`.jitter_across`)."""
+        return max(self.drawn) - min(self.drawn) <= self.fine
 
     def check_window(self) -> None:
         """A ValueError unless :attr:`in_one_window`."""
@@ -112,8 +120,25 @@ def second_moment_operator(p: LoopParams, latency: Latency) -> np.ndarray:
 
 
 def second_moment_radius(p: LoopParams, latency: Latency) -> float:
-    """rho of the second-moment operator: below 1 is mean-square stable."""
+    """rho of the second-moment operator: below 1 is mean-square stable (across a window,
+    the chain of pairs' operator)."""
+    if not latency.in_one_window:
+        return jitter_across.second_moment_radius(p, latency.steps, latency.probabilities,
+                                                  latency.fine)
     return float(max(abs(np.linalg.eigvals(second_moment_operator(p, latency)))))
+
+
+def _modes(p: LoopParams, latency: Latency, rng: np.random.Generator,
+           shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The mode matrices and each run's sequence of mode indices (across a window: of pairs
+    of consecutive draws)."""
+    count = len(latency.steps)
+    if latency.in_one_window:
+        matrices = np.array(mode_matrices(p, latency))
+        return matrices, rng.choice(count, size=shape, p=latency.probabilities)
+    pairs = jitter_across.pair_matrices(p, latency.steps, latency.drawn, latency.fine)
+    draws = rng.choice(count, size=(shape[0], shape[1] + 1), p=latency.probabilities)
+    return pairs.reshape((count * count,) + pairs.shape[2:]), draws[:, :-1] * count + draws[:, 1:]
 
 
 def _product(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -142,9 +167,8 @@ def lyapunov_exponents(p: LoopParams, latency: Latency, *, runs: int = 8,
     die out) in the device's energy norm sqrt(K x^2 + m v^2), which the slow oscillation of the
     Z-width's edge keeps within a cycle: a plain norm of (x, v, x_prev, u) swings by K/(B w)
     over each cycle and biases a finite product by its log."""
-    matrices = np.array(mode_matrices(p, latency))
     rng = np.random.default_rng(seed)
-    modes = rng.choice(len(matrices), size=(runs, samples), p=latency.probabilities)
+    matrices, modes = _modes(p, latency, rng, (runs, samples))
     s = rng.normal(size=(runs, matrices.shape[1]))
     burn = samples // 5
     _, early = _product(matrices[modes[:, :burn]])
@@ -208,11 +232,11 @@ class JitterBoundaries:
 def boundaries(p: LoopParams, latency: Latency, *, runs: int = 8, samples: int = 20000,
                seed: int = 0) -> JitterBoundaries:
     """Every boundary of :class:`JitterBoundaries` for the loop ``p`` (its K ignored); for a
-    law outside one window (:attr:`Latency.in_one_window`) the mean-square and almost-sure
-    ones are nan."""
+    law whose commands can overtake (not :attr:`Latency.analysable`) the mean-square and
+    almost-sure ones are nan."""
     h = p.T / latency.fine
-    mean_square = almost_sure = math.nan  # a law across a sample: no i.i.d. modes
-    if latency.in_one_window:
+    mean_square = almost_sure = math.nan  # commands that overtake: not analysed
+    if latency.analysable:
         mean_square = mean_square_boundary(p, latency)
         almost_sure = almost_sure_boundary(p, latency, runs=runs, samples=samples, seed=seed,
                                            near=mean_square)
