@@ -1,7 +1,8 @@
 """Jitter through the FMUs (paper-jitter: the device and the DAC on T/10, the DAC's latency
 0..5 fine steps per command): a law that draws no latency is the plain multi-rate loop bit for
-bit, a jittered one is not, and 5 % either side of the analysis' boundary the co-simulated
-loop rings down and grows; ``hapticfmu jitter`` in process."""
+bit, a jittered one is not, and 5 % either side of the analysis' boundary (of 0.6..1.1 T,
+across a sample: the chain of pairs) the co-simulated loop rings down and grows;
+``hapticfmu jitter`` in process."""
 
 from __future__ import annotations
 
@@ -34,14 +35,16 @@ def test_no_latency_drawn_is_the_plain_loop_bit_for_bit(fmus):
 
 
 def test_the_cosimulated_loop_turns_unstable_where_the_analysis_says(fmus):
-    system = prepare("paper-jitter", stop_time=STOP_TIME)
-    found = jitter_loop(system)
-    assert found.latency == uniform(5, 10) and found.loop == LoopParams(K=200.0)
+    assert jitter_loop(prepare("paper-jitter")).latency == uniform(5, 10)
+    # 0.6..1.1 T: across a sample, each step's matrix depends on two draws
+    across = Changes({"zoh.delay": 6, "zoh.jitter": 5}, origin="the test")
+    found = jitter_loop(prepare("paper-jitter", changes=across))
+    assert found.latency == uniform(5, 10, delay=6) and found.loop == LoopParams(K=200.0)
     K_max = mean_square_boundary(found.loop, found.latency)
     for factor, grows in ((0.95, False), (1.05, True)):
         K = Changes({"wall.K": factor * K_max}, origin="the test")
-        assert (growth(prepare("paper-jitter", changes=K, stop_time=STOP_TIME),
-                       "plant") > 1.0) == grows, factor
+        system = prepare("paper-jitter", changes=[across, K], stop_time=STOP_TIME)
+        assert (growth(system, "plant") > 1.0) == grows, factor
 
 
 def test_the_command_gives_the_analysis_and_names_a_bad_latency(fmus, capsys):
