@@ -114,6 +114,8 @@ METAVARS = {
     "live": "[HOST:PORT]", "save_state": "FILE", "from_state": "FILE", "at": "SECONDS",
     "scene_rate": "HZ", "translation": "M", "rotation": "RAD", "levels": "N", "stroke": "M",
     "table": "FILE",
+    "most": "SAMPLES", "delay": "SAMPLES", "law": "uniform|two-point", "late": "P",
+    "runs": "N", "seed": "S",
 }
 
 
