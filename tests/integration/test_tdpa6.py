@@ -74,10 +74,10 @@ def test_on_the_6d_port_one_budget_holds_them_while_axes_exchange_energy():
     assert np.max(y["tdpa.E_z"]) > 1e-4
 
 
-def test_hapticfmu_tdpa_reads_the_6dof_loop_per_axis():
+def test_hapticfmu_tdpa_reads_the_6dof_loop_per_axis(monkeypatch):
     from typer.testing import CliRunner
 
-    from orchestrator.cli.app import app
+    from orchestrator.cli.app import app, out
 
     result = CliRunner().invoke(app, ["tdpa", "paper6-tdpa", "--K", "20000", "--stop-time",
                                       "0.5", "--json"])
@@ -89,8 +89,10 @@ def test_hapticfmu_tdpa_reads_the_6dof_loop_per_axis():
         assert [a["axis"] for a in r["axes"]] == list(AXES)
         assert min(a["observed_energy_min_J"] for a in r["axes"]) >= -1e-9
         assert r["observed_port_energy_min_J"] >= -1e-9
+    # The console's width is read once, when the CLI is imported: COLUMNS set now is too late.
+    monkeypatch.setattr(out, "width", 250)
     table = CliRunner().invoke(app, ["tdpa", "paper6-tdpa", "--K", "20000", "--stop-time",
-                                     "0.3"], env={"COLUMNS": "250"})
+                                     "0.3"])
     assert table.exit_code == 0, table.output
     rows = [line for line in table.stdout.splitlines() if line.startswith("│ 20000")]
     assert ["no: grows" in rows[0], "yes" in rows[1], "yes" in rows[2]] == [True] * 3
