@@ -71,8 +71,8 @@ def pytest_unconfigure(config):
         app = sys.modules.get("orchestrator.cli.app")
         if app is not None:
             app.release_instances()  # the sweeps' workers, the kept FMUs and their files
-        elif (fmu := sys.modules.get("orchestrator.core.fmu")) is not None:
-            fmu.close_pool()
+        elif (pool := sys.modules.get("orchestrator.core.pool")) is not None:
+            pool.close_pool()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)

@@ -92,8 +92,8 @@ def test_sweep_in_worker_processes_equals_serial(fmus):
 def test_reset_instances_give_a_fresh_runs_results(fmus):
     """A pool's instances, reset between runs, give bit-identical results to fresh ones."""
     from orchestrator import prepare
-    from orchestrator.core.fmu import InstancePool
     from orchestrator.core.master import simulate
+    from orchestrator.core.pool import InstancePool
 
     def final(assignments, pool=None):
         return simulate(prepare("paper-proposed", assignments, stop_time=1.0), [],

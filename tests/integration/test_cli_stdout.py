@@ -53,7 +53,10 @@ def test_a_reader_that_stops_after_one_line_leaves_status_0(fmus):
 
 
 def test_a_write_to_a_closed_stdout_inside_a_command_exits_0(monkeypatch):
-    from orchestrator.cli.app import run_command
+    from orchestrator.cli.app import err, out, run_command
+
+    for console in (out, err):  # rich makes a console quiet for good on a broken pipe
+        monkeypatch.setattr(console, "quiet", console.quiet)
 
     read_end, write_end = os.pipe()
     os.close(read_end)

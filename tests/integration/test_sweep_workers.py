@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.core import fmu
+from orchestrator.core import pool
 from orchestrator.studies import sweep, sweep_local
 from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep
 
@@ -34,10 +34,10 @@ def finals(results):
 
 def test_a_second_sweep_reuses_every_instance_and_gives_the_same_results(fresh_process_state):
     first = run_sweep(SweepJob("paper-proposed", stop_time=0.5), POINTS)
-    made = fmu._pool._made
+    made = pool._pool._made
     assert made == 6  # one instance per component, for all four points
     again = run_sweep(SweepJob("paper-proposed", stop_time=0.5), POINTS)
-    assert fmu._pool._made == made
+    assert pool._pool._made == made
     assert finals(again) == finals(first)
 
 
@@ -52,7 +52,7 @@ def test_workers_are_kept_for_the_next_sweep_while_their_environment_holds(
     third = run_sweep(SweepJob("paper-proposed", stop_time=0.5), POINTS, jobs=2)
     assert sweep_local._workers[1] is not workers
     assert finals(first) == finals(second) == finals(third) == finals(serial)
-    folder = Path(fmu._pool._dir.name)
+    folder = Path(pool._pool._dir.name)
     assert {p.name.split("-")[0] for p in folder.iterdir()} >= {str(os.getpid())}
     sweep.release_instances()
     assert sweep_local._workers is None and not folder.exists()  # the workers' files went too
@@ -80,8 +80,8 @@ def _close_in_child(pool) -> None:
 
 def test_a_forked_copy_of_the_pool_leaves_the_owners_files(fmus):
     from orchestrator import prepare
-    from orchestrator.core.fmu import InstancePool
     from orchestrator.core.master import simulate
+    from orchestrator.core.pool import InstancePool
 
     pool = InstancePool()
     try:
@@ -101,8 +101,8 @@ def test_a_forked_copy_of_the_pool_leaves_the_owners_files(fmus):
 
 def test_an_fmu_replaced_at_the_same_path_gets_a_new_instance(fmus, tmp_path):
     from orchestrator import prepare
-    from orchestrator.core.fmu import InstancePool
     from orchestrator.core.master import simulate
+    from orchestrator.core.pool import InstancePool
 
     plant = tmp_path / "plant.fmu"
     shutil.copy2(fmus["plant"], plant)
@@ -138,11 +138,11 @@ def test_kept_workers_end_with_the_process_that_ended_without_stopping_them(fmus
     import sys
 
     script = ("import os\n"
-              "from orchestrator.core import fmu\n"
+              "from orchestrator.core import pool\n"
               "from orchestrator.studies import sweep, sweep_local\n"
               "sweep.run_sweep(sweep.SweepJob('paper-proposed', stop_time=0.1),"
               " sweep.grid_points(['wall.K=300,900']), jobs=2)\n"
-              "print(fmu._pool._dir.name, *sweep_local._workers[1]._processes,"
+              "print(pool._pool._dir.name, *sweep_local._workers[1]._processes,"
               " flush=True)\n"
               "os._exit(0)\n")
     # a hang guard: run() returns once every holder of the stdout has closed it

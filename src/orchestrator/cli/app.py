@@ -258,9 +258,9 @@ def release_instances() -> None:
     sweep = sys.modules.get("orchestrator.studies.sweep")
     if sweep is not None:
         sweep.release_instances()
-    fmu = sys.modules.get("orchestrator.core.fmu")
-    if fmu is not None:
-        fmu.close_pool()
+    pool = sys.modules.get("orchestrator.core.pool")
+    if pool is not None:
+        pool.close_pool()
 
 
 def main() -> None:

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import outcome_of
 from . import checkpoint, hot_path
-from .fmu import FmuInstance, InstancePool, process_pool
+from .fmu import FmuInstance
 from .observers import (
     ArrayRecorder,
     Channel,
@@ -42,6 +42,7 @@ from .observers import (
     Tune,
 )
 from .plans import Loop
+from .pool import InstancePool, process_pool
 from .stepper import BLOCK_FULL, KEPT
 from .system import Component, System
 
@@ -284,7 +285,7 @@ def _finish(observers: Sequence[Observer], result: RunResult, raise_errors: bool
 def simulate_to_arrays(system: System) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Run ``system`` keeping every point in memory: ({"comp.var": values}, time [s]).
 
-    The studies' run: on this process's kept FMU instances (``fmu.process_pool``), reset
+    The studies' run: on this process's kept FMU instances (``pool.process_pool``), reset
     rather than loaded again, as a study runs the same FMUs tens to hundreds of times."""
     rec = ArrayRecorder()
     simulate(system, [rec], pool=process_pool())

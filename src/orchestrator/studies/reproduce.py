@@ -25,8 +25,8 @@ from hapticfmu.analysis.weight import Weight
 from hapticfmu.results import read
 
 from ..core.changes import Changes
-from ..core.fmu import process_pool
 from ..core.master import simulate, simulate_to_arrays
+from ..core.pool import process_pool
 from ..run_io.recorder import McapRecorder
 from ..runner import prepare
 from .measure import loop_params, measure_admittance

@@ -13,8 +13,8 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
-from ..core.fmu import close_pool
 from ..core.master import StopRequest
+from ..core.pool import close_pool
 from ..errors import FmuError, HapticFmuError, ScenarioError
 from .sweep_grid import axis_values, grid_points, parse_axis
 from .sweep_point import (

@@ -18,7 +18,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from threadpoolctl import threadpool_limits
 
-from ..core.fmu import process_pool
+from ..core.pool import process_pool
 from ..errors import FmuError, Interrupted
 from .sweep_point import (
     ANALYSIS_MODULE,

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from ..core.changes import Changes, parse_value
-from ..core.fmu import process_pool
 from ..core.master import StopRequest
+from ..core.pool import process_pool
 from ..core.roles import Role, by_role, force_source, is_six_dof, role_parameters
 from ..errors import DivergenceError, FmuError, ScenarioError
 from ..run_io.verdict import StabilityWatch
