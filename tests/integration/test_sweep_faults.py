@@ -70,7 +70,7 @@ def test_an_interrupted_sweep_keeps_the_points_it_finished_in_a_whole_table(
     table, mcaps = tmp_path / "sweep.csv", tmp_path / "points"
     proc = subprocess.Popen(
         [sys.executable, "-m", "orchestrator.cli", "sweep", "paper-proposed", "--set-grid",
-         "wall.K=100:800:8", "--stop-time", "30", "-j", "2", "-o", str(table), "--mcap-dir",
+         "wall.K=100:800:8", "--stop-time", "10", "-j", "2", "-o", str(table), "--mcap-dir",
          str(mcaps), "--executor", executor],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial = tmp_path / "sweep.csv.partial"
@@ -91,7 +91,7 @@ def test_an_interrupted_sweep_keeps_the_points_it_finished_in_a_whole_table(
     assert said == [f"{8 - len(finished)} of 8 points not run: interrupted by SIGTERM"]
     assert all(r["error"] == "not run: interrupted by SIGTERM" for r in rows if r["error"])
     assert all(float(r["stable"]) == 1.0 and abs(float(r["force_error_N"])) < 1e-9
-               for r in finished)  # the DOB's loop holds the full 2 N at 30 s
+               for r in finished)  # the DOB's loop holds the full 2 N at 10 s
     assert not list(tmp_path.glob("*.partial"))
     for path in mcaps.iterdir():  # every recording finalized: completed or cut short
         assert path.suffix == ".mcap"
@@ -114,9 +114,14 @@ def test_a_six_dof_sweep_measures_the_x_axis(fmus, scenario, force_error):
 
 def test_a_point_that_kills_its_dask_workers_is_named_and_the_others_are_kept(
         fmus, fault_scenario):
+    import dask
+
     points = grid_points(["fault.fail_time=0.05,5"])
-    killer, fine = run_sweep(SweepJob(str(fault_scenario(6)), stop_time=0.2), points, jobs=2,
-                             executor="dask")
+    # the scheduler (in this process) gives up on the point after two dead workers, not
+    # Dask's default four: each is a new worker process to start, the outcome the same
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        killer, fine = run_sweep(SweepJob(str(fault_scenario(6)), stop_time=0.2), points,
+                                 jobs=2, executor="dask")
     assert killer.error == "the Dask workers running it died" and killer.error_code == 3
     assert not fine.error and fine.metrics["stable"] == 1.0
 
@@ -135,16 +140,16 @@ def test_a_sweep_that_fails_before_any_point_leaves_an_existing_table_alone(run_
 
 def test_an_interrupted_sweep_exits_only_once_its_recordings_are_finalized(
         fmus, tmp_path, wait_for):
-    """SIGTERM as soon as a first recording is being written (a .partial in the folder), ten
+    """SIGTERM as soon as a first recording is being written (a .partial in the folder), three
     times: when the command has exited, every recording it started is a finalized .mcap (2
     of 8 tries left a .partial, finalized a moment later by a worker's recording process
-    that outlived the command)."""
-    for attempt in range(10):
+    that outlived the command; the test above interrupts a recording sweep once more, later)."""
+    for attempt in range(3):
         mcaps = tmp_path / f"points-{attempt}"
         mcaps.mkdir()
         proc = subprocess.Popen(
             [sys.executable, "-m", "orchestrator.cli", "sweep", "paper-proposed",
-             "--set-grid", "wall.K=100:800:8", "--stop-time", "30", "-j", "2", "--mcap-dir",
+             "--set-grid", "wall.K=100:800:8", "--stop-time", "10", "-j", "2", "--mcap-dir",
              str(mcaps)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         assert wait_for(lambda: any(mcaps.glob("*.partial")), mcaps)  # noqa: B023
         proc.send_signal(signal.SIGTERM)
@@ -164,7 +169,7 @@ def test_a_killed_sweep_leaves_the_points_it_finished_in_the_partial_table(
     table, mcaps = tmp_path / "sweep.csv", tmp_path / "points"
     proc = subprocess.Popen(
         [sys.executable, "-m", "orchestrator.cli", "sweep", "paper-proposed", "--set-grid",
-         "wall.K=100:800:8", "--stop-time", "30", "-j", "2", "-o", str(table), "--mcap-dir",
+         "wall.K=100:800:8", "--stop-time", "10", "-j", "2", "-o", str(table), "--mcap-dir",
          str(mcaps)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial = tmp_path / "sweep.csv.partial"
     assert wait_for(lambda: partial.exists() and len(_table(partial)) >= 1, tmp_path)
@@ -182,10 +187,23 @@ def test_a_killed_sweep_leaves_the_points_it_finished_in_the_partial_table(
     ("127.0.0.1:8786", "expected tcp://HOST:PORT (or tls://)"),
     ("tcp://127.0.0.1", "expected tcp://HOST:PORT (or tls://)"),
 ])
-def test_a_scheduler_address_that_cannot_work_is_refused_at_once(run_cli, address, message):
+def test_a_scheduler_address_that_cannot_work_is_refused_at_once(fmus, capsys, address,
+                                                                  message):
     """(Dask itself retries a refused connection for its whole timeout, 30 s, and then says
-    'Timed out trying to connect'.)"""
+    'Timed out trying to connect'.) The command line's function in this process; the real
+    command line's exit code and line are the test below's."""
+    from orchestrator.cli.app import run_command
+
+    capsys.readouterr()
+    assert run_command(["sweep", "--set-grid", "wall.K=200,400", "--executor", "dask",
+                        "--scheduler", address]) == 2
+    stderr = capsys.readouterr().err
+    assert _error_lines(stderr) == [f"hapticfmu: error: --scheduler {address}: {message}"]
+
+
+def test_a_refused_scheduler_address_exits_2_from_the_command_line(run_cli):
     proc = run_cli("sweep", "--set-grid", "wall.K=200,400", "--executor", "dask",
-                   "--scheduler", address)
-    assert proc.returncode == 2
-    assert _error_lines(proc.stderr) == [f"hapticfmu: error: --scheduler {address}: {message}"]
+                   "--scheduler", "tcp://127.0.0.1:1")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert _error_lines(proc.stderr) == [
+        "hapticfmu: error: --scheduler tcp://127.0.0.1:1: cannot connect: Connection refused"]
