@@ -133,7 +133,10 @@ def test_every_fmu_after_every_other_in_one_python_process(fmpy_only, stranger_f
     reference = simulated_alone
     assert len(set(reference.values())) == len(stranger_fmus)
     sequence = every_ordered_pair(sorted(stranger_fmus))
-    for runs in (sequence, sequence[::-1]):  # two orders, each with every pair
+    first_loads = list(dict.fromkeys(sequence))
+    # every ordered pair once in one process; in another the FMUs first loaded in the reverse
+    # order (the reversed circuit repeated every pair: 240 more runs for that order alone)
+    for runs in (sequence, first_loads[::-1]):
         results = run_host(fmpy_only, {"fmus": stranger_fmus, "mode": "simulate_fmu",
                                        "runs": runs}, tmp_path)["results"]
         assert [r["name"] for r in results] == runs
