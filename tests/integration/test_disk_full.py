@@ -15,7 +15,8 @@ from hapticfmu.results import read
 def small_disk(tmp_path):
     where = tmp_path / "disk"
     where.mkdir()
-    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(where)],
+    # 2 MB: the writer's 1 MB reserve and a few chunks of points (~3.6 s, 250 kB each)
+    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(where)],
                            capture_output=True, text=True)
     if mount.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here (needs root): {mount.stderr.strip()}")
