@@ -49,7 +49,8 @@ def _on_a_terminal(*args: str) -> tuple[int, str, str]:
 
 @pytest.mark.slow  # the whole command line on a pty
 def test_a_long_command_shows_its_progress_on_a_terminal(fmus):
-    code, stdout, drawn = _on_a_terminal("optimize", "--points", "3", "--json")
+    # (the co-simulated stages: the piped test below; Eq. 12's points are progress enough)
+    code, stdout, drawn = _on_a_terminal("optimize", "--points", "3", "--json", "--no-cosim")
     assert code == 0
     assert "J(controller.Bc): points" in drawn and "3/3" in drawn
     assert stdout.startswith("{")  # the JSON on stdout is untouched
