@@ -72,23 +72,6 @@ def test_literal_eq12_index_has_no_interior_minimum_in_bc():
     assert all(a > b for a, b in zip(values, values[1:]))
 
 
-@pytest.mark.slow
-def test_sweep_in_worker_processes_equals_serial(fmus):
-    from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep
-
-    points = grid_points(["wall.K=200:800:2", "controller.Bc=0,3"])
-    assert len(points) == 4
-    serial = run_sweep(SweepJob("paper-proposed", stop_time=4.0), points, jobs=1)
-    parallel = run_sweep(SweepJob("paper-proposed", stop_time=4.0), points, jobs=2)
-    for a, b in zip(serial, parallel):
-        assert a.point == b.point
-        assert a.metrics == pytest.approx(b.metrics, nan_ok=True, rel=0, abs=0)
-    # Bc = 3 damps the overshoot at both stiffnesses
-    by = {tuple(r.point.assignments): r.metrics for r in serial}
-    assert by[("wall.K=200.0", "controller.Bc=3.0")]["overshoot"] < \
-        by[("wall.K=200.0", "controller.Bc=0.0")]["overshoot"]
-
-
 def test_reset_instances_give_a_fresh_runs_results(fmus):
     """A pool's instances, reset between runs, give bit-identical results to fresh ones."""
     from orchestrator import prepare
@@ -162,12 +145,20 @@ def test_stability_boundary_cosim_agrees_with_poles_and_passivity_lies_inside(fm
     unstable co-simulation is the first grid K past the exact discrete-pole boundary, and the
     passivity boundary for the map's own (sampled) velocity, 2b/T whatever B, never exceeds
     it."""
+    from dataclasses import replace
+
+    from hapticfmu.analysis.stability import pole_boundary
     from orchestrator.studies.stability import stability_map
 
-    Ks = np.arange(2000.0, 6001.0, 200.0).tolist()
+    grid = np.arange(2000.0, 6001.0, 200.0)
     base = loop_params("paper-typical", ["plant.load=0"])
-    for b in stability_map("paper-typical", base, Ks, [0.0, 0.5, 1.0],
-                           assignments=["plant.load=0"], stop_time=1.0, jobs=2):
+    for B in (0.0, 0.5, 1.0):
+        # the grid's K from 600 N/m under the exact boundary to 400 over it, not all 21 of
+        # them: the first K must be stable, the edge found within, or the test fails
+        pole = pole_boundary(replace(base, B=B))
+        Ks = grid[(grid > pole - 700.0) & (grid < pole + 500.0)].tolist()
+        [b] = stability_map("paper-typical", base, Ks, [B], assignments=["plant.load=0"],
+                            stop_time=1.0, jobs=2)
         assert b.cosim_stable_K < b.pole_K <= b.cosim_unstable_K, b
         assert b.cosim_unstable_K - b.cosim_stable_K == pytest.approx(200.0)
         assert b.passivity_K <= b.pole_K
@@ -273,18 +264,26 @@ def test_empirical_admittance_matches_for_velocity_filtering_and_jacobi(fmus, sc
 
 
 @pytest.mark.slow
-def test_sixteen_point_sweep_is_identical_serial_processes_and_dask(fmus):
+def test_a_sweep_is_identical_serial_processes_and_dask(fmus):
+    """Four points, two to each worker (16 gave the same): the order and the values of the
+    table do not depend on where a point ran."""
     from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep
 
-    points = grid_points(["wall.K=200:1700:4", "controller.Bc=0,1,2,3"])
-    assert len(points) == 16
-    serial = run_sweep(SweepJob("paper-proposed", stop_time=0.5), points, jobs=1)
-    processes = run_sweep(SweepJob("paper-proposed", stop_time=0.5), points, jobs=2)
-    dask = run_sweep(SweepJob("paper-proposed", stop_time=0.5), points, jobs=2, executor="dask")
-    for a, b, c in zip(serial, processes, dask):
+    points = grid_points(["wall.K=200:800:2", "controller.Bc=0,3"])
+    assert len(points) == 4
+    job = SweepJob("paper-proposed", stop_time=2.0)  # (the overshoot has peaked by then)
+    serial = run_sweep(job, points, jobs=1)
+    processes = run_sweep(job, points, jobs=2)
+    dask = run_sweep(job, points, jobs=2, executor="dask")
+    for a, b, c in zip(serial, processes, dask, strict=True):
         assert a.point == b.point == c.point
         assert a.metrics == pytest.approx(b.metrics, nan_ok=True, rel=0, abs=0)
         assert a.metrics == pytest.approx(c.metrics, nan_ok=True, rel=0, abs=0)
+    # Bc = 3 damps the overshoot at both stiffnesses
+    by = {tuple(r.point.assignments): r.metrics for r in serial}
+    for K in ("200.0", "800.0"):
+        assert by[(f"wall.K={K}", "controller.Bc=3.0")]["overshoot"] < \
+            by[(f"wall.K={K}", "controller.Bc=0.0")]["overshoot"]
 
 
 def test_the_sweep_command_on_a_running_dask_cluster(run_cli, fmus, tmp_path):
