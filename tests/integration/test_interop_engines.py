@@ -19,6 +19,7 @@ there. libcosim and fmpy's SSP runner read FMI 1 and 2 only.
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import json
 import os
@@ -42,16 +43,22 @@ STATELESS_FEEDTHROUGH = ("wall", "controller", "zoh")
 
 @pytest.fixture(scope="module")
 def exported(run_cli, tmp_path_factory):
+    archives: dict[tuple, Path] = {}  # each archive exported once, read by every engine
+
     def export(scenario: str, *assignments: str, fmi: int = 2) -> Path:
-        out = tmp_path_factory.mktemp("ssp") / f"{scenario}.ssp"
-        sets = [arg for a in assignments for arg in ("--set", a)]
-        proc = run_cli("export-ssp", scenario, *sets, "--fmi", str(fmi), "-o", str(out))
-        assert proc.returncode == 0, proc.stderr
-        return out
+        key = (scenario, assignments, fmi)
+        if key not in archives:
+            out = tmp_path_factory.mktemp("ssp") / f"{scenario}.ssp"
+            sets = [arg for a in assignments for arg in ("--set", a)]
+            proc = run_cli("export-ssp", scenario, *sets, "--fmi", str(fmi), "-o", str(out))
+            assert proc.returncode == 0, proc.stderr
+            archives[key] = out
+        return archives[key]
 
     return export
 
 
+@functools.cache  # (the engines' tests ask for the same runs)
 def ours(scenario: str, *assignments: str, stop: float = STOP, fmi: int = 2) -> dict[str, float]:
     return simulate(prepare(scenario, list(assignments), stop_time=stop, master="jacobi",
                             fmi=fmi), []).final
