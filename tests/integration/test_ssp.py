@@ -45,7 +45,9 @@ def test_running_the_ssp_gives_the_scenarios_results(run_cli, exported, tmp_path
         np.testing.assert_array_equal(ra[key], rb[key])
 
 
-def test_broken_ssp_archives_are_refused_in_one_line(run_cli, exported, tmp_path):
+def test_broken_ssp_archives_are_refused_in_one_line(run_cli, exported, tmp_path, capsys):
+    from orchestrator.cli.app import run_command
+
     not_zip = tmp_path / "a.ssp"
     not_zip.write_text("nope")
     no_ssd = tmp_path / "b.ssp"
@@ -60,7 +62,11 @@ def test_broken_ssp_archives_are_refused_in_one_line(run_cli, exported, tmp_path
             dst.writestr(item, data)
     for path, fragment in ((not_zip, "not a zip"), (no_ssd, "no SystemStructure.ssd"),
                            (invalid, "not a valid SSP archive")):
-        proc = run_cli("check", str(path))
-        assert proc.returncode == 2, proc.stderr
-        assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
-        assert fragment in proc.stderr and path.name in proc.stderr
+        capsys.readouterr()  # the command line's function in this process
+        assert run_command(["check", str(path)]) == 2
+        stderr = capsys.readouterr().err
+        assert len(stderr.strip().splitlines()) == 1 and "Traceback" not in stderr
+        assert fragment in stderr and path.name in stderr
+    proc = run_cli("check", str(invalid))  # and once the real command line
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert "not a valid SSP archive" in proc.stderr and "Traceback" not in proc.stderr
