@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import re
 import subprocess
 import sys
@@ -37,6 +38,7 @@ def exported(run_cli, tmp_path_factory):
     return export
 
 
+@functools.cache  # (three tests compare with the same run)
 def ours(scenario: str, *assignments: str) -> dict[str, np.ndarray]:
     recorder = ArrayRecorder()
     simulate(prepare(scenario, list(assignments), stop_time=STOP, master="jacobi"), [recorder])
@@ -123,16 +125,21 @@ def test_a_c_host_runs_the_loop_fmu(exported, c_host, tmp_path):
         assert theirs[name] == pytest.approx(value, rel=1e-9, abs=1e-12), name
 
 
-def test_what_cannot_be_a_container_is_refused_in_one_line(run_cli, tmp_path):
+def test_what_cannot_be_a_container_is_refused_in_one_line(run_cli, tmp_path, capsys):
+    from orchestrator.cli.app import run_command
+
     multirate = tmp_path / "multirate.toml"
     multirate.write_text('extends = "paper-proposed"\nname = "multirate"\n\n'
                          "[components.controller]\nstep = 0.002\n")
-    for args, said in (([str(multirate)], "component 'controller' steps every 2 base steps"),
-                       (["-o", str(tmp_path / "missing" / "loop.fmu")], "cannot write")):
-        proc = run_cli("export-fmu", *args, *(["-o", str(tmp_path / "x.fmu")]
-                                              if "-o" not in args else []))
-        assert proc.returncode == 2, proc.stderr
-        assert said in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    proc = run_cli("export-fmu", str(multirate), "-o", str(tmp_path / "x.fmu"))
+    assert proc.returncode == 2, proc.stderr
+    said = "component 'controller' steps every 2 base steps"
+    assert said in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    capsys.readouterr()  # the other refusal through the command line's function, here
+    assert run_command(["export-fmu", "-o", str(tmp_path / "missing" / "loop.fmu")]) == 2
+    stderr = capsys.readouterr().err
+    assert "cannot write" in stderr and len(stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "missing").exists()
 
 
 def test_the_inner_fmus_carry_the_scenarios_values(exported, tmp_path):
