@@ -46,10 +46,14 @@ def _same_after(full: Path, continued: Path, t_ns: int) -> None:
 CASES = {  # scenario, extra options, whether the saved run stops at 0.3 s or goes on
     "paper-proposed": ("paper-proposed", (), "goes on"),
     "paper6-proposed": ("paper6-proposed", (), "stops"),
-    "multi-rate": (None, (), "stops"),
-    "jacobi": ("paper-proposed", ("--master", "jacobi"), "goes on"),
-    "fmi3": ("paper-proposed", ("--fmi", "3"), "goes on"),  # the FMI 3.0 FMUs' state
-    "fmi3-paper6": ("paper6-proposed", ("--fmi", "3"), "stops"),
+}
+# The same claim for the other kinds of run, through the functions the command calls
+# (save_at, read, continued, simulate): the command line's part is the same for every run.
+IN_PROCESS = {  # scenario, experiment, whether the saved run stops at 0.3 s or goes on
+    "multi-rate": (None, {}, "stops"),
+    "jacobi": ("paper-proposed", {"master": "jacobi"}, "goes on"),
+    "fmi3": ("paper-proposed", {"fmi": 3}, "goes on"),  # the FMI 3.0 FMUs' state
+    "fmi3-paper6": ("paper6-proposed", {"fmi": 3}, "stops"),
 }
 
 
@@ -80,6 +84,39 @@ def test_a_run_saved_and_continued_is_the_uninterrupted_run(run_cli, tmp_path, c
         whole = _ok(run_cli("run", scenario, *options, "--stop-time", "0.6", "-o",
                             str(tmp_path / "again.mcap")))
     assert finals and finals[0] in whole.stdout
+
+
+@pytest.mark.parametrize("case", IN_PROCESS)
+def test_a_run_saved_and_continued_in_process_is_the_uninterrupted_run(fmus, tmp_path, case):
+    import numpy as np
+
+    from orchestrator import prepare, simulate
+    from orchestrator.core.master import ArrayRecorder
+    from orchestrator.run_io import run_state
+
+    scenario, experiment, saved_run = IN_PROCESS[case]
+    if scenario is None:
+        (tmp_path / "multi-rate.toml").write_text(MULTI_RATE)
+        scenario = str(tmp_path / "multi-rate.toml")
+    state, full = tmp_path / "at03.hfstate", ArrayRecorder()
+    system = prepare(scenario, stop_time=0.6, **experiment)
+    simulate(system, [full], save=run_state.save_at(system, 0.3, state)
+             if saved_run == "goes on" else None)
+    if saved_run == "stops":  # saved at its last point: continued later, further
+        first = prepare(scenario, stop_time=0.3, **experiment)
+        simulate(first, save=run_state.save_at(first, 0.3, state))
+    again, resume = run_state.continued(run_state.read(state), stop_time=0.6)
+    rest = ArrayRecorder()
+    result = simulate(again, [rest], resume=resume)
+    assert result.start_step == 300 and rest.time_ns[0] == 301_000_000
+    a, b = full.arrays(), rest.arrays()
+    after = np.asarray(full.time_ns) > 300_000_000
+    assert list(np.asarray(full.time_ns)[after]) == list(rest.time_ns)
+    assert set(a) == set(b) and len(b) >= 10
+    for key in a:
+        assert a[key][after].tobytes() == b[key].tobytes(), key
+    # the final values of a run that saved nothing
+    assert result.final == simulate(prepare(scenario, stop_time=0.6, **experiment), []).final
 
 
 def test_a_continued_run_takes_tunables_and_refuses_anything_else(run_cli, tmp_path, capsys):
