@@ -79,11 +79,16 @@ def test_a_paced_run_takes_its_time_and_changes_no_value(run_cli, tmp_path):
     assert rec.units["timing.lateness"] == "s"
 
 
-def test_a_bad_factor_is_one_line_naming_it(run_cli, tmp_path):
-    proc = run_cli("run", "--realtime", "-3", "--stop-time", "0.1", "-o",
-                   str(tmp_path / "x.mcap"))
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr
-    assert "--realtime" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+def test_a_bad_factor_is_one_line_naming_it(fmus, tmp_path, capsys):
+    from orchestrator.cli.app import run_command  # the command line's function, here
+
+    capsys.readouterr()
+    assert run_command(["run", "--realtime", "-3", "--stop-time", "0.1", "-o",
+                        str(tmp_path / "x.mcap")]) == 2
+    stderr = capsys.readouterr().err
+    assert "Traceback" not in stderr
+    assert "--realtime" in stderr and len(stderr.strip().splitlines()) == 1
+    assert not list(tmp_path.iterdir())
 
 
 def _start(tmp_path, *args):
