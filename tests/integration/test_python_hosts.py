@@ -20,8 +20,10 @@ import pytest
 
 from helpers import ROOT, TESTS
 
-# Every test here runs FMUs in other processes: a fresh venv holding fmpy, hosts, builds
-pytestmark = pytest.mark.slow
+# Every test here runs FMUs in other processes: a fresh venv holding fmpy, hosts, builds.
+# One pytest-xdist worker takes them all: split, each worker built the venv and the sixteen
+# references again (~3 min of a loaded worker).
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("python_hosts")]
 
 HERE = TESTS
 HOST = HERE / "interop" / "fmpy_host.py"
