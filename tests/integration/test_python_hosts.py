@@ -20,8 +20,10 @@ import pytest
 
 from helpers import ROOT, TESTS
 
-# Every test here runs FMUs in other processes: a fresh venv holding fmpy, hosts, builds
-pytestmark = pytest.mark.slow
+# Every test here runs FMUs in other processes: a fresh venv holding fmpy, hosts, builds.
+# One pytest-xdist worker takes them all: split, each worker built the venv and the sixteen
+# references again (~3 min of a loaded worker).
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("python_hosts")]
 
 HERE = TESTS
 HOST = HERE / "interop" / "fmpy_host.py"
@@ -133,7 +135,10 @@ def test_every_fmu_after_every_other_in_one_python_process(fmpy_only, stranger_f
     reference = simulated_alone
     assert len(set(reference.values())) == len(stranger_fmus)
     sequence = every_ordered_pair(sorted(stranger_fmus))
-    for runs in (sequence, sequence[::-1]):  # two orders, each with every pair
+    first_loads = list(dict.fromkeys(sequence))
+    # every ordered pair once in one process; in another the FMUs first loaded in the reverse
+    # order (the reversed circuit repeated every pair: 240 more runs for that order alone)
+    for runs in (sequence, first_loads[::-1]):
         results = run_host(fmpy_only, {"fmus": stranger_fmus, "mode": "simulate_fmu",
                                        "runs": runs}, tmp_path)["results"]
         assert [r["name"] for r in results] == runs
