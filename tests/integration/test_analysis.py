@@ -297,7 +297,8 @@ def test_the_sweep_command_on_a_running_dask_cluster(run_cli, fmus, tmp_path):
 
     table, recordings = tmp_path / "sweep.csv", tmp_path / "points"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
+                      dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"}
+                      ) as cluster:  # its HTTP server off 8787, which other sweeps may hold
         proc = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time",
                        "1", "--executor", "dask", "--scheduler", cluster.scheduler_address,
                        "-o", str(table), "--mcap-dir", str(recordings))

@@ -115,6 +115,8 @@ def test_a_six_dof_sweep_measures_the_x_axis(fmus, scenario, force_error):
 def test_a_point_that_kills_its_dask_workers_is_named_and_the_others_are_kept(
         fmus, fault_scenario):
     import dask
+    import distributed  # noqa: F401 - its defaults loaded first: set() below, undone, would
+    # otherwise take away every distributed.* key that importing it inside the block added
 
     points = grid_points(["fault.fail_time=0.05,5"])
     # the scheduler (in this process) gives up on the point after two dead workers, not

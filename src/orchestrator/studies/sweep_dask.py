@@ -29,9 +29,12 @@ def run_dask(job: SweepJob, points: Sequence[Point], jobs: int, scheduler: str |
         else:
             # silence_logs: what goes wrong reaches the user as a point's error or ours; Dask's
             # own lines (workers restarted, heartbeats lost while the cluster closes after an
-            # interrupt) would only bury it
+            # interrupt) would only bury it. No dashboard, and the scheduler's HTTP server
+            # (which it starts anyway, on 8787 by default) on a free port: two sweeps at once
+            # would otherwise print "Port 8787 is already in use" into the second one's stderr.
             cluster = LocalCluster(n_workers=max(jobs, 1), threads_per_worker=1,
                                    processes=True, dashboard_address=None,
+                                   scheduler_kwargs={"dashboard_address": ":0"},
                                    silence_logs=logging.CRITICAL)
             client = Client(cluster)
     except OSError as exc:
