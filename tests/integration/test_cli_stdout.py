@@ -55,7 +55,10 @@ def test_a_reader_that_stops_after_one_line_leaves_status_0(fmus):
 def test_a_write_to_a_closed_stdout_inside_a_command_exits_0(monkeypatch):
     from orchestrator.cli.app import err, out, run_command
 
-    for console in (out, err):  # rich makes a console quiet for good on a broken pipe
+    # rich makes a console quiet for good on a broken pipe, and keeps the text it could not
+    # write: both go back as they were after the test (the next command of this process would
+    # print that text first)
+    for console in (out, err):
         monkeypatch.setattr(console, "quiet", console.quiet)
 
     read_end, write_end = os.pipe()
@@ -74,6 +77,8 @@ def test_a_write_to_a_closed_stdout_inside_a_command_exits_0(monkeypatch):
         assert run_command(["scenarios"]) == 0
     finally:
         os.close(write_end)
+        for console in (out, err):
+            console.print(end="")  # a quiet console drops what it holds
 
 
 def test_the_command_list_shows_each_first_sentence_whole(run_cli):
