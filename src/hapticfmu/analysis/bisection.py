@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Callable, Optional
 
 
@@ -36,3 +37,30 @@ def narrow(holds: Callable[[float], bool], low: float, high: float, *,
         while high - low > rtol * high:
             low, high = halve(low, high)
     return low, high
+
+
+def bracket(holds: Callable[[float], bool], start: float,
+            values: Iterable[float]) -> Optional[tuple[float, float]]:
+    """Walk ``values`` up from ``start``, where the property holds, to the first where it does
+    not: the bracket ``narrow`` takes.
+
+    Parameters
+    ----------
+    holds : callable
+        The property, ``float -> bool``.
+    start : float
+        A value where it holds.
+    values : iterable of float
+        The scan, in increasing order.
+
+    Returns
+    -------
+    (float, float) or None
+        The last value that holds and the first that does not; None where all hold.
+    """
+    low = start
+    for value in values:
+        if not holds(float(value)):
+            return low, float(value)
+        low = float(value)
+    return None

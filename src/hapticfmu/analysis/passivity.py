@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from .admittance import discrete_response, sampled_data_loop
-from .bisection import narrow
+from .bisection import bracket, narrow
 from .energy import colgate_schenkel_required, energy_of_gain
 from .loop import LoopParams
 
@@ -321,12 +321,7 @@ def largest_passive_bc_hand(p: LoopParams, Bc_high: float = 1e4) -> float:
     def passive(bc: float) -> bool:
         return hand_port_margin(replace(p, Bc=bc), 4000)[0] >= 0.0
 
-    scan = [0.0, *np.geomspace(1e-2, Bc_high, 40)]
     if not passive(0.0):
         return math.nan
-    low = 0.0
-    for bc in scan[1:]:
-        if not passive(bc):
-            return narrow(passive, low, float(bc), halvings=40)[0]
-        low = float(bc)
-    return math.inf
+    found = bracket(passive, 0.0, np.geomspace(1e-2, Bc_high, 40))
+    return math.inf if found is None else narrow(passive, *found, halvings=40)[0]

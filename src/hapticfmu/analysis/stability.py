@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from .admittance import sampled_data_loop
-from .bisection import narrow
+from .bisection import bracket, narrow
 from .hand import hand_loop
 from .loop import LoopParams
 
@@ -192,13 +192,8 @@ def bc_stability_edge(p: LoopParams, Bc_high: float = 1e6) -> float:
 
     if not stable(0.0):
         return 0.0
-    low = 0.0
-    for bc in np.geomspace(1e-3, Bc_high, 241):
-        if not stable(float(bc)):
-            high = float(bc)
-            break
-        low = float(bc)
-    else:
+    found = bracket(stable, 0.0, np.geomspace(1e-3, Bc_high, 241))
+    if found is None:
         return math.inf
-    low, high = narrow(stable, low, high, rtol=1e-12)
+    low, high = narrow(stable, *found, rtol=1e-12)
     return 0.5 * (low + high)
