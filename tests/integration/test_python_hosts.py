@@ -31,18 +31,51 @@ HOST = HERE / "interop" / "fmpy_host.py"
 
 @pytest.fixture(scope="session")
 def fmpy_only(tmp_path_factory) -> Path:
-    """The interpreter of a fresh virtual environment holding fmpy (and what it needs) only."""
-    import fmpy
-
+    """The interpreter of a fresh virtual environment that sees fmpy and what it needs only:
+    the files of the distributions installed here linked into it (installing the same fmpy
+    with pip took ~15 s of CPU, most of it unpacking numpy, lxml and cmake again)."""
     venv = tmp_path_factory.mktemp("fmpy-only") / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True,
+                   capture_output=True)
     python = venv / "bin" / "python"
-    subprocess.run([str(python), "-m", "pip", "install", "-q", f"fmpy=={fmpy.__version__}"],
-                   check=True, capture_output=True, timeout=900)
-    probe = subprocess.run([str(python), "-c", "import hapticfmu"], capture_output=True,
-                           env=_without_python_variables())
-    assert probe.returncode != 0  # nothing of ours in it
+    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig."
+                                "get_path('purelib'))"], capture_output=True, text=True,
+                               check=True).stdout.strip())
+    for top in _installed_files("fmpy"):
+        (site / top.name).symlink_to(top, target_is_directory=top.is_dir())
+    for module in ("fmpy", "numpy", "lxml"):  # there, from the links
+        probe = subprocess.run([str(python), "-c", f"import {module}; print({module}.__file__)"],
+                               capture_output=True, text=True, env=_without_python_variables())
+        assert probe.stdout.startswith(str(site)), probe.stderr
+    for module in ("hapticfmu", "orchestrator", "pythonfmu"):  # nothing of ours in it
+        probe = subprocess.run([str(python), "-c", f"import {module}"], capture_output=True,
+                               env=_without_python_variables())
+        assert probe.returncode != 0, module
     return python
+
+
+def _installed_files(name: str) -> set[Path]:
+    """The top-level files and folders that distribution ``name`` and everything it requires
+    (extras aside) installed into site-packages."""
+    from importlib import metadata
+
+    from packaging.requirements import Requirement  # (pytest's own dependency)
+
+    found: set[Path] = set()
+    seen: set[str] = set()
+    wanted = [name]
+    while wanted:
+        dist = metadata.distribution(wanted.pop())
+        if dist.metadata["Name"].lower() in seen:
+            continue
+        seen.add(dist.metadata["Name"].lower())
+        for requirement in map(Requirement, dist.requires or []):
+            if requirement.marker is None or requirement.marker.evaluate({"extra": ""}):
+                wanted.append(requirement.name)
+        for file in dist.files or []:  # (scripts and data outside site-packages left out)
+            if file.parts[0] not in ("..", "__pycache__"):
+                found.add(Path(dist.locate_file(file.parts[0])))
+    return found
 
 
 @pytest.fixture(scope="session")
@@ -98,9 +131,12 @@ def run_host(python: Path, plan: dict, tmp_path: Path, pythonpath: Path | None =
 
 
 def alone(python, fmus, mode, tmp_path) -> dict[str, str]:
-    """Each FMU run alone, each in a fresh process: name -> SHA-256 of its result."""
-    return {name: run_host(python, {"fmus": fmus, "mode": mode, "runs": [name]},
-                           tmp_path)["results"][0]["sha256"] for name in fmus}
+    """Each FMU run alone, each in a fresh process (forked by the host before it loads any
+    FMU): name -> SHA-256 of its result."""
+    results = run_host(python, {"fmus": fmus, "mode": mode, "runs": sorted(fmus),
+                                "fresh": True}, tmp_path)["results"]
+    assert [r["name"] for r in results] == sorted(fmus)
+    return {r["name"]: r["sha256"] for r in results}
 
 
 def every_ordered_pair(names: list[str]) -> list[str]:

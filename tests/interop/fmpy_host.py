@@ -6,18 +6,23 @@ FMU's name, the SHA-256 of its whole result and its final outputs. A plan is::
     {"fmus": {"name": "path.fmu", ...},
      "mode": "simulate_fmu" | "alive",
      "runs": ["name", ...],          # in this order, in this one process
-     "import": ["hapticfmu.models"]}  # modules the host imports first (optional)
+     "import": ["hapticfmu.models"],  # modules the host imports first (optional)
+     "fresh": true}                   # each run alone, in a process of its own (optional)
 
 ``simulate_fmu``: each run is ``fmpy.simulate_fmu``, which extracts the FMU into a temporary
 folder and deletes it afterwards. ``alive``: every FMU of ``runs`` is instantiated at once,
 their extraction folders are deleted once they are initialized, and they are stepped in
 lockstep. Every input is driven by a sine of its own, so no output is trivially zero.
+``fresh``: each run in a child forked before any FMU is loaded, one after the other (a fresh
+process without starting Python and importing fmpy again, ~0.3 s each); the child exits as any
+host does, and a status other than 0 fails the plan.
 """
 
 import hashlib
 import importlib
 import json
 import math
+import os
 import shutil
 import sys
 import tempfile
@@ -94,15 +99,38 @@ def alive(plan):
     return results
 
 
+def run(plan):
+    if plan["mode"] == "alive":
+        return alive(plan)
+    return [simulate(name, plan["fmus"][name]) for name in plan["runs"]]
+
+
+def each_in_a_fresh_process(plan):
+    results = []
+    for name in plan["runs"]:
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: its one run, answered through the pipe, then a normal exit
+            os.close(read)
+            with os.fdopen(write, "w") as answer:
+                json.dump(run({**plan, "runs": [name]}), answer)
+            sys.exit(0)
+        os.close(write)
+        with os.fdopen(read) as answer:
+            text = answer.read()
+        status = os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+        if status != 0:
+            raise SystemExit(f"{name}: its process ended with status {status}")
+        results += json.loads(text)
+    return results
+
+
 def main() -> None:
     with open(sys.argv[1]) as file:
         plan = json.load(file)
     imported = {name: getattr(importlib.import_module(name), "__file__", None)
                 for name in plan.get("import", [])}
-    if plan["mode"] == "alive":
-        results = alive(plan)
-    else:
-        results = [simulate(name, plan["fmus"][name]) for name in plan["runs"]]
+    results = each_in_a_fresh_process(plan) if plan.get("fresh") else run(plan)
     print(json.dumps({"results": results, "imported": imported}), flush=True)
 
 
