@@ -1,7 +1,7 @@
 """Independent engines run our exported SSP as exported, with nothing set by hand.
 
 libcosim (libcosimpy), ecos (ecospy) and fmpy's ``simulate_ssp`` each run the archive of
-``paper-proposed`` and ``paper6-proposed`` for 1 s and end where our Jacobi master does. Each
+``paper-proposed`` and ``paper6-proposed`` for 0.3 s and end where our Jacobi master does. Each
 engine reads its values in its own way, which is pinned here:
 
 - libcosim: a Jacobi master; every output equals ours.
@@ -31,18 +31,22 @@ import pytest
 from fmpy import read_model_description
 
 from orchestrator import prepare, simulate
+from orchestrator.core.master import ArrayRecorder
 
 from helpers import INTEROP
+from helpers.cli import in_process
 
 SCENARIOS = ["paper-proposed", "paper6-proposed"]
-STOP, STEP = 1.0, 1e-3
+# 0.3 s: the push, the wall's contact and the overshoot (plant.x peaks near 14.7 mm at 0.2 s and
+# is back at 9.5 mm), every component's output moving; a reading off by a step shows at its end.
+STOP, STEP = 0.3, 1e-3
 # The operator's force step one sample after t0, per scenario (1-DOF and 6-DOF names).
 STEP_LATER = {"paper-proposed": "operator.t0=0.001", "paper6-proposed": "operator.t0_x=0.001"}
 STATELESS_FEEDTHROUGH = ("wall", "controller", "zoh")
 
 
 @pytest.fixture(scope="module")
-def exported(run_cli, tmp_path_factory):
+def exported(fmus, tmp_path_factory):
     archives: dict[tuple, Path] = {}  # each archive exported once, read by every engine
 
     def export(scenario: str, *assignments: str, fmi: int = 2) -> Path:
@@ -50,7 +54,8 @@ def exported(run_cli, tmp_path_factory):
         if key not in archives:
             out = tmp_path_factory.mktemp("ssp") / f"{scenario}.ssp"
             sets = [arg for a in assignments for arg in ("--set", a)]
-            proc = run_cli("export-ssp", scenario, *sets, "--fmi", str(fmi), "-o", str(out))
+            # the command's function in this process (test_ssp runs the real command line)
+            proc = in_process("export-ssp", scenario, *sets, "--fmi", str(fmi), "-o", str(out))
             assert proc.returncode == 0, proc.stderr
             archives[key] = out
         return archives[key]
@@ -58,10 +63,21 @@ def exported(run_cli, tmp_path_factory):
     return export
 
 
+def ours(scenario: str, *assignments: str, fmi: int = 2) -> dict[str, float]:
+    """Every output of our Jacobi run at STOP."""
+    return _ours_to_one_step_later(scenario, *assignments, fmi=fmi)[0]
+
+
 @functools.cache  # (the engines' tests ask for the same runs)
-def ours(scenario: str, *assignments: str, stop: float = STOP, fmi: int = 2) -> dict[str, float]:
-    return simulate(prepare(scenario, list(assignments), stop_time=stop, master="jacobi",
-                            fmi=fmi), []).final
+def _ours_to_one_step_later(scenario: str, *assignments: str,
+                            fmi: int = 2) -> tuple[dict[str, float], dict[str, float]]:
+    """Every output of our Jacobi run at STOP and one step later: one run, recorded."""
+    recorder = ArrayRecorder()
+    result = simulate(prepare(scenario, list(assignments), stop_time=STOP + STEP,
+                              master="jacobi", fmi=fmi), [recorder])
+    at_stop = recorder.time_ns.index(round(STOP * 1e9))
+    return {name: float(recorder.arrays()[name][at_stop]) for name in result.final}, \
+        result.final
 
 
 def run_engine(script: str, ssp: Path, tmp_path: Path, *args: str) -> dict[str, float]:
@@ -108,7 +124,7 @@ def test_ecos_ends_where_our_jacobi_master_does(exported, tmp_path, scenario, fm
     if importlib.util.find_spec("ecospy") is None:  # importing it needs libtbb: its process
         pytest.skip("ecospy is not installed")
     theirs = run_engine("run_ecos.py", exported(scenario, fmi=fmi), tmp_path, repr(STEP))
-    now, next_step = ours(scenario, fmi=fmi), ours(scenario, stop=STOP + STEP, fmi=fmi)
+    now, next_step = _ours_to_one_step_later(scenario, fmi=fmi)
     assert set(theirs) == set(now) and _moved(now) > 1e-3
     states = _state_outputs(scenario)
     compared = 0
