@@ -5,6 +5,7 @@ their FMU state."""
 from __future__ import annotations
 
 import ctypes
+import json
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -281,13 +282,24 @@ def test_a_plain_c_fmi3_host_under_env_i_matches_fmpys_fmi2_run(fmus, fmus3, c_h
                                atol=1e-12)
 
 
+@pytest.fixture(scope="module")
+def fmutool_checked(fmus3) -> dict[str, tuple[int, str]]:
+    """``fmutool -input FMU -check`` of every FMI 3 FMU: key -> (exit code, what it said), the
+    tool's entry point called once per FMU in one process of its own (tests/interop)."""
+    paths = [str(fmus3[key]) for key in KEYS]
+    proc = subprocess.run([sys.executable, str(HERE / "interop" / "run_fmutool.py"), *paths],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    checked = json.loads(proc.stdout.splitlines()[-1])
+    return {key: tuple(checked[str(fmus3[key])]) for key in KEYS}
+
+
 @pytest.mark.slow
+@pytest.mark.xdist_group("fmutool")  # one worker: the checks of all the FMUs are one process
 @pytest.mark.parametrize("key", KEYS)
-def test_fmutool_check_finds_every_fmi3_fmu_compliant(fmus3, key):
-    proc = subprocess.run(["fmutool", "-input", str(fmus3[key]), "-check"], capture_output=True,
-                          text=True, timeout=120)
-    said = proc.stdout + proc.stderr
-    assert proc.returncode == 0, said
+def test_fmutool_check_finds_every_fmi3_fmu_compliant(fmutool_checked, key):
+    code, said = fmutool_checked[key]
+    assert code == 0, said
     assert "compliant with FMI-3.0" in said and "No semantic error against the FMI-3" in said
     assert "ERROR" not in said
 
