@@ -7,12 +7,14 @@ here, with every other CPython installed on this machine, and with no usable Pyt
 
 from __future__ import annotations
 
+import functools
 import glob
 import os
 import re
 import shutil
 import subprocess
 import sys
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -101,13 +103,19 @@ def run_c_host(c_host: Path, path: Path, where: Path, env: dict | None, *, log: 
     return subprocess.run(args, capture_output=True, text=True, env=env, timeout=1200)
 
 
-def _matches_fmpy(proc, path: Path, tmp_path: Path) -> None:
-    assert proc.returncode == 0, proc.stderr  # and no abort at exit
+@functools.cache  # once per FMU: the C host runs each in several environments
+def _fmpy_outputs(path: Path) -> list[float]:
+    """The outputs of ``path`` in fmpy (this process) after the C host's steps and inputs."""
     md = read_model_description(str(path))
     in_vrs, in_values = _inputs(md)
+    with tempfile.TemporaryDirectory(prefix="c-host-fmpy-") as tmp:
+        return _with_fmpy(path, Path(tmp), in_vrs, in_values, _outputs(md))
+
+
+def _matches_fmpy(proc, path: Path) -> None:
+    assert proc.returncode == 0, proc.stderr  # and no abort at exit
     c_values = [float(line) for line in proc.stdout.split()]
-    np.testing.assert_allclose(c_values, _with_fmpy(path, tmp_path, in_vrs, in_values,
-                                                    _outputs(md)), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(c_values, _fmpy_outputs(path), rtol=1e-12, atol=1e-12)
 
 
 def _started(proc) -> str:
@@ -124,7 +132,7 @@ def _started(proc) -> str:
 def test_fmu_runs_in_a_c_host_in_any_environment_and_matches_fmpy(fmus, c_host, key, tmp_path,
                                                                    environment):
     proc = run_c_host(c_host, fmus[key], tmp_path / "fresh", ENVIRONMENTS[environment])
-    _matches_fmpy(proc, fmus[key], tmp_path)
+    _matches_fmpy(proc, fmus[key])
 
 
 @pytest.mark.parametrize("key", sorted(BUILTIN_FMUS))
@@ -136,7 +144,7 @@ def test_an_fmu_from_another_machine_finds_this_machines_python(fmus, c_host, ke
 
     proc = run_c_host(c_host, fmus[key], tmp_path / "fresh", {}, log=True,
                       manifest_edit=elsewhere)
-    _matches_fmpy(proc, fmus[key], tmp_path)
+    _matches_fmpy(proc, fmus[key])
     assert _started(proc) == BUILDER
 
 
@@ -147,7 +155,7 @@ def test_every_installed_cpython_runs_the_fmus(fmus, c_host, key, python, tmp_pa
     version, prefix = INSTALLED_PYTHONS[python]
     proc = run_c_host(c_host, fmus[key], tmp_path / "fresh", {"HAPTICFMU_PYTHON": prefix},
                       log=True)
-    _matches_fmpy(proc, fmus[key], tmp_path)
+    _matches_fmpy(proc, fmus[key])
     assert _started(proc) == version
 
 
@@ -157,7 +165,7 @@ def test_the_override_may_name_the_library_itself(fmus, c_host, tmp_path):
         pytest.skip("no shared libpython beside this Python")
     proc = run_c_host(c_host, fmus["wall"], tmp_path / "fresh", {"HAPTICFMU_PYTHON": library},
                       log=True)
-    _matches_fmpy(proc, fmus["wall"], tmp_path)
+    _matches_fmpy(proc, fmus["wall"])
     assert library in proc.stderr
 
 
@@ -169,12 +177,12 @@ def test_python_is_isolated_from_the_environment_unless_asked(fmus, c_host, tmp_
     (shadow / "json.py").write_text("raise ImportError('the environment\\'s json')\n")
     env = {"PYTHONPATH": str(shadow), "PATH": "/usr/bin:/bin"}
     isolated = run_c_host(c_host, fmus["wall"], tmp_path / "a", env)
-    _matches_fmpy(isolated, fmus["wall"], tmp_path)
+    _matches_fmpy(isolated, fmus["wall"])
     let_in = run_c_host(c_host, fmus["wall"], tmp_path / "b",
                         {**env, "HAPTICFMU_PYTHON_USE_ENVIRONMENT": "1"})
     assert let_in.returncode == 4 and "the environment's json" in let_in.stderr
     home = run_c_host(c_host, fmus["wall"], tmp_path / "c", {"PYTHONHOME": "/nonexistent"})
-    _matches_fmpy(home, fmus["wall"], tmp_path)
+    _matches_fmpy(home, fmus["wall"])
 
 
 def test_an_override_that_is_not_a_python_is_reported(fmus, c_host, tmp_path):
@@ -271,7 +279,7 @@ def test_threads_save_and_restore_their_states_at_once(fmus, threads_host, tmp_p
 def test_a_c_host_restores_a_serialized_state_and_repeats_to_the_bit(fmus, c_host, key,
                                                                      tmp_path):
     proc = run_c_host(c_host, fmus[key], tmp_path / "fresh", {"C_HOST_STATE": "1"})
-    _matches_fmpy(proc, fmus[key], tmp_path)
+    _matches_fmpy(proc, fmus[key])
     assert re.search(r"state: \d+ bytes, repeated", proc.stderr), proc.stderr
 
 
@@ -286,4 +294,4 @@ def test_the_binary_exports_only_the_fmi_functions(fmus, tmp_path):
 def test_an_fmu_under_a_path_that_is_not_ascii(fmus, c_host, tmp_path):
     """A C host never set its locale: Python still reads the FMU's UTF-8 path (UTF-8 mode)."""
     proc = run_c_host(c_host, fmus["plant6"], tmp_path / "ünï cøde" / "fmu", {})
-    _matches_fmpy(proc, fmus["plant6"], tmp_path)
+    _matches_fmpy(proc, fmus["plant6"])
