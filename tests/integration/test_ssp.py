@@ -10,6 +10,8 @@ from fmpy.ssp.ssd import read_ssd
 
 from hapticfmu.results import read
 
+from helpers.cli import in_process
+
 
 @pytest.fixture(scope="module")
 def exported(run_cli, tmp_path_factory):
@@ -32,12 +34,14 @@ def test_exported_ssp_validates_against_the_ssp_schema(exported):
 
 
 @pytest.mark.parametrize("master", ["gauss-seidel", "jacobi"])
-def test_running_the_ssp_gives_the_scenarios_results(run_cli, exported, tmp_path, master):
+def test_running_the_ssp_gives_the_scenarios_results(exported, tmp_path, master):
     a, b = tmp_path / "scenario.mcap", tmp_path / "ssp.mcap"
     common = ["--stop-time", "1", "--master", master]
-    assert run_cli("run", "paper-proposed", "--set", "wall.K=300", *common, "-o",
-                   str(a)).returncode == 0
-    proc = run_cli("run", str(exported), *common, "-o", str(b))
+    # the runs through the command line's function in this process: the recordings are the
+    # claim (docs/fmus.md runs an archive through the real command line)
+    assert in_process("run", "paper-proposed", "--set", "wall.K=300", *common, "-o",
+                      str(a)).returncode == 0
+    proc = in_process("run", str(exported), *common, "-o", str(b))
     assert proc.returncode == 0, proc.stderr
     ra, rb = read(a), read(b)
     assert set(ra) == set(rb)
