@@ -18,19 +18,23 @@ from orchestrator.core import stepper
 from orchestrator.core.fmu import CONTAINER_NOTES
 from orchestrator.core.master import ArrayRecorder
 
+from helpers.cli import in_process
+
 STOP, STEP = 1.0, 1e-3
 AMPLITUDE, OMEGA = 2.0, 10.0
 
 
 @pytest.fixture(scope="module")
-def exported(run_cli, tmp_path_factory):
+def exported(fmus, tmp_path_factory):
+    """The loop FMUs, exported through the command line's function in this process (the
+    refusal below goes through the real command line)."""
     made = {}
 
     def export(scenario: str, *args: str):
         key = (scenario, *args)
         if key not in made:
             out = tmp_path_factory.mktemp("container") / "loop.fmu"
-            proc = run_cli("export-fmu", scenario, *args, "-o", str(out))
+            proc = in_process("export-fmu", scenario, *args, "-o", str(out), cwd=out.parent)
             assert proc.returncode == 0, proc.stderr
             made[key] = out
         return made[key]
