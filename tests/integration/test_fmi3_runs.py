@@ -89,9 +89,9 @@ def test_the_scenario_key_and_the_option_choose_the_version(run_cli, fmus3, tmp_
     assert len(bad.stderr.strip().splitlines()) == 1
 
 
-def test_build_writes_every_fmi3_fmu_and_keeps_one_cache_entry_per_version(run_cli, fmus,
-                                                                          tmp_path):
-    proc = run_cli("build", "--fmi", "3", "-o", str(tmp_path / "fmus"))
+def test_build_writes_every_fmi3_fmu_and_keeps_one_cache_entry_per_version(fmus, tmp_path):
+    # the command's function in this process (the docs run `hapticfmu build` for real)
+    proc = in_process("build", "--fmi", "3", "-o", str(tmp_path / "fmus"), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     written = sorted((tmp_path / "fmus").glob("*.fmu"))
     assert len(written) == len(BUILTIN_FMUS)
@@ -134,7 +134,7 @@ def test_an_fmi3_fmu_asking_to_stop_stops_the_run_from_c_and_from_python(
                                   "terminate the simulation at t = 0.3 s")
 
 
-def test_a_saved_fmi3_run_continues_on_the_fmi3_fmus_only(run_cli, fmus3, tmp_path):
+def test_a_saved_fmi3_run_continues_on_the_fmi3_fmus_only(fmus3, tmp_path):
     state = tmp_path / "three.hfstate"
     proc = in_process("run", "--fmi", "3", "--stop-time", "0.2", "-o",
                           str(tmp_path / "a.mcap"), "--save-state", str(state), "--at", "0.1",
@@ -145,7 +145,9 @@ def test_a_saved_fmi3_run_continues_on_the_fmi3_fmus_only(run_cli, fmus3, tmp_pa
     assert {c["guid"] for c in manifest["components"].values()} == \
         {read_model_description(str(ensure_fmu(k, fmi=3))).guid
          for k in ("operator", "plant", "zoh", "dob", "wall", "controller")}
-    bad = run_cli("run", "--from-state", str(state), "--fmi", "2", "-o", str(tmp_path / "b.mcap"))
+    # (test_run_state refuses states through the real command line)
+    bad = in_process("run", "--from-state", str(state), "--fmi", "2", "-o",
+                     str(tmp_path / "b.mcap"), cwd=tmp_path)
     assert bad.returncode == 2
     assert bad.stderr.strip().endswith("--fmi 2: the state was saved from a run of the FMI 3 FMUs")
 
@@ -224,13 +226,14 @@ def test_the_loop_as_one_fmi3_fmu_is_our_jacobi_run(exported3, scenario):
     assert check.returncode == 0 and "No semantic error against the FMI-3" in check.stdout + \
         check.stderr
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
-    times = np.arange(0.0, 1.0 + 5e-4, 1e-3)
+    stop = 0.3  # the push, the wall's contact and the overshoot (plant.x peaks at 0.2 s)
+    times = np.arange(0.0, stop + 5e-4, 1e-3)
     force = np.zeros(len(times), dtype=[("time", float)] + [(n, float) for n in inputs])
     force["time"] = times
     force[inputs[0]] = 2.0
-    theirs = simulate_fmu(str(loop), stop_time=1.0, output_interval=1e-3, input=force)
+    theirs = simulate_fmu(str(loop), stop_time=stop, output_interval=1e-3, input=force)
     recorder = ArrayRecorder()
-    simulate(prepare(scenario, stop_time=1.0, master="jacobi", fmi=3), [recorder])
+    simulate(prepare(scenario, stop_time=stop, master="jacobi", fmi=3), [recorder])
     expected = recorder.arrays()
     compared = [n for n in theirs.dtype.names if n != "time"]
     assert len(compared) == len(outputs)
