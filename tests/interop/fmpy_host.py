@@ -64,7 +64,7 @@ def simulate(name, path):
         for i, v in enumerate(inputs):
             signal[v.name] = [drive(i, t) for t in times]
     result = simulate_fmu(path, stop_time=STOP, output_interval=STEP, input=signal,
-                          output=[v.name for v in outputs_of(md)])
+                          output=[v.name for v in outputs_of(md)], model_description=md)
     return summary(name, np.array([list(row)[1:] for row in result]))
 
 
