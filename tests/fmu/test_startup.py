@@ -39,8 +39,10 @@ def _imported_by(*args: str) -> tuple[int, set[str]]:
 @pytest.mark.slow
 def test_run_imports_no_analysis_stack(fmus, tmp_path):
     args = ("run", "paper-proposed", "--stop-time", "0.01", "-o", str(tmp_path / "r.mcap"))
-    assert _imported_by(*args)[0] == 0  # (this run may parse the descriptions: lxml)
     code, modules = _imported_by(*args)
+    if "lxml" in modules:  # it parsed the descriptions (a cold cache): once more, kept ones
+        assert code == 0
+        code, modules = _imported_by(*args)
     assert code == 0
     unused = {m for m in modules for name in UNUSED_BY_RUN
               if m == name or m.startswith(name + ".")}
