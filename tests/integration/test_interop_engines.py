@@ -91,17 +91,16 @@ def run_engine(script: str, ssp: Path, tmp_path: Path, *args: str) -> dict[str, 
     return json.loads(line.removeprefix("RESULT "))
 
 
+@functools.cache
 def _state_outputs(scenario: str) -> set[str]:
-    """component.output of every output that depends on no input (states, sources)."""
-    system = prepare(scenario)
-    return {f"{name}.{out}" for name, comp in system.components.items() for out in comp.outputs
-            if not _depends(comp, out)}
-
-
-def _depends(comp, output: str) -> bool:
-    md = read_model_description(str(comp.fmu_path))
-    unknown = next(u for u in md.outputs if u.variable.name == output)
-    return bool(unknown.dependencies)
+    """component.output of every output that depends on no input (states, sources), as fmpy
+    reads each component's FMU."""
+    found = set()
+    for name, comp in prepare(scenario).components.items():
+        independent = {u.variable.name for u in read_model_description(str(comp.fmu_path))
+                       .outputs if not u.dependencies}
+        found |= {f"{name}.{out}" for out in comp.outputs if out in independent}
+    return found
 
 
 def _moved(values: dict[str, float]) -> float:
