@@ -52,6 +52,11 @@ def _installed_pythons() -> dict[str, tuple[str, str]]:
 INSTALLED_PYTHONS = _installed_pythons()
 
 
+@functools.cache  # (each FMU is run by a C host in many tests)
+def _description(path: Path):
+    return read_model_description(str(path))
+
+
 def _inputs(md) -> tuple[list[int], list[float]]:
     inputs = [v for v in md.modelVariables if v.causality == "input"]
     return [v.valueReference for v in inputs], [0.3 + 0.1 * i for i in range(len(inputs))]
@@ -62,7 +67,7 @@ def _outputs(md) -> list[int]:
 
 
 def _with_fmpy(path: Path, tmp: Path, in_vrs, in_values, out_vrs) -> list[float]:
-    md = read_model_description(str(path))
+    md = _description(path)
     unzipped = tmp / "fmpy"
     zipfile.ZipFile(path).extractall(unzipped)
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped),
@@ -88,7 +93,7 @@ def _fmt(values) -> str:
 def run_c_host(c_host: Path, path: Path, where: Path, env: dict | None, *, log: bool = False,
                prefix: tuple[str, ...] = (), manifest_edit=None):
     """Run the C host on a fresh extraction of ``path`` (no __pycache__ from an earlier run)."""
-    md = read_model_description(str(path))
+    md = _description(path)
     zipfile.ZipFile(path).extractall(where)
     if manifest_edit:
         manifest = where / "resources" / "hapticfmu_runtime.txt"
@@ -106,7 +111,7 @@ def run_c_host(c_host: Path, path: Path, where: Path, env: dict | None, *, log: 
 @functools.cache  # once per FMU: the C host runs each in several environments
 def _fmpy_outputs(path: Path) -> list[float]:
     """The outputs of ``path`` in fmpy (this process) after the C host's steps and inputs."""
-    md = read_model_description(str(path))
+    md = _description(path)
     in_vrs, in_values = _inputs(md)
     with tempfile.TemporaryDirectory(prefix="c-host-fmpy-") as tmp:
         return _with_fmpy(path, Path(tmp), in_vrs, in_values, _outputs(md))
@@ -236,7 +241,7 @@ def test_with_no_usable_python_the_log_names_every_candidate(fmus, c_host, tmp_p
 ])
 def test_a_broken_fmu_is_reported_by_what_it_lacks(fmus, c_host, tmp_path, missing, said):
     path = fmus["wall"]
-    md = read_model_description(str(path))
+    md = _description(path)
     zipfile.ZipFile(path).extractall(tmp_path)
     (tmp_path / missing).unlink()
     binary = tmp_path / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
@@ -248,7 +253,7 @@ def test_a_broken_fmu_is_reported_by_what_it_lacks(fmus, c_host, tmp_path, missi
 
 def _extract(path: Path, where: Path) -> list[str]:
     """(binary, folder, GUID) of a fresh extraction, as the threads host takes them."""
-    md = read_model_description(str(path))
+    md = _description(path)
     zipfile.ZipFile(path).extractall(where)
     return [str(where / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"),
             str(where), md.guid]
