@@ -3,8 +3,9 @@
 ``python run_fmutool.py A.fmu B.fmu ...`` prints one JSON line: for each FMU, the exit code of
 the tool's own entry point (``fmutool()``, called with the arguments its command line would
 get) and what it said. Its logger writes to the stdout of the moment, which is each FMU's own
-here; its checkers are made anew by every call. One process saves starting Python and importing
-the tool and xmlschema again for each FMU (~0.4 s each).
+here; its checkers are made anew by every call. One process saves starting Python, importing
+the tool and building its schemas again for each FMU (17 FMUs: 14.5 s of CPU in 17 processes,
+2.1 s in one).
 """
 
 import contextlib
