@@ -10,19 +10,21 @@ import pytest
 
 from orchestrator.errors import ScenarioError
 
+from helpers.cli import in_process
+
 SLOW_WALL = 'extends = "paper-typical"\n[components.wall]\nstep = 0.003\n'
 TWO_DACS = ('extends = "paper-typical"\nname = "twozoh"\n[components.zoh2]\nfmu = "zoh"\n'
             '[connections]\n"dob.F" = ["zoh.F_in", "zoh2.F_in"]\n')
 
 
-def test_a_multi_rate_loop_is_refused_by_the_analysis(run_cli, tmp_path):
+def test_a_multi_rate_loop_is_refused_by_the_analysis(fmus, tmp_path):
     """A wall stepping every 3 ms turns unstable near K = 1500 N/m, not at the single-rate
     loop's 3133: the analysis must not draw the single-rate boundary for it."""
     scenario = tmp_path / "slow_wall.toml"
     scenario.write_text(SLOW_WALL)
     for command in (["stability", str(scenario), "--K", "1000:2000:3", "--B", "0"],
                     ["optimize", str(scenario), "--points", "2", "--no-cosim"]):
-        proc = run_cli(*command)
+        proc = in_process(*command, cwd=tmp_path)
         assert proc.returncode == 2, proc.stderr
         (line,) = proc.stderr.strip().splitlines()
         assert "component 'wall' steps every 3 base steps" in line

@@ -115,8 +115,9 @@ def test_behind_a_coupling_an_unstable_virtual_side_is_not_passive_and_does_not_
     assert "not passive" in proc.stdout and "tool and wall behind it are unstable" in proc.stdout
 
 
-def test_what_the_coupled_analysis_does_not_model_is_refused_in_one_line(run_cli):
-    proc = run_cli("stability", "paper-coupling", "--set", "wall.velocity_cutoff=100")
+def test_what_the_coupled_analysis_does_not_model_is_refused_in_one_line(fmus, tmp_path):
+    proc = in_process("stability", "paper-coupling", "--set", "wall.velocity_cutoff=100",
+                      cwd=tmp_path)
     assert proc.returncode == 2
     assert proc.stderr.strip().endswith("modelled with an unfiltered wall velocity")
     assert "Traceback" not in proc.stderr

@@ -15,6 +15,8 @@ from orchestrator.runner import prepare
 from orchestrator.studies.coupling_design import design
 from orchestrator.studies.measure import loop_params
 
+from helpers.cli import in_process
+
 KS, BS = [500.0, 1000.0, 2000.0, 4000.0, 8000.0], [0.0, 1.0, 4.0]
 
 
@@ -37,10 +39,11 @@ def test_the_choice_is_admissible_and_no_stiffer_coupling_of_the_grid_is(fmus):
     assert np.ptp(v[t >= 2.5]) < np.ptp(v[(t >= 2.0) & (t < 2.5)])  # it rings down
 
 
-def test_coupling_design_json_and_a_scenario_without_a_coupling(run_cli):
-    proc = run_cli("coupling-design", "--K-vc", "1000,4000", "--B-vc", "1,4", "--json")
+def test_coupling_design_json_and_a_scenario_without_a_coupling(fmus, tmp_path):
+    proc = in_process("coupling-design", "--K-vc", "1000,4000", "--B-vc", "1,4", "--json",
+                      cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     r = json.loads(proc.stdout)
     assert (r["K_vc_N_per_m"], r["B_vc_Ns_per_m"]) == (4000.0, 4.0) and r["at_grid_end"]
-    proc = run_cli("coupling-design", "paper-typical")
+    proc = in_process("coupling-design", "paper-typical", cwd=tmp_path)
     assert proc.returncode == 2 and "has no virtual coupling" in proc.stderr

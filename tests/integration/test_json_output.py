@@ -9,10 +9,13 @@ import pytest
 from helpers.cli import in_process
 
 
-def test_stability_json_holds_each_boundary(run_cli, tmp_path):
-    # the two grid points either side of the boundary (3133 N/m) are all the claim needs
-    proc = run_cli("stability", "--K", "3000,3200", "--B", "0", "--stop-time", "1",
-                   "--set", "plant.load=0", "-o", str(tmp_path / "map.png"), "--json")
+@pytest.mark.slow  # a stability map and the Z-width, in this process
+def test_stability_json_holds_each_boundary(fmus, tmp_path):
+    # the two grid points either side of the boundary (3133 N/m) are all the claim needs;
+    # in this process, serially (two points need no forked worker)
+    proc = in_process("stability", "--K", "3000,3200", "--B", "0", "--stop-time", "1",
+                      "--set", "plant.load=0", "-o", str(tmp_path / "map.png"), "--json",
+                      "--jobs", "1", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     (b,) = json.loads(proc.stdout)["boundaries"]
     assert b["cosim_stable_K_N_per_m"] == 3000.0 and b["cosim_unstable_K_N_per_m"] == 3200.0
@@ -23,7 +26,6 @@ def test_stability_json_holds_each_boundary(run_cli, tmp_path):
 
 @pytest.mark.slow  # seconds of exact loops and scipy minimizers, in this process
 def test_optimize_json_says_what_qualifies_each_minimum(fmus, tmp_path):
-    # optimize and identify in this process (run_command), stability through the entry point
     proc = in_process("optimize", "--points", "3", "--no-cosim", "--json", cwd=tmp_path)
     report = json.loads(proc.stdout)
     assert [r["value"] for r in report["rows"]] == [0.0, 5.0, 10.0]

@@ -95,8 +95,8 @@ def test_the_db_mismatch_on_a_linear_grid_is_the_plain_mean_and_moves_the_optimu
     assert best == pytest.approx(3.47, abs=0.01)
 
 
-def test_optimize_takes_the_db_grid_by_option_and_refuses_another(run_cli, tmp_path):
-    # the reading in this process (run_command); the refusal through the real entry point
+@pytest.mark.slow  # seconds of exact loops over a grid or an optimizer
+def test_optimize_takes_the_db_grid_by_option_and_refuses_another(fmus, tmp_path):
     proc = in_process("optimize", "--points", "2", "--no-cosim", "--db-grid", "linear",
                           "--db-band", "0.1", "100", "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -105,5 +105,5 @@ def test_optimize_takes_the_db_grid_by_option_and_refuses_another(run_cli, tmp_p
     assert report["db_grid"] == "linear"
     assert minima["dB mismatch"]["value"] == pytest.approx(3.47, abs=0.02)
     assert minima["position ISE (sampled, exact)"]["value"] == pytest.approx(9.010, abs=1e-3)
-    proc = run_cli("optimize", "--db-grid", "cubic", "--no-cosim")
+    proc = in_process("optimize", "--db-grid", "cubic", "--no-cosim", cwd=tmp_path)
     assert proc.returncode == 2 and "--db-grid cubic: expected 'log' or 'linear'" in proc.stderr

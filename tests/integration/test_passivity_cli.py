@@ -33,8 +33,9 @@ def test_passivity_json_for_an_encoder_velocity(fmus, tmp_path):
     assert table[(1e-3, 100.0)] > 3.0 > table[(1e-3, 200.0)]
 
 
-def test_passivity_of_the_proposed_scheme_with_an_encoder_is_said_in_words(run_cli):
-    proc = run_cli("passivity", "paper-proposed", *ENCODER)
+@pytest.mark.slow  # the whole report: the energy tests through the FMUs, the Bc table
+def test_passivity_of_the_proposed_scheme_with_an_encoder_is_said_in_words(fmus, tmp_path):
+    proc = in_process("passivity", "paper-proposed", *ENCODER, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     first = proc.stdout.splitlines()[0]
     assert first.startswith("paper-proposed: not passive (Colgate & Schenkel, backward "
@@ -55,8 +56,8 @@ def test_passivity_with_the_sampled_velocity_and_a_filter(fmus, tmp_path):
     assert math.isfinite(report["margin_Ns_per_m"])
 
 
-def test_passivity_refuses_a_six_dof_loop_in_one_line(run_cli):
-    proc = run_cli("passivity", "paper6-typical")
+def test_passivity_refuses_a_six_dof_loop_in_one_line(fmus):
+    proc = in_process("passivity", "paper6-typical")
     assert proc.returncode == 2
     (line,) = proc.stderr.strip().splitlines()
     assert "passivity: scenario 'paper6-typical' is a 6-DOF loop" in line

@@ -13,6 +13,7 @@ from orchestrator.core.roles import Role, roles
 from orchestrator.errors import ScenarioError
 
 from helpers import DATA, ROOT
+from helpers.cli import in_process
 
 RENAMED = str(DATA / "renamed-proposed.toml")
 PAPER = "paper-proposed"
@@ -77,11 +78,12 @@ def test_sweeps_stability_and_the_index_are_the_papers(fmus):
     assert cosim_ise(RENAMED, ["transparency.Bc=3"]) == cosim_ise(PAPER, ["controller.Bc=3"])
 
 
-def test_the_command_line_finds_the_roles(run_cli):
-    proc = run_cli("run", RENAMED, "--stop-time", "0.2", "-o", "/dev/null")
+@pytest.mark.slow  # optimize's exact loops and scipy minimizers, in this process
+def test_the_command_line_finds_the_roles(fmus, tmp_path):
+    proc = in_process("run", RENAMED, "--stop-time", "0.2", "-o", "/dev/null", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "final: human.F = 2, haptic_wall.F =" in proc.stdout
-    proc = run_cli("optimize", RENAMED, "--points", "2", "--no-cosim")
+    proc = in_process("optimize", RENAMED, "--points", "2", "--no-cosim", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "minimum of Eq. 12 (continuous Yt): transparency.Bc = " in proc.stdout
 
@@ -102,12 +104,12 @@ def _without(tmp_path: Path, component: str, connections: dict[str, str]) -> str
     return str(path)
 
 
-def test_a_study_refuses_a_scenario_without_the_role_it_needs(run_cli, tmp_path):
+def test_a_study_refuses_a_scenario_without_the_role_it_needs(fmus, tmp_path):
     no_controller = _without(tmp_path, "controller", {
         "operator.F": ["plant.F_h", "dob.F_h"], "plant.x": ["wall.x", "dob.x"],
         "plant.v": ["wall.v", "dob.v"], "wall.F": ["dob.F_cmd"], "dob.F": ["zoh.F_in"],
         "zoh.F": ["plant.F_a"]})
-    proc = run_cli("optimize", no_controller, "--points", "2", "--no-cosim")
+    proc = in_process("optimize", no_controller, "--points", "2", "--no-cosim", cwd=tmp_path)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert ("optimize: scenario 'without-controller' has no transparency controller (a "
             "component built from the controller FMU)") in proc.stderr
@@ -118,7 +120,7 @@ def test_a_study_refuses_a_scenario_without_the_role_it_needs(run_cli, tmp_path)
     for command in (["stability", no_wall, "--K", "1000,2000", "--B", "0"],
                     ["sweep", no_wall, "--set-grid", "controller.Bc=0,1"],
                     ["identify", no_wall]):
-        proc = run_cli(*command)
+        proc = in_process(*command, cwd=tmp_path)
         assert proc.returncode == 2, (command, proc.stderr)
         assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
         assert "has no virtual wall (a component built from the wall FMU)" in proc.stderr, \

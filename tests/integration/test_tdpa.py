@@ -190,14 +190,16 @@ def test_the_linear_analysis_and_the_runs_verdict_refuse_the_energy_dependent_da
     assert "has a passivity controller" in (analysis_refusal(system) or "")
 
 
-def test_hapticfmu_tdpa_prints_the_three_modes_and_refuses_a_loop_without_one(run_cli):
+def test_hapticfmu_tdpa_prints_the_three_modes_and_refuses_a_loop_without_one(fmus, tmp_path):
     import json
 
-    proc = run_cli("tdpa", "--K", "20000", "--stop-time", "1", "--json")
+    from helpers.cli import in_process
+
+    proc = in_process("tdpa", "--K", "20000", "--stop-time", "1", "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     rows = json.loads(proc.stdout)["rows"]
     assert [(r["mode"], r["held"]) for r in rows] == [(0, False), (1, True), (2, True)]
     assert all(r["observed_energy_min_J"] >= -1e-9 for r in rows[1:])
-    proc = run_cli("tdpa", "paper-typical")
+    proc = in_process("tdpa", "paper-typical", cwd=tmp_path)
     assert proc.returncode == 2
     assert "no passivity controller (a component built from the tdpa FMU)" in proc.stderr
