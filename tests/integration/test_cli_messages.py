@@ -22,34 +22,36 @@ def _one_line(proc, code: int) -> str:
 
 
 # --- results that say what happened -----------------------------------------------------------
-def test_an_unstable_loop_is_said_so_and_recorded(run_cli, tmp_path):
+def test_an_unstable_loop_is_said_so_and_recorded(fmus, tmp_path):
     out = tmp_path / "stiff.mcap"
-    proc = run_cli("run", "paper-typical", "--set", "wall.K=8000", "-o", str(out))
+    proc = in_process("run", "paper-typical", "--set", "wall.K=8000", "-o", str(out),
+                      cwd=tmp_path)
     warning = _one_line(proc, 0)  # the run did what was asked: exit 0, and a warning
     assert warning.startswith("hapticfmu: warning: the loop is unstable: plant.v oscillates "
                               "with a growing amplitude")
     run = summarize(out)["metadata"]["hapticfmu.run"]
     assert run["verdict"].startswith("unstable: plant.v oscillates")
     assert run["changes"] == "wall.K=8000.0"
-    stable = run_cli("run", "paper-typical", "--stop-time", "1", "-o", str(tmp_path / "s.mcap"))
+    stable = in_process("run", "paper-typical", "--stop-time", "1", "-o",
+                        str(tmp_path / "s.mcap"), cwd=tmp_path)
     assert stable.returncode == 0 and "verdict: stable" in stable.stdout
     assert summarize(tmp_path / "s.mcap")["metadata"]["hapticfmu.run"]["verdict"] == "stable"
 
 
-def test_a_scenario_file_without_a_name_names_its_results(run_cli, tmp_path):
+def test_a_scenario_file_without_a_name_names_its_results(fmus, tmp_path):
     scenario = tmp_path / "stiffer.toml"
     scenario.write_text('extends = "paper-proposed"\n[components.wall]\n'
                         "parameters = { K = 400.0 }\n")
-    proc = run_cli("run", str(scenario), "--stop-time", "0.1", cwd=tmp_path)
+    proc = in_process("run", str(scenario), "--stop-time", "0.1", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("stiffer:") and (tmp_path / "stiffer.mcap").is_file()
     assert not (tmp_path / "paper-proposed.mcap").exists()
     assert read(tmp_path / "stiffer.mcap").metadata["hapticfmu.run"]["scenario"] == "stiffer"
 
 
-def test_a_six_dof_run_prints_its_final_values(run_cli, tmp_path):
-    proc = run_cli("run", "paper6-proposed", "--stop-time", "0.1", "-o",
-                   str(tmp_path / "r.mcap"))
+def test_a_six_dof_run_prints_its_final_values(fmus, tmp_path):
+    proc = in_process("run", "paper6-proposed", "--stop-time", "0.1", "-o",
+                      str(tmp_path / "r.mcap"), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert re.search(r"^final: operator\.F_x = 2, wall\.F_x = .*plant\.x_x = ", proc.stdout,
                      re.M)
@@ -63,15 +65,15 @@ def test_optimize_refuses_a_six_dof_loop_in_its_own_words(fmus):
 
 
 # --- plots ------------------------------------------------------------------------------------
-def test_plot_draws_a_window_with_its_legend_beside_the_data(run_cli, tmp_path):
+def test_plot_draws_a_window_with_its_legend_beside_the_data(fmus, tmp_path):
     import matplotlib
 
     matplotlib.use("Agg")
     from hapticfmu.results.export import figure
 
     out = tmp_path / "r.mcap"
-    assert run_cli("run", "paper-typical", "--set", "wall.K=300", "--stop-time", "1", "-o",
-                   str(out)).returncode == 0
+    assert in_process("run", "paper-typical", "--set", "wall.K=300", "--stop-time", "1", "-o",
+                      str(out), cwd=tmp_path).returncode == 0
     rec = read(out)
     fig = figure(rec, ["plant.x", "wall.F"], "t", (0.1, 0.4))
     fig.canvas.draw()
@@ -80,10 +82,11 @@ def test_plot_draws_a_window_with_its_legend_beside_the_data(run_cli, tmp_path):
         assert line.get_xdata().min() >= 0.1 and line.get_xdata().max() <= 0.4
         legend = ax.get_legend().get_window_extent()
         assert legend.x0 >= ax.get_window_extent().x1  # beside the axes, not over the data
-    proc = run_cli("plot", str(out), "-o", str(tmp_path / "p.png"), "--time", "0.1", "0.4")
+    proc = in_process("plot", str(out), "-o", str(tmp_path / "p.png"), "--time", "0.1", "0.4",
+                      cwd=tmp_path)
     assert proc.returncode == 0 and (tmp_path / "p.png").is_file(), proc.stderr
     assert rec.metadata["hapticfmu.run"]["changes"] == "wall.K=300.0"  # in the plot's title
-    bad = run_cli("plot", str(out), "--time", "0.4", "0.1")
+    bad = in_process("plot", str(out), "--time", "0.4", "0.1", cwd=tmp_path)
     assert "START must be before END" in _one_line(bad, 2)
 
 
@@ -151,10 +154,17 @@ def test_an_interrupted_runs_outcome_reads_once(fmus):
 
 
 # --- commands that show what a user needs -----------------------------------------------------
-def test_inspect_lists_each_channels_fields(run_cli, tmp_path):
-    out = tmp_path / "r.mcap"
-    assert run_cli("run", "--stop-time", "0.01", "-o", str(out)).returncode == 0
-    text = run_cli("inspect", str(out)).stdout
+@pytest.fixture(scope="module")
+def short_run(fmus, tmp_path_factory) -> Path:
+    """Ten steps of the default scenario, recorded: what inspect and export read."""
+    out = tmp_path_factory.mktemp("short") / "r.mcap"
+    assert in_process("run", "--stop-time", "0.01", "-o", str(out),
+                      cwd=out.parent).returncode == 0
+    return out
+
+
+def test_inspect_lists_each_channels_fields(short_run):
+    text = in_process("inspect", str(short_run)).stdout
     assert re.search(r"/plant .*\bx, v\b", text) and re.search(r"/dob .*\bF, d_hat\b", text)
 
 
@@ -169,12 +179,10 @@ def test_scenarios_shows_a_builtin_to_copy(fmus, tmp_path):
     assert in_process("check", str(copy)).returncode == 0
 
 
-def test_export_promises_log_csv_only_when_there_is_a_log(run_cli, tmp_path):
-    out = tmp_path / "r.mcap"
-    assert run_cli("run", "--stop-time", "0.01", "-o", str(out)).returncode == 0
-    proc = run_cli("export", str(out), "--csv", str(tmp_path / "csv"))
+def test_export_promises_log_csv_only_when_there_is_a_log(short_run, tmp_path):
+    proc = in_process("export", str(short_run), "--csv", str(tmp_path / "csv"))
     assert proc.returncode == 0
     assert not (tmp_path / "csv" / "log.csv").exists() and "log.csv" not in proc.stdout
     assert "log.csv when the FMUs logged anything" in " ".join(
-        run_cli("export", "--help").stdout.split())
+        in_process("export", "--help").stdout.split())
     assert Path(tmp_path / "csv" / "plant.csv").is_file()

@@ -14,6 +14,8 @@ import pytest
 
 from hapticfmu.results import read
 
+from helpers.cli import in_process
+
 STEPS = re.compile(r"^(\S+): (\d+) steps of 1 ms \(gauss-seidel\) in [\d.]+ s(.*)$")
 
 
@@ -30,18 +32,18 @@ def _summary(stdout: str, out) -> tuple[int, str, str]:
     return steps, first.group(3), verdicts[0]
 
 
-def test_a_completed_run(run_cli, tmp_path):
+def test_a_completed_run(fmus, tmp_path):
     out = tmp_path / "a.mcap"
-    proc = run_cli("run", "paper-typical", "--stop-time", "0.3", "-o", str(out))
+    proc = in_process("run", "paper-typical", "--stop-time", "0.3", "-o", str(out), cwd=tmp_path)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
     steps, rest, verdict = _summary(proc.stdout, out)
     assert steps == 300 and rest.startswith("; closed loop") and verdict == "verdict: stable"
 
 
-def test_an_unstable_run_that_did_not_diverge_says_so_on_stdout_too(run_cli, tmp_path):
+def test_an_unstable_run_that_did_not_diverge_says_so_on_stdout_too(fmus, tmp_path):
     out = tmp_path / "b.mcap"
-    proc = run_cli("run", "paper-coupling", "--set", "wall.K=4451", "--stop-time", "2", "-o",
-                   str(out))
+    proc = in_process("run", "paper-coupling", "--set", "wall.K=4451", "--stop-time", "2", "-o",
+                      str(out), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     steps, _, verdict = _summary(proc.stdout, out)
     assert steps == 2000 and verdict.startswith("verdict: unstable by the linear model")
@@ -49,6 +51,7 @@ def test_an_unstable_run_that_did_not_diverge_says_so_on_stdout_too(run_cli, tmp
 
 
 def test_a_diverged_run_says_its_steps_verdict_and_file(run_cli, tmp_path):
+    # through the real entry point: exit status 4 is the process's (os._exit)
     out = tmp_path / "c.mcap"
     proc = run_cli("run", "paper-typical", "--set", "wall.K=20000", "-o", str(out))
     assert proc.returncode == 4, proc.stderr

@@ -14,15 +14,18 @@ from hapticfmu.models.stewart_layout import Geometry, joint_coordinates
 from hapticfmu.results import read, summarize
 from hapticfmu.results.scene_reader import in_world, read_scene
 
+from helpers.cli import in_process
+
 FOXGLOVE = Path(__file__).resolve().parents[2] / "foxglove"
 TWISTED = ("--set", "operator.amplitude_y=1.5", "--set", "operator.amplitude_rx=0.04",
            "--set", "operator.amplitude_rz=0.06")  # the platform moves and turns off its axes
 
 
 @pytest.fixture(scope="module")
-def six_dof(run_cli, tmp_path_factory):
+def six_dof(fmus, tmp_path_factory):
     out = tmp_path_factory.mktemp("scene") / "six.mcap"
-    proc = run_cli("run", "paper6-proposed", *TWISTED, "--stop-time", "0.5", "-o", str(out))
+    proc = in_process("run", "paper6-proposed", *TWISTED, "--stop-time", "0.5", "-o", str(out),
+                      cwd=out.parent)
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -68,10 +71,10 @@ def test_the_forces_are_drawn_along_the_recorded_forces(six_dof):
         assert drawn == pytest.approx([f * ARROW_M_PER_N for f in force], abs=1e-12)
 
 
-def test_the_1dof_handle_is_at_the_recorded_position(run_cli, tmp_path):
+def test_the_1dof_handle_is_at_the_recorded_position(fmus, tmp_path):
     out = tmp_path / "one.mcap"
-    assert run_cli("run", "paper-typical", "--stop-time", "0.3", "--scene-rate", "10", "-o",
-                   str(out)).returncode == 0
+    assert in_process("run", "paper-typical", "--stop-time", "0.3", "--scene-rate", "10", "-o",
+                      str(out), cwd=tmp_path).returncode == 0
     rec, frames = read(out), read_scene(out)
     assert [f.time_ns for f in frames] == [k * 100_000_000 for k in range(4)]  # 0 .. 0.3 s
     for frame in frames:
@@ -79,15 +82,15 @@ def test_the_1dof_handle_is_at_the_recorded_position(run_cli, tmp_path):
         assert frame.transforms["handle"] == ("world", (rec["plant.x"][k], 0.0, 0.0),
                                               (0.0, 0.0, 0.0, 1.0))
     none = tmp_path / "none.mcap"
-    assert run_cli("run", "paper-typical", "--stop-time", "0.1", "--scene-rate", "0", "-o",
-                   str(none)).returncode == 0
+    assert in_process("run", "paper-typical", "--stop-time", "0.1", "--scene-rate", "0", "-o",
+                      str(none), cwd=tmp_path).returncode == 0
     assert read_scene(none) == [] and "/scene" not in {c["topic"] for c in
                                                         summarize(none)["channels"]}
 
 
 @pytest.mark.parametrize("name, follow", [("hapticfmu-6dof.json", "base"),
                                           ("hapticfmu-1dof.json", "world")])
-def test_each_layouts_3d_panel_finds_its_scene(name, follow, six_dof, run_cli, tmp_path):
+def test_each_layouts_3d_panel_finds_its_scene(name, follow, six_dof, tmp_path):
     layout = json.loads((FOXGLOVE / name).read_text())
     panel = layout["configById"]["3D!device"]
     assert {"3D!device", "Parameters!live", "Plot!timing"} <= set(layout["configById"])
@@ -95,8 +98,8 @@ def test_each_layouts_3d_panel_finds_its_scene(name, follow, six_dof, run_cli, t
         recording = six_dof
     else:
         recording = tmp_path / "one.mcap"
-        assert run_cli("run", "paper-typical", "--stop-time", "0.1", "-o",
-                       str(recording)).returncode == 0
+        assert in_process("run", "paper-typical", "--stop-time", "0.1", "-o",
+                          str(recording), cwd=tmp_path).returncode == 0
     topics = {c["topic"]: c["schema"] for c in summarize(recording)["channels"]}
     assert all(topics.get(t) == "foxglove.SceneUpdate" for t in panel["topics"]), topics
     assert topics["/tf"] == "foxglove.FrameTransforms"

@@ -69,7 +69,7 @@ def _verdict(run_cli, tmp_path, *args):
 @pytest.fixture
 def in_process(fmus, tmp_path):
     """``hapticfmu`` run in this process (tests/helpers/cli.py): the verdict is the run's, not
-    the process's; the unstable and the diverged runs below keep the real entry point."""
+    the process's (test_run_summary.py runs a diverged one through the real entry point)."""
     return lambda *args: cli.in_process(*args, cwd=tmp_path)
 
 
@@ -87,10 +87,10 @@ def test_a_chirp_through_the_resonance_of_a_stable_loop_is_stable(in_process, tm
     assert verdict == "stable"
 
 
-def test_an_unstable_loop_whose_plant_steps_slower_is_unstable(run_cli, tmp_path):
+def test_an_unstable_loop_whose_plant_steps_slower_is_unstable(in_process, tmp_path):
     scenario = tmp_path / "slow_plant.toml"
     scenario.write_text('extends = "paper-typical"\n[components.plant]\nstep = 0.002\n')
-    proc, verdict = _verdict(run_cli, tmp_path, str(scenario), "--set", "wall.K=4000",
+    proc, verdict = _verdict(in_process, tmp_path, str(scenario), "--set", "wall.K=4000",
                              "--set", "wall.B=0", "--stop-time", "3")
     assert verdict.startswith("unstable: plant.v oscillates with a growing amplitude"), verdict
     assert "warning: the loop is unstable" in proc.stderr
@@ -105,10 +105,10 @@ def test_an_unstable_axis_of_a_six_dof_loop_is_found(in_process, tmp_path):
     assert not verdict.startswith("unstable: plant.v_x")
 
 
-def test_what_cannot_be_judged_says_so(run_cli, in_process, tmp_path):
+def test_what_cannot_be_judged_says_so(in_process, tmp_path):
     _, short = _verdict(in_process, tmp_path, "paper-typical", "--stop-time", "0.01")
     assert short == "not judged: fewer than 16 steps recorded"
-    proc, failed = _verdict(run_cli, tmp_path, "paper-typical", "--set", "wall.K=1e9")
+    proc, failed = _verdict(in_process, tmp_path, "paper-typical", "--set", "wall.K=1e9")
     assert proc.returncode == 4 and failed.startswith("unstable: diverged")
 
 
