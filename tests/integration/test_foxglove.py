@@ -23,6 +23,7 @@ from hapticfmu.results import Recording, read
 from hapticfmu.results.schema import schema_fields
 
 from helpers import ROOT
+from helpers.cli import in_process
 
 FOXGLOVE = ROOT / "foxglove"
 
@@ -78,14 +79,14 @@ def channels_of(path: Path) -> dict[str, tuple[str, set[str]]]:
 
 
 @pytest.fixture(scope="module")
-def recorded(run_cli, tmp_path_factory) -> dict[str, Recorded]:
-    """Each layout's loop run by the real CLI, every signal recorded."""
+def recorded(fmus, tmp_path_factory) -> dict[str, Recorded]:
+    """Each layout's loop run by the command line (in this process), every signal recorded."""
     where = tmp_path_factory.mktemp("foxglove")
     out = {}
     for scenario in sorted(set(LOOP.values())):
         mcap = where / f"{scenario}.mcap"
-        proc = run_cli("run", scenario, "--stop-time", STOP_TIME, "--realtime", "20", "-o",
-                       str(mcap))  # paced: /timing as a live run has it
+        proc = in_process("run", scenario, "--stop-time", STOP_TIME, "--realtime", "20", "-o",
+                          str(mcap), cwd=where)  # paced: /timing as a live run has it
         assert proc.returncode == 0, proc.stderr
         out[scenario] = Recorded(channels_of(mcap), read(mcap))
     return out

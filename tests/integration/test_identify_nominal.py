@@ -12,6 +12,8 @@ from orchestrator import prepare
 from orchestrator.core.changes import Changes
 from orchestrator.core.scenario import load_scenario
 
+from helpers.cli import in_process
+
 
 def _result(base=()):
     from orchestrator.studies.identify import Identification
@@ -21,11 +23,11 @@ def _result(base=()):
                           tuple(base))
 
 
-def test_identify_o_writes_the_users_changes_into_the_nominal_scenario(run_cli, tmp_path):
+def test_identify_o_writes_the_users_changes_into_the_nominal_scenario(fmus, tmp_path):
     out = tmp_path / "nominal.toml"
-    proc = run_cli("identify", "--axis", "x", "--duration", "1", "--omega-min", "5",
-                   "--omega-max", "40", "--set", "plant.platform_mass=3.0", "-o", str(out),
-                   cwd=tmp_path)
+    proc = in_process("identify", "--axis", "x", "--duration", "1", "--omega-min", "5",
+                      "--omega-max", "40", "--set", "plant.platform_mass=3.0", "-o", str(out),
+                      cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     system = prepare(str(out))
     assert system.components["plant"].parameters["platform_mass"] == 3.0

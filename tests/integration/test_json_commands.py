@@ -43,9 +43,9 @@ def test_run_json_is_the_summary_at_full_precision(in_process, tmp_path):
     assert report["timing"] is None
 
 
-def test_a_failed_runs_json_says_how_it_ended(run_cli, tmp_path):
-    proc = run_cli("run", "paper-typical", "--set", "wall.K=20000", "-o",
-                   str(tmp_path / "d.mcap"), "--json")
+def test_a_failed_runs_json_says_how_it_ended(in_process, tmp_path):
+    proc = in_process("run", "paper-typical", "--set", "wall.K=20000", "-o",
+                      str(tmp_path / "d.mcap"), "--json")
     assert proc.returncode == 4
     report = json.loads(proc.stdout)
     assert report["outcome"].startswith("diverged: component 'wall': output 'F'")

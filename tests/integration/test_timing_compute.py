@@ -6,6 +6,7 @@ import pytest
 
 from orchestrator.run_io.pacing import Pacer
 
+from helpers.cli import in_process
 from helpers.clocks import VirtualClock
 
 
@@ -30,12 +31,12 @@ def test_each_point_says_how_long_its_step_took_and_what_was_left_of_the_period(
     assert "compute p50 200 us, p99 1500 us, max 1500 us, slack min -500 us" in stats.line()
 
 
-def test_a_paced_recording_holds_compute_and_slack(run_cli, tmp_path):
+def test_a_paced_recording_holds_compute_and_slack(fmus, tmp_path):
     from hapticfmu.results import read
 
     out = tmp_path / "paced.mcap"
-    assert run_cli("run", "--realtime", "4", "--stop-time", "0.2", "-o",
-                   str(out)).returncode == 0
+    assert in_process("run", "--realtime", "4", "--stop-time", "0.2", "-o", str(out),
+                      cwd=tmp_path).returncode == 0
     rec = read(out)
     compute, slack = rec["timing.compute"], rec["timing.slack"]
     assert compute[0] == 0.0 and (compute[1:] > 0).all()
