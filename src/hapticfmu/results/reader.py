@@ -83,31 +83,17 @@ def read(path: str | Path) -> Recording:
     ResultsFileError
         The file cannot be opened or is not a readable MCAP file (one line, naming it).
     """
-    columns: dict[str, list[np.ndarray]] = {}  # per component: blocks of rows, or JSON
-    times: dict[str, list[int]] = {}
-    log: list[LogEntry] = []
-    units: dict[str, str] = {}
-    names: dict[str, list[str]] = {}
     with _open(path) as f:
         try:
             reader = make_reader(f)
-            for schema, channel, message in reader.iter_messages(log_time_order=True):
-                if schema is not None and schema.name == LOG_SCHEMA_NAME:
-                    entry = json.loads(message.data)
-                    log.append(LogEntry(message.log_time, entry["level"], entry["name"],
-                                        entry["message"]))
-                    continue
-                if schema is not None and schema.name.startswith("foxglove."):
-                    continue  # the 3D scene (/tf, /scene): hapticfmu.results.scene_reader
-                component = channel.topic.lstrip("/")
-                if component not in times:
-                    names[component] = _declare(component, schema, units)
-                times.setdefault(component, []).append(message.log_time)
-                columns.setdefault(component, []).append(_values(message.data, schema,
-                                                                 names[component]))
+            # in the file's order when the writer wrote it in time order (ours does), which
+            # is then the time order bit for bit; else mcap's heap over every message
+            found = _collect(reader, ordered=False) or _collect(reader, ordered=True)
+            assert found is not None  # (sorted, it is always a reading)
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         except (McapError, json.JSONDecodeError, ValueError, EOFError, KeyError) as exc:
             raise ResultsFileError(f"{path}: not a readable MCAP recording: {exc}") from None
+    columns, times, log, units, names = found
     if not times:
         return Recording(np.zeros(0), {}, metadata, log=log, units=units)
     # A recording cut short (a full disk: see salvage) may end inside a point, its last row
@@ -123,6 +109,53 @@ def read(path: str | Path) -> Recording:
             signals[f"{component}.{name}"] = table[:, i].copy()
     time_ns = np.asarray(reference, dtype=np.int64)
     return Recording(time_ns / 1e9, signals, metadata, time_ns, log, units)
+
+
+_Reading = tuple[dict[str, list[np.ndarray]], dict[str, list[int]], list[LogEntry],
+                 dict[str, str], dict[str, list[str]]]
+
+
+def _collect(reader, ordered: bool) -> _Reading | None:
+    """(columns, times, log, units, field names) of every component and log message, in
+    log-time order. Unsorted (``ordered`` False), the messages come as the file holds them:
+    None if that is not log-time order (a message read is earlier than the one before it, or
+    the chunks are not listed in file order), where mcap's sorted reading (a heap over every
+    message, ~3x the time) would give another order."""
+    columns: dict[str, list[np.ndarray]] = {}  # per component: blocks of rows, or JSON
+    times: dict[str, list[int]] = {}
+    log: list[LogEntry] = []
+    units: dict[str, str] = {}
+    names: dict[str, list[str]] = {}
+    if not ordered and not _chunks_in_file_order(reader):
+        return None
+    last = -1
+    for schema, channel, message in reader.iter_messages(log_time_order=ordered):
+        is_log = schema is not None and schema.name == LOG_SCHEMA_NAME
+        if not is_log and schema is not None and schema.name.startswith("foxglove."):
+            continue  # the 3D scene (/tf, /scene): hapticfmu.results.scene_reader
+        if not ordered and message.log_time < last:
+            return None
+        last = message.log_time
+        if is_log:
+            entry = json.loads(message.data)
+            log.append(LogEntry(message.log_time, entry["level"], entry["name"],
+                                entry["message"]))
+            continue
+        component = channel.topic.lstrip("/")
+        if component not in times:
+            names[component] = _declare(component, schema, units)
+        times.setdefault(component, []).append(message.log_time)
+        columns.setdefault(component, []).append(_values(message.data, schema,
+                                                         names[component]))
+    return columns, times, log, units, names
+
+
+def _chunks_in_file_order(reader) -> bool:
+    """Whether unsorted reading visits the chunks as they lie in the file (the summary lists
+    them so; without a summary the file is read straight through)."""
+    summary = reader.get_summary()
+    offsets = [c.chunk_start_offset for c in summary.chunk_indexes] if summary else []
+    return all(a < b for a, b in zip(offsets, offsets[1:]))
 
 
 def _declare(component: str, schema, units: dict[str, str]) -> list[str]:
