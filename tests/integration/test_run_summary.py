@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from hapticfmu.results import read
+from hapticfmu.results import read, summarize
 
 from helpers.cli import in_process
 
@@ -28,7 +28,7 @@ def _summary(stdout: str, out) -> tuple[int, str, str]:
     assert len(verdicts) == 1, stdout
     assert lines[-1] == f"results: {out}", stdout
     steps = int(first.group(2))
-    assert read(out).metadata["hapticfmu.run"]["steps_completed"] == str(steps)
+    assert summarize(out)["metadata"]["hapticfmu.run"]["steps_completed"] == str(steps)
     return steps, first.group(3), verdicts[0]
 
 
