@@ -54,17 +54,19 @@ def _blocks(u: np.ndarray, at: np.ndarray, turns: np.ndarray, n: int, start: int
     None where a block holds less than one half-period."""
     d = np.diff(u)
     energy = d[1:-1] ** 2 - d[:-2] * d[2:]
-    sample = at[2:-1]  # the record index of each energy term
     edges = np.linspace(start, n, BLOCKS + 1)
+    # each block [lo, hi) as slices: at, and so the turns' and the energy terms' record
+    # indices (at[2:-1]), increase
+    at_turns, at_sample, at_all = (np.searchsorted(a, edges) for a in (at[turns], at[2:-1], at))
     rows = []
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        inside = turns[(at[turns] >= lo) & (at[turns] < hi)]
-        terms = energy[(sample >= lo) & (sample < hi)]
+    for b, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
+        inside = turns[at_turns[b]:at_turns[b + 1]]
+        terms = energy[at_sample[b]:at_sample[b + 1]]
         if len(inside) < 2 or not len(terms):
             return None
         rows.append((0.5 * (lo + hi) / n, math.sqrt(max(float(terms.mean()), 0.0)),
                      float(np.mean(np.diff(at[inside]))),
-                     float(np.abs(u[(at >= lo) & (at < hi)]).max())))
+                     float(np.abs(u[at_all[b]:at_all[b + 1]]).max())))
     return np.array(rows)
 
 
