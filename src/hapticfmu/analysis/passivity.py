@@ -33,13 +33,14 @@ def _up_to_nyquist(p: LoopParams, backward_difference: bool,
 def _force_gain(p: LoopParams, backward_difference: bool, w: np.ndarray) -> np.ndarray:
     """G(e^{jwT}): the sampled force per sampled position, F_k = -G x_k."""
     theta = w * p.T
-    d = (1.0 - np.exp(-1j * theta)) / p.T if backward_difference else 1j * w
+    back = np.exp(-1j * theta)  # e^{-jwT}, shared by the difference and the filters
+    d = (1.0 - back) / p.T if backward_difference else 1j * w
 
     def filtered(cutoff_hz: float) -> np.ndarray:
         if cutoff_hz <= 0.0:
             return d
         a = math.exp(-2.0 * math.pi * cutoff_hz * p.T)
-        return d * (1.0 - a) / (1.0 - a * np.exp(-1j * theta))
+        return d * (1.0 - a) / (1.0 - a * back)
 
     gain = (p.K + p.Kc) + p.B * filtered(p.wall_fc) + p.Bc * filtered(p.controller_fc)
     return gain * np.exp(-1j * p.delay * theta)  # the DAC's computation delay
@@ -162,9 +163,10 @@ def passivity_boundary(p: LoopParams, backward_difference: bool, K_high: float =
     Returns
     -------
     float
-        K [N/m] by bisection on ``colgate_schenkel_margin`` (which falls as K rises); 0 when
-        the loop is not passive even at K = 0. For the backward difference it is
-        2 (b - |B + Bc|) / T; for the sampled velocity 2 b / T, whatever the damping.
+        K [N/m] where ``colgate_schenkel_margin`` (which falls as K rises) reaches 0, on its
+        frequency grid; 0 when the loop is not passive even at K = 0. For the backward
+        difference it is 2 (b - |B + Bc|) / T; for the sampled velocity 2 b / T, whatever the
+        damping.
     """
     largest = _largest_passive(p, backward_difference, "K", K_high)
     return 0.0 if math.isnan(largest) else largest
@@ -176,7 +178,8 @@ def largest_passive_bc(p: LoopParams, backward_difference: bool,
     Schenkel).
 
     The margin is the least over frequency of functions affine in Bc, so it is concave in
-    Bc and the passive Bc form one interval: its upper end is found by bisection.
+    Bc and the passive Bc form one interval: its upper end is where the first of them
+    reaches 0.
 
     Parameters
     ----------
@@ -197,22 +200,31 @@ def largest_passive_bc(p: LoopParams, backward_difference: bool,
     return _largest_passive(p, backward_difference, "Bc", Bc_high)
 
 
-def _largest_passive(p: LoopParams, backward_difference: bool, name: str,
-                     high: float) -> float:
-    """The upper end of the interval [0, x] of ``p.<name>`` over which the loop is passive
-    (the margin is concave in K and in Bc), by bisection; nan if not passive at 0, inf if
-    still passive at ``high``."""
+def _largest_passive(p: LoopParams, backward_difference: bool, name: str, high: float,
+                     points: int = 20000) -> float:
+    """The upper end of the interval [0, x] of ``p.<name>`` (K or Bc) over which the loop is
+    passive; nan if not passive at 0, inf if still passive at ``high``.
+
+    G is affine in K and in Bc and the required damping is linear in G, so on the grid of
+    ``colgate_schenkel_margin`` the margin is min_w (b - r0(w) - x r1(w)) and x is the least
+    (b - r0)/r1 where r1 > 0: exact, where a bisection on the margin takes ~45 evaluations.
+    """
     from dataclasses import replace
 
-    def passive(x: float) -> bool:
-        changed = replace(p, K=x) if name == "K" else replace(p, Bc=x)
-        return colgate_schenkel_margin(changed, backward_difference) >= 0.0
+    def at(q: LoopParams, x: float) -> LoopParams:
+        return replace(q, K=x) if name == "K" else replace(q, Bc=x)
 
-    if not passive(0.0):
+    w, theta, at_zero = _up_to_nyquist(at(p, 0.0), backward_difference, points)
+    per_unit = at(replace(p, K=0.0, Kc=0.0, B=0.0, Bc=0.0), 1.0)  # G's change per unit
+    slack = p.b - colgate_schenkel_required(p, theta, at_zero)
+    slope = colgate_schenkel_required(p, theta, _force_gain(per_unit, backward_difference, w))
+    if np.min(slack) < 0.0:
         return math.nan
-    if passive(high):
+    rising = slope > 0.0
+    if not rising.any():
         return math.inf
-    return narrow(passive, 0.0, high)[0]
+    largest = float(np.min(slack[rising] / slope[rising]))
+    return math.inf if largest >= high else largest
 
 
 # ---- the hand's port of the whole loop, the DOB on or off ------------------------------------
