@@ -240,3 +240,15 @@ def test_the_report_embeds_its_figures_and_lists_its_files_last(reproduced):
         p.name for p in reproduced.iterdir() if p.suffix in (".png", ".mcap")}
     filtered = [cells for rows in _tables(text) for _, cells in rows[:1] if cells[0] == "T [ms]"]
     assert filtered  # the sample period's unit in its header
+
+
+def test_the_responses_table_is_what_the_recordings_hold(reproduced):
+    """The report and Figs. 10, 11, 13 draw the points kept as they were written: the final
+    values in the table are the MCAP file's, read back."""
+    from hapticfmu.results import read
+
+    rows = {cells[0]: cells for _, cells in _tables((reproduced / "report.md").read_text())[0][1:]}
+    rec = read(reproduced / "paper-proposed.mcap")
+    assert rows["paper-proposed"][1] == f"{-rec['wall.F'][-1]:.4f}"
+    assert rows["paper-proposed"][3] == f"{rec['plant.x'].max() * 1e3:.3f}"
+    assert rows["paper-proposed"][4] == f"{rec['plant.x'][-1] * 1e3:.3f}"

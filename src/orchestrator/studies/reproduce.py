@@ -1,8 +1,9 @@
 """`hapticfmu reproduce`: the paper's Figs. 9-14 and a report of the numbers behind them.
 
-Every figure comes from recorded MCAP runs (read back with hapticfmu.results.read) or from the
-analysis package; the admittance figures also carry stepped-sine points measured through the
-FMUs. Nothing is drawn by hand, and no formula is tuned to hit the paper's numbers.
+Every figure comes from recorded runs (the points each MCAP file holds, kept in memory as they
+are written: reading the files back took ~10 % of the command) or from the analysis package;
+the admittance figures also carry stepped-sine points measured through the FMUs. Nothing is
+drawn by hand, and no formula is tuned to hit the paper's numbers.
 """
 
 from __future__ import annotations
@@ -22,10 +23,10 @@ from hapticfmu.analysis import (
 )
 from hapticfmu.analysis.transparency import db_mismatch, index_time_domain, position_error
 from hapticfmu.analysis.weight import Weight
-from hapticfmu.results import read
+from hapticfmu.results import Recording
 
 from ..core.changes import Changes
-from ..core.master import simulate, simulate_to_arrays
+from ..core.master import ArrayRecorder, simulate, simulate_to_arrays
 from ..core.pool import process_pool
 from ..run_io.recorder import McapRecorder
 from ..runner import prepare
@@ -76,9 +77,11 @@ def reproduce(out: Path) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     recs = {}
     for scheme in each("Figs. 10, 11, 13: the three schemes' runs", SCHEMES):
-        path = out / f"{scheme}.mcap"
-        simulate(prepare(scheme), [McapRecorder(path)], pool=process_pool())
-        recs[scheme] = read(path)
+        kept = ArrayRecorder()
+        simulate(prepare(scheme), [McapRecorder(out / f"{scheme}.mcap"), kept],
+                 pool=process_pool())
+        time_ns = np.asarray(kept.time_ns, dtype=np.int64)
+        recs[scheme] = Recording(time_ns / 1e9, kept.arrays(), time_ns=time_ns)
     response_figure(recs["paper-typical"], "Fig. 10: typical scheme (wall only)",
                     out / "fig10_typical_response.png")
     response_figure(recs["paper-dob"], "Fig. 11: wall + disturbance observer",
@@ -104,7 +107,7 @@ def reproduce(out: Path) -> Path:
                      *dob_passivity_section()]
         report.write_text(_report(recs, params, measured, curves, minima,
                                   passivity_section() + "\n" + "\n".join(questions))
-                          + "\n" + open_questions_section() + "\n" + beyond_section() + "\n"
+                          + "\n" + open_questions_section(recs) + "\n" + beyond_section() + "\n"
                           + "\n".join(_files_section()) + "\n")  # the files at the end
     return report
 

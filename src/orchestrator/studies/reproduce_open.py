@@ -4,6 +4,7 @@ the human hand on the handle, and an encoder's quantization with Coulomb frictio
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import replace
 
 import numpy as np
@@ -38,11 +39,15 @@ def _passive(p: LoopParams) -> str:
     return f"{colgate_schenkel_margin(p, False):+.3f}"
 
 
-def schemes_section() -> list[str]:
+Runs = Mapping[str, Mapping[str, np.ndarray]]  # a scheme's run as it is: "comp.var" -> values
+
+
+def schemes_section(runs: Runs | None = None) -> list[str]:
+    """The four schemes side by side; ``runs`` has those already run as they are."""
     rows = []
     for scheme in SCHEMES:
         p = loop_params(scheme)
-        y, _ = simulate_to_arrays(prepare(scheme))
+        y = runs[scheme] if runs and scheme in runs else simulate_to_arrays(prepare(scheme))[0]
         w, ratio = _peak(p)
         rows.append([scheme, f"{-y['wall.F'][-1]:.3f}", f"{y['plant.x'][-1] * 1e3:.3f}",
                      f"{index_frequency_domain(p, model='sampled'):.3e}", f"{w:.1f}",
@@ -121,5 +126,5 @@ def quantization_section() -> list[str]:
     return lines
 
 
-def open_questions_section() -> str:
-    return "\n".join([*schemes_section(), *hand_section(), *quantization_section()])
+def open_questions_section(runs: Runs | None = None) -> str:
+    return "\n".join([*schemes_section(runs), *hand_section(), *quantization_section()])
