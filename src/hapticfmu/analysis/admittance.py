@@ -9,12 +9,38 @@ wall and controller acting on x_k, v_k, and the DOB's own discrete recursion
 
 from __future__ import annotations
 
-import control
+from typing import TYPE_CHECKING
+
 import numpy as np
 from scipy.linalg import expm as _expm
 
 from .loop import LoopParams
 from .matrices import loop_matrices
+
+if TYPE_CHECKING:
+    import control
+
+
+def sampled_data_arrays(p: LoopParams,
+                        command_input: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``sampled_data_loop``'s A, B, C as arrays: for the callers that need no
+    control.StateSpace (importing python-control is ~1.5 s of a command's start, and building
+    one costs more than the matrices).
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    command_input : bool
+        As ``sampled_data_loop``.
+
+    Returns
+    -------
+    (ndarray, ndarray, ndarray)
+        A (n, n), B (n, 1 or 2), C (2, n).
+    """
+    A, B, C = loop_matrices(p, command_input, expm=_expm)
+    return np.asarray(A, dtype=float), np.asarray(B, dtype=float), np.asarray(C, dtype=float)
 
 
 def sampled_data_loop(p: LoopParams, command_input: bool = False) -> control.StateSpace:
@@ -46,7 +72,9 @@ def sampled_data_loop(p: LoopParams, command_input: bool = False) -> control.Sta
     NotImplementedError
         A Jacobi loop with the DOB on or a backward-difference velocity.
     """
-    A, B, C = loop_matrices(p, command_input, expm=_expm)
+    import control
+
+    A, B, C = sampled_data_arrays(p, command_input)
     return control.ss(A, B, C, np.zeros((2, B.shape[1])), p.T)
 
 
@@ -65,10 +93,9 @@ def sampled_data_admittance(p: LoopParams, omega: np.ndarray) -> np.ndarray:
     ndarray of complex
         V/F_h [m/(N s)] at each frequency.
     """
-    loop = sampled_data_loop(p)
+    A, B, C = sampled_data_arrays(p)
     z = np.exp(1j * np.atleast_1d(np.asarray(omega, dtype=float)) * p.T)
-    return discrete_response(np.asarray(loop.A), np.asarray(loop.B)[:, 0],
-                             np.asarray(loop.C)[1], z)
+    return discrete_response(A, B[:, 0], C[1], z)
 
 
 def discrete_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, z: np.ndarray) -> np.ndarray:

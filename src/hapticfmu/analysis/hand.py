@@ -13,7 +13,7 @@ import numpy as np
 from scipy import integrate
 from scipy.linalg import expm
 
-from .admittance import discrete_response, sampled_data_loop
+from .admittance import discrete_response, sampled_data_arrays
 from .loop import Hand, LoopParams
 
 
@@ -65,9 +65,8 @@ def hand_loop(p: LoopParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         A, B (the intent: F* or x_d by ``hand.drive``) and C (rows x, v, F_h) over the state
         (the device loop's, x_h, v_h).
     """
-    device = sampled_data_loop(p)
-    return close_with_hand(np.asarray(device.A), np.asarray(device.B)[:, 0],
-                           np.asarray(device.C), _hand_of(p), p.T)
+    A, B, C = sampled_data_arrays(p)
+    return close_with_hand(A, B[:, 0], C, _hand_of(p), p.T)
 
 
 def close_with_hand(Ad: np.ndarray, Bd: np.ndarray, Cd: np.ndarray, hand: Hand,

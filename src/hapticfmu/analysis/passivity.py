@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .admittance import discrete_response, sampled_data_loop
+from .admittance import discrete_response, sampled_data_arrays
 from .bisection import bracket, narrow
 from .energy import colgate_schenkel_required, energy_of_gain
 from .loop import LoopParams
@@ -255,10 +255,9 @@ def hand_impedance(p: LoopParams, omega: np.ndarray) -> np.ndarray:
     ndarray of complex
         F_h / ((x_{k+1} - x_k)/T) [N s/m] at each frequency.
     """
-    loop = sampled_data_loop(p)
+    A, B, C = sampled_data_arrays(p)
     z = np.exp(1j * np.atleast_1d(np.asarray(omega, dtype=float)) * p.T)
-    x = discrete_response(np.asarray(loop.A), np.asarray(loop.B)[:, 0],
-                          np.asarray(loop.C)[0], z)
+    x = discrete_response(A, B[:, 0], C[0], z)
     return p.T / ((z - 1.0) * x)
 
 
@@ -279,7 +278,7 @@ def hand_port_margin(p: LoopParams, points: int = 20000) -> tuple[float, float]:
         which is passive to no hand) and the frequency [rad/s] of the minimum. At low frequency
         Re Z_h is b + B + Bc - (K + Kc) T/2: the damping, less the held spring's lag.
     """
-    if max(abs(np.linalg.eigvals(np.asarray(sampled_data_loop(p).A)))) >= 1.0:
+    if max(abs(np.linalg.eigvals(sampled_data_arrays(p)[0]))) >= 1.0:
         return -math.inf, math.nan
     w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)
     real = np.real(hand_impedance(p, w))

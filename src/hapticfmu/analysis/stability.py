@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .admittance import sampled_data_loop
+from .admittance import sampled_data_arrays
 from .bisection import bracket, narrow
 from .hand import hand_loop
 from .loop import LoopParams
@@ -43,7 +43,7 @@ def state_matrix(p: LoopParams) -> np.ndarray:
     ndarray
         A; with a hand on the handle (``p.hand``), of the loop the hand closes.
     """
-    return hand_loop(p)[0] if p.hand is not None else np.asarray(sampled_data_loop(p).A)
+    return hand_loop(p)[0] if p.hand is not None else sampled_data_arrays(p)[0]
 
 
 def affine_in(p: LoopParams, name: str) -> tuple[np.ndarray, np.ndarray]:

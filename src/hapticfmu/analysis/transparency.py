@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from scipy import integrate
 
@@ -17,6 +17,11 @@ from .admittance import (
 from .loop import LoopParams
 from .weight import Weight
 
+# python-control (~1.5 s to import) only where a discrete model is simulated: the frequency
+# readings, which a sweep point and the stability map compute, need numpy only
+if TYPE_CHECKING:
+    import control
+
 
 def _yv_grows(p: LoopParams, reading: str) -> bool:
     """Yv grows like s without bound (B = 0; Bc = 0 as printed): its weighted error does not
@@ -27,6 +32,8 @@ def _yv_grows(p: LoopParams, reading: str) -> bool:
 def _squared_error(p: LoopParams, model: control.TransferFunction, force: np.ndarray,
                    measured: np.ndarray) -> float:
     """int (y - measured)^2 dt, y the discrete ``model``'s response to the sampled force."""
+    import control
+
     t = np.arange(len(force)) * p.T
     y = np.asarray(control.forced_response(model, T=t, U=np.asarray(force)).outputs)
     return float(p.T * np.sum((y - np.asarray(measured)) ** 2))
@@ -161,6 +168,8 @@ def band_index_measured(p: LoopParams, force: np.ndarray, v_h: np.ndarray, weigh
     """
     if virtual_coefficients(p, reading)[0] == 0.0:
         return math.nan
+    import control
+
     force = np.asarray(force, dtype=float)
     t = np.arange(len(force)) * p.T
     v_v = np.asarray(control.forced_response(discrete_virtual_admittance(p, reading), T=t,
@@ -275,6 +284,8 @@ def discrete_virtual_admittance(p: LoopParams, reading: str = "wall") -> control
                          "no discrete Yv, and J is infinite")
     # s/(Bc s) as printed with Kc = 0 is the constant 1/Bc: its common factor cancelled, so
     # the discrete Yv has no 0/0 at z = 1 (omega = 0)
+    import control
+
     cont = control.tf([1.0, 0.0], [damping, stiffness])
     return control.minreal(control.sample_system(cont, p.T, method="zoh"), verbose=False)
 
@@ -333,6 +344,8 @@ def position_error(p: LoopParams, force: np.ndarray, x_h: np.ndarray,
     damping, stiffness = virtual_coefficients(p, reading)
     if damping == 0.0 and stiffness == 0.0:
         return math.inf
+    import control
+
     yv_over_s = control.sample_system(control.tf([1.0], [damping, stiffness]), p.T,
                                       method="zoh")
     return _squared_error(p, yv_over_s, force, x_h)
