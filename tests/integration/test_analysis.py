@@ -15,17 +15,6 @@ from hapticfmu.analysis import (
 from hapticfmu.analysis.transparency import index_time_domain
 from orchestrator.studies.measure import exponential_response, loop_params, measure_admittance
 
-OMEGAS = [1.0, 3.0, 10.0, 17.0, 30.0, 100.0, 250.0, 500.0]
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("scenario", ["paper-typical", "paper-proposed"])
-def test_empirical_admittance_matches_exact_sampled_data_within_1pct_and_1deg(fmus, scenario):
-    measured = measure_admittance(scenario, OMEGAS)
-    exact = sampled_data_admittance(loop_params(scenario), np.array(OMEGAS))
-    np.testing.assert_array_less(np.abs(np.abs(measured) / np.abs(exact) - 1), 0.01)
-    np.testing.assert_array_less(np.abs(np.degrees(np.angle(measured / exact))), 1.0)
-
 
 @pytest.mark.slow
 def test_parseval_time_and_frequency_domain_indices_agree_within_1pct(fmus):

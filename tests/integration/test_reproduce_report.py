@@ -252,3 +252,17 @@ def test_the_responses_table_is_what_the_recordings_hold(reproduced):
     assert rows["paper-proposed"][1] == f"{-rec['wall.F'][-1]:.4f}"
     assert rows["paper-proposed"][3] == f"{rec['plant.x'].max() * 1e3:.3f}"
     assert rows["paper-proposed"][4] == f"{rec['plant.x'][-1] * 1e3:.3f}"
+
+
+def test_the_fmus_admittance_is_the_exact_sampled_data_yt(reproduced):
+    """Stepped sines through the FMUs (``measure_admittance``) at reproduce's nine frequencies,
+    1 to 300 rad/s and the resonance among them, are the exact sampled-data Yt of the typical
+    and the proposed scheme within 1 % and 1 deg (the report gives the worst: ~1e-9). Other
+    loops up to 500 rad/s: test_analysis.py."""
+    rows = {cells[0]: cells[3] for _, cells in
+            _tables((reproduced / "report.md").read_text())[1][1:]}
+    assert set(rows) == {"paper-typical", "paper-proposed"}
+    for worst in rows.values():
+        magnitude, phase = re.fullmatch(r"max (\S+) in magnitude, (\S+) deg in phase",
+                                        worst).groups()
+        assert float(magnitude) < 0.01 and float(phase) < 1.0
