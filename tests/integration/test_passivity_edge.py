@@ -14,6 +14,8 @@ from scipy.optimize import brentq
 from hapticfmu.analysis import LoopParams
 from hapticfmu.analysis.stability import bc_stability_edge
 
+from helpers.cli import in_process
+
 
 def two_state_radius(bc: float, K: float = 200.0, B: float = 1.0, m: float = 0.6576,
                      b: float = 1.566, T: float = 1e-3) -> float:
@@ -33,8 +35,9 @@ def test_the_edge_is_where_the_two_state_loop_reaches_the_unit_circle():
     assert bc_stability_edge(LoopParams(K=7000.0)) == 0.0  # past the Z-width at Bc = 0
 
 
-def test_passivity_json_gives_the_edge_and_keeps_the_conditions_bound(run_cli):
-    proc = run_cli("passivity", "--json")
+@pytest.mark.slow  # the whole report: the energy tests through the FMUs, the Bc table
+def test_passivity_json_gives_the_edge_and_keeps_the_conditions_bound(fmus, tmp_path):
+    proc = in_process("passivity", "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["largest_passive_Bc_Ns_per_m"] == "inf"  # K < 2b/T: the condition alone

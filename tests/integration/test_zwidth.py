@@ -14,6 +14,8 @@ from hapticfmu.analysis import LoopParams
 from hapticfmu.analysis.stability import damping_edge, pole_boundary, spectral_radius
 from orchestrator.studies.zwidth import zwidth
 
+from helpers.cli import in_process
+
 P = LoopParams()
 
 
@@ -80,11 +82,13 @@ def test_the_large_damping_edge_through_the_fmus(fmus):
         assert [r.metrics["stable"] for r in rows] == [1.0, 0.0], extra
 
 
-def test_stability_json_holds_the_zwidth_and_its_closure(run_cli, tmp_path):
-    """One K is enough: the Z-width and its closure are exact, whatever the co-simulated grid."""
-    proc = run_cli("stability", "--K", "2000", "--B", "0", "--stop-time", "0.3",
-                   "--set", "wall.velocity_from_position=true", "-o", str(tmp_path / "m.png"),
-                   "--json")
+@pytest.mark.slow  # a co-simulation, the Z-width's 40 exact loops and the map, in this process
+def test_stability_json_holds_the_zwidth_and_its_closure(fmus, tmp_path):
+    """One K is enough: the Z-width and its closure are exact, whatever the co-simulated grid.
+    In this process: test_json_output.py runs stability --json through the entry point."""
+    proc = in_process("stability", "--K", "2000", "--B", "0", "--stop-time", "0.3",
+                      "--set", "wall.velocity_from_position=true", "-o", str(tmp_path / "m.png"),
+                      "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["velocity"] == "backward difference"
