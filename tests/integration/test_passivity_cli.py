@@ -33,8 +33,10 @@ def test_passivity_json_for_an_encoder_velocity(fmus, tmp_path):
     assert table[(1e-3, 100.0)] > 3.0 > table[(1e-3, 200.0)]
 
 
-def test_passivity_of_the_proposed_scheme_with_an_encoder_is_said_in_words(run_cli):
-    proc = run_cli("passivity", "paper-proposed", *ENCODER)
+@pytest.mark.slow  # the whole report: the energy tests through the FMUs, the Bc table
+def test_passivity_of_the_proposed_scheme_with_an_encoder_is_said_in_words(fmus, tmp_path):
+    # in this process: the six-DOF refusal below runs the command through the entry point
+    proc = in_process("passivity", "paper-proposed", *ENCODER, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     first = proc.stdout.splitlines()[0]
     assert first.startswith("paper-proposed: not passive (Colgate & Schenkel, backward "
