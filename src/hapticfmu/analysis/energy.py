@@ -28,7 +28,14 @@ def colgate_schenkel_required(p: LoopParams, theta: np.ndarray, g: np.ndarray) -
     ndarray
         [N s/m].
     """
-    return p.T / (2.0 * (1.0 - np.cos(theta))) * np.real((1.0 - np.exp(-1j * theta)) * g)
+    scale, lag = colgate_schenkel_factors(p, theta)
+    return scale * np.real(lag * g)
+
+
+def colgate_schenkel_factors(p: LoopParams, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``colgate_schenkel_required``'s factors that do not depend on G, for a caller that
+    asks it of several G on one grid: T/(2(1 - cos wT)) and 1 - e^{-jwT}."""
+    return p.T / (2.0 * (1.0 - np.cos(theta))), 1.0 - np.exp(-1j * theta)
 
 
 def energy_of_gain(p: LoopParams, g: complex, omega: float, amplitude: float,

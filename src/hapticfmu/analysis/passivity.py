@@ -19,7 +19,7 @@ import numpy as np
 
 from .admittance import discrete_response, sampled_data_arrays
 from .bisection import bracket, narrow
-from .energy import colgate_schenkel_required, energy_of_gain
+from .energy import colgate_schenkel_factors, colgate_schenkel_required, energy_of_gain
 from .loop import LoopParams
 
 
@@ -30,8 +30,20 @@ def _up_to_nyquist(p: LoopParams, backward_difference: bool,
     return w, w * p.T, _force_gain(p, backward_difference, w)
 
 
-def _force_gain(p: LoopParams, backward_difference: bool, w: np.ndarray) -> np.ndarray:
-    """G(e^{jwT}): the sampled force per sampled position, F_k = -G x_k."""
+def _force_gain(p: LoopParams, backward_difference: bool, w: np.ndarray,
+                velocities: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """G(e^{jwT}): the sampled force per sampled position, F_k = -G x_k; ``velocities``
+    (``_velocities``' at w, for p's T and filters) if the caller has them."""
+    theta = w * p.T
+    wall, controller = velocities or _velocities(p, backward_difference, w)
+    gain = (p.K + p.Kc) + p.B * wall + p.Bc * controller
+    return gain * np.exp(-1j * p.delay * theta)  # the DAC's computation delay
+
+
+def _velocities(p: LoopParams, backward_difference: bool,
+                w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The wall's and the controller's velocity per position at w, each filtered as its
+    component has it: G's factors that do not depend on K, B or Bc."""
     theta = w * p.T
     back = np.exp(-1j * theta)  # e^{-jwT}, shared by the difference and the filters
     d = (1.0 - back) / p.T if backward_difference else 1j * w
@@ -42,8 +54,7 @@ def _force_gain(p: LoopParams, backward_difference: bool, w: np.ndarray) -> np.n
         a = math.exp(-2.0 * math.pi * cutoff_hz * p.T)
         return d * (1.0 - a) / (1.0 - a * back)
 
-    gain = (p.K + p.Kc) + p.B * filtered(p.wall_fc) + p.Bc * filtered(p.controller_fc)
-    return gain * np.exp(-1j * p.delay * theta)  # the DAC's computation delay
+    return filtered(p.wall_fc), filtered(p.controller_fc)
 
 
 def passivity_margin(p: LoopParams, backward_difference: bool, points: int = 20000) -> float:
@@ -214,10 +225,14 @@ def _largest_passive(p: LoopParams, backward_difference: bool, name: str, high: 
     def at(q: LoopParams, x: float) -> LoopParams:
         return replace(q, K=x) if name == "K" else replace(q, Bc=x)
 
-    w, theta, at_zero = _up_to_nyquist(at(p, 0.0), backward_difference, points)
-    per_unit = at(replace(p, K=0.0, Kc=0.0, B=0.0, Bc=0.0), 1.0)  # G's change per unit
-    slack = p.b - colgate_schenkel_required(p, theta, at_zero)
-    slope = colgate_schenkel_required(p, theta, _force_gain(per_unit, backward_difference, w))
+    w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)  # _up_to_nyquist's
+    velocities = _velocities(p, backward_difference, w)  # G's and the required damping's
+    scale, lag = colgate_schenkel_factors(p, w * p.T)  # factors, computed once for both
+    at_zero = _force_gain(at(p, 0.0), backward_difference, w, velocities)
+    per_unit = _force_gain(at(replace(p, K=0.0, Kc=0.0, B=0.0, Bc=0.0), 1.0),
+                           backward_difference, w, velocities)
+    slack = p.b - scale * np.real(lag * at_zero)  # colgate_schenkel_required's
+    slope = scale * np.real(lag * per_unit)
     if np.min(slack) < 0.0:
         return math.nan
     rising = slope > 0.0
