@@ -229,12 +229,12 @@ def _largest_passive(p: LoopParams, backward_difference: bool, name: str, high: 
     velocities = _velocities(p, backward_difference, w)  # G's and the required damping's
     scale, lag = colgate_schenkel_factors(p, w * p.T)  # factors, computed once for both
     at_zero = _force_gain(at(p, 0.0), backward_difference, w, velocities)
-    per_unit = _force_gain(at(replace(p, K=0.0, Kc=0.0, B=0.0, Bc=0.0), 1.0),
-                           backward_difference, w, velocities)
     slack = p.b - scale * np.real(lag * at_zero)  # colgate_schenkel_required's
-    slope = scale * np.real(lag * per_unit)
     if np.min(slack) < 0.0:
         return math.nan
+    per_unit = _force_gain(at(replace(p, K=0.0, Kc=0.0, B=0.0, Bc=0.0), 1.0),
+                           backward_difference, w, velocities)
+    slope = scale * np.real(lag * per_unit)
     rising = slope > 0.0
     if not rising.any():
         return math.inf
