@@ -34,7 +34,21 @@ def colgate_schenkel_required(p: LoopParams, theta: np.ndarray, g: np.ndarray) -
 
 def colgate_schenkel_factors(p: LoopParams, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``colgate_schenkel_required``'s factors that do not depend on G, for a caller that
-    asks it of several G on one grid: T/(2(1 - cos wT)) and 1 - e^{-jwT}."""
+    asks it of several G on one grid.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (its T).
+    theta : ndarray
+        w T over (0, pi].
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        T/(2(1 - cos wT)) [s] and 1 - e^{-jwT}: the required damping is the first times
+        Re{second G}.
+    """
     return p.T / (2.0 * (1.0 - np.cos(theta))), 1.0 - np.exp(-1j * theta)
 
 
