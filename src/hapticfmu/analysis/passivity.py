@@ -17,9 +17,9 @@ import math
 
 import numpy as np
 
-from .admittance import discrete_response, sampled_data_loop
+from .admittance import discrete_response, sampled_data_arrays
 from .bisection import bracket, narrow
-from .energy import colgate_schenkel_required, energy_of_gain
+from .energy import colgate_schenkel_factors, colgate_schenkel_required, energy_of_gain
 from .loop import LoopParams
 
 
@@ -30,19 +30,31 @@ def _up_to_nyquist(p: LoopParams, backward_difference: bool,
     return w, w * p.T, _force_gain(p, backward_difference, w)
 
 
-def _force_gain(p: LoopParams, backward_difference: bool, w: np.ndarray) -> np.ndarray:
-    """G(e^{jwT}): the sampled force per sampled position, F_k = -G x_k."""
+def _force_gain(p: LoopParams, backward_difference: bool, w: np.ndarray,
+                velocities: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """G(e^{jwT}): the sampled force per sampled position, F_k = -G x_k; ``velocities``
+    (``_velocities``' at w, for p's T and filters) if the caller has them."""
     theta = w * p.T
-    d = (1.0 - np.exp(-1j * theta)) / p.T if backward_difference else 1j * w
+    wall, controller = velocities or _velocities(p, backward_difference, w)
+    gain = (p.K + p.Kc) + p.B * wall + p.Bc * controller
+    return gain * np.exp(-1j * p.delay * theta)  # the DAC's computation delay
+
+
+def _velocities(p: LoopParams, backward_difference: bool,
+                w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The wall's and the controller's velocity per position at w, each filtered as its
+    component has it: G's factors that do not depend on K, B or Bc."""
+    theta = w * p.T
+    back = np.exp(-1j * theta)  # e^{-jwT}, shared by the difference and the filters
+    d = (1.0 - back) / p.T if backward_difference else 1j * w
 
     def filtered(cutoff_hz: float) -> np.ndarray:
         if cutoff_hz <= 0.0:
             return d
         a = math.exp(-2.0 * math.pi * cutoff_hz * p.T)
-        return d * (1.0 - a) / (1.0 - a * np.exp(-1j * theta))
+        return d * (1.0 - a) / (1.0 - a * back)
 
-    gain = (p.K + p.Kc) + p.B * filtered(p.wall_fc) + p.Bc * filtered(p.controller_fc)
-    return gain * np.exp(-1j * p.delay * theta)  # the DAC's computation delay
+    return filtered(p.wall_fc), filtered(p.controller_fc)
 
 
 def passivity_margin(p: LoopParams, backward_difference: bool, points: int = 20000) -> float:
@@ -162,9 +174,10 @@ def passivity_boundary(p: LoopParams, backward_difference: bool, K_high: float =
     Returns
     -------
     float
-        K [N/m] by bisection on ``colgate_schenkel_margin`` (which falls as K rises); 0 when
-        the loop is not passive even at K = 0. For the backward difference it is
-        2 (b - |B + Bc|) / T; for the sampled velocity 2 b / T, whatever the damping.
+        K [N/m] where ``colgate_schenkel_margin`` (which falls as K rises) reaches 0, on its
+        frequency grid; 0 when the loop is not passive even at K = 0. For the backward
+        difference it is 2 (b - |B + Bc|) / T; for the sampled velocity 2 b / T, whatever the
+        damping.
     """
     largest = _largest_passive(p, backward_difference, "K", K_high)
     return 0.0 if math.isnan(largest) else largest
@@ -176,7 +189,8 @@ def largest_passive_bc(p: LoopParams, backward_difference: bool,
     Schenkel).
 
     The margin is the least over frequency of functions affine in Bc, so it is concave in
-    Bc and the passive Bc form one interval: its upper end is found by bisection.
+    Bc and the passive Bc form one interval: its upper end is where the first of them
+    reaches 0.
 
     Parameters
     ----------
@@ -197,22 +211,35 @@ def largest_passive_bc(p: LoopParams, backward_difference: bool,
     return _largest_passive(p, backward_difference, "Bc", Bc_high)
 
 
-def _largest_passive(p: LoopParams, backward_difference: bool, name: str,
-                     high: float) -> float:
-    """The upper end of the interval [0, x] of ``p.<name>`` over which the loop is passive
-    (the margin is concave in K and in Bc), by bisection; nan if not passive at 0, inf if
-    still passive at ``high``."""
+def _largest_passive(p: LoopParams, backward_difference: bool, name: str, high: float,
+                     points: int = 20000) -> float:
+    """The upper end of the interval [0, x] of ``p.<name>`` (K or Bc) over which the loop is
+    passive; nan if not passive at 0, inf if still passive at ``high``.
+
+    G is affine in K and in Bc and the required damping is linear in G, so on the grid of
+    ``colgate_schenkel_margin`` the margin is min_w (b - r0(w) - x r1(w)) and x is the least
+    (b - r0)/r1 where r1 > 0: exact, where a bisection on the margin takes ~45 evaluations.
+    """
     from dataclasses import replace
 
-    def passive(x: float) -> bool:
-        changed = replace(p, K=x) if name == "K" else replace(p, Bc=x)
-        return colgate_schenkel_margin(changed, backward_difference) >= 0.0
+    def at(q: LoopParams, x: float) -> LoopParams:
+        return replace(q, K=x) if name == "K" else replace(q, Bc=x)
 
-    if not passive(0.0):
+    w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)  # _up_to_nyquist's
+    velocities = _velocities(p, backward_difference, w)  # G's and the required damping's
+    scale, lag = colgate_schenkel_factors(p, w * p.T)  # factors, computed once for both
+    at_zero = _force_gain(at(p, 0.0), backward_difference, w, velocities)
+    slack = p.b - scale * np.real(lag * at_zero)  # colgate_schenkel_required's
+    if np.min(slack) < 0.0:
         return math.nan
-    if passive(high):
+    per_unit = _force_gain(at(replace(p, K=0.0, Kc=0.0, B=0.0, Bc=0.0), 1.0),
+                           backward_difference, w, velocities)
+    slope = scale * np.real(lag * per_unit)
+    rising = slope > 0.0
+    if not rising.any():
         return math.inf
-    return narrow(passive, 0.0, high)[0]
+    largest = float(np.min(slack[rising] / slope[rising]))
+    return math.inf if largest >= high else largest
 
 
 # ---- the hand's port of the whole loop, the DOB on or off ------------------------------------
@@ -243,10 +270,9 @@ def hand_impedance(p: LoopParams, omega: np.ndarray) -> np.ndarray:
     ndarray of complex
         F_h / ((x_{k+1} - x_k)/T) [N s/m] at each frequency.
     """
-    loop = sampled_data_loop(p)
+    A, B, C = sampled_data_arrays(p)
     z = np.exp(1j * np.atleast_1d(np.asarray(omega, dtype=float)) * p.T)
-    x = discrete_response(np.asarray(loop.A), np.asarray(loop.B)[:, 0],
-                          np.asarray(loop.C)[0], z)
+    x = discrete_response(A, B[:, 0], C[0], z)
     return p.T / ((z - 1.0) * x)
 
 
@@ -267,7 +293,7 @@ def hand_port_margin(p: LoopParams, points: int = 20000) -> tuple[float, float]:
         which is passive to no hand) and the frequency [rad/s] of the minimum. At low frequency
         Re Z_h is b + B + Bc - (K + Kc) T/2: the damping, less the held spring's lag.
     """
-    if max(abs(np.linalg.eigvals(np.asarray(sampled_data_loop(p).A)))) >= 1.0:
+    if max(abs(np.linalg.eigvals(sampled_data_arrays(p)[0]))) >= 1.0:
         return -math.inf, math.nan
     w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)
     real = np.real(hand_impedance(p, w))
