@@ -6,6 +6,7 @@ The grid is built by :mod:`.sweep_grid`; a point's run and metrics are :mod:`.sw
 
 from __future__ import annotations
 
+import importlib
 import math
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -18,6 +19,7 @@ from ..core.pool import close_pool
 from ..errors import FmuError, HapticFmuError, ScenarioError
 from .sweep_grid import axis_values, grid_points, parse_axis
 from .sweep_point import (
+    ANALYSIS_MODULE,
     METRICS,
     Point,
     PointResult,
@@ -92,7 +94,7 @@ def run_sweep(job: SweepJob, points: Sequence[Point], *, jobs: int = 1,
     # response 15x slower even alone), and with workers beside this process they would
     # oversubscribe. threadpoolctl limits only the BLAS libraries already loaded.
     if jobs <= 1:
-        import hapticfmu.analysis  # noqa: F401 - loads scipy's BLAS, for the limit to see
+        importlib.import_module(ANALYSIS_MODULE)  # loads scipy's BLAS, for the limit to see
 
         with threadpool_limits(1):
             _run_serial(job, points, results, control)

@@ -3,6 +3,7 @@ LocalCluster started for the sweep."""
 
 from __future__ import annotations
 
+import importlib
 import logging
 import time
 from collections.abc import Sequence
@@ -10,7 +11,7 @@ from collections.abc import Sequence
 from threadpoolctl import threadpool_limits
 
 from ..errors import FmuError, ScenarioError
-from .sweep_point import Point, PointResult, SweepControl, SweepJob
+from .sweep_point import ANALYSIS_MODULE, Point, PointResult, SweepControl, SweepJob
 
 
 def run_dask(job: SweepJob, points: Sequence[Point], jobs: int, scheduler: str | None,
@@ -88,6 +89,6 @@ def _reachable(scheduler: str) -> None:
 
 
 def _one_blas_thread() -> None:
-    import hapticfmu.analysis  # noqa: F401 - loads every BLAS the points use, to be limited
+    importlib.import_module(ANALYSIS_MODULE)  # loads every BLAS the points use, to be limited
 
     threadpool_limits(1)

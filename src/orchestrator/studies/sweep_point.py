@@ -28,7 +28,9 @@ from ..run_io.verdict import StabilityWatch
 from .analysable import LOOP, LOOP_OPTIONAL, analysis_refusal
 
 METRICS = ("stable", "force_error_N", "overshoot", "peak_admittance", "J")
-ANALYSIS_MODULE = "hapticfmu.analysis"  # python-control: ~1 s to import
+# The module of the points' analysis that imports python-control (~1 s): not the package,
+# which imports lazily and which every run's verdict loads.
+ANALYSIS_MODULE = "hapticfmu.analysis.transparency"
 _NEEDED = (Role.PLANT, Role.WALL)  # and the force source (operator or hand): what metrics read
 
 
