@@ -177,15 +177,18 @@ def test_a_fresh_process_sweeps_on_workers_that_never_import_python_control(fmus
     import sys
 
     script = ("import json, sys\n"
-              "from orchestrator.studies import sweep\n"
+              "from orchestrator.studies import sweep, sweep_local\n"
+              "def imported_control(): return 'control' in sys.modules\n"
               "points = sweep.grid_points(['wall.K=300,900', 'controller.Bc=0,3'])\n"
               "worker = sweep.SweepJob('paper-proposed', stop_time=0.2)(points[0],"
               " analyse=False)\n"
               "alone = 'control' in sys.modules\n"
               "results = sweep.run_sweep(sweep.SweepJob('paper-proposed', stop_time=0.5),"
               " points, jobs=2)\n"
+              "in_worker = sweep_local._workers[1].submit(imported_control).result()\n"
               "sweep.release_instances()\n"
-              "print(json.dumps([alone, worker.metrics, [r.metrics for r in results]]))\n")
+              "print(json.dumps([alone or in_worker, worker.metrics,"
+              " [r.metrics for r in results]]))\n")
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           timeout=120, env=os.environ.copy())
     assert done.returncode == 0, done.stderr
