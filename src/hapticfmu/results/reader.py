@@ -83,31 +83,21 @@ def read(path: str | Path) -> Recording:
     ResultsFileError
         The file cannot be opened or is not a readable MCAP file (one line, naming it).
     """
-    columns: dict[str, list[np.ndarray]] = {}  # per component: blocks of rows, or JSON
-    times: dict[str, list[int]] = {}
-    log: list[LogEntry] = []
-    units: dict[str, str] = {}
-    names: dict[str, list[str]] = {}
     with _open(path) as f:
         try:
             reader = make_reader(f)
-            for schema, channel, message in reader.iter_messages(log_time_order=True):
-                if schema is not None and schema.name == LOG_SCHEMA_NAME:
-                    entry = json.loads(message.data)
-                    log.append(LogEntry(message.log_time, entry["level"], entry["name"],
-                                        entry["message"]))
-                    continue
-                if schema is not None and schema.name.startswith("foxglove."):
-                    continue  # the 3D scene (/tf, /scene): hapticfmu.results.scene_reader
-                component = channel.topic.lstrip("/")
-                if component not in times:
-                    names[component] = _declare(component, schema, units)
-                times.setdefault(component, []).append(message.log_time)
-                columns.setdefault(component, []).append(_values(message.data, schema,
-                                                                 names[component]))
+            # What we write is in time order already: read in the file's order, the library's
+            # merge by log time skipped (~40 % of a read); a file that is not is read again,
+            # merged (ties in the file's order, so the two readings are the same).
+            found = _Messages()
+            if not found.take(reader.iter_messages(log_time_order=False)):
+                found = _Messages()
+                found.take(reader.iter_messages(log_time_order=True))
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         except (McapError, json.JSONDecodeError, ValueError, EOFError, KeyError) as exc:
             raise ResultsFileError(f"{path}: not a readable MCAP recording: {exc}") from None
+    times, columns, names, log, units = (found.times, found.columns, found.names, found.log,
+                                         found.units)
     if not times:
         return Recording(np.zeros(0), {}, metadata, log=log, units=units)
     # A recording cut short (a full disk: see salvage) may end inside a point, its last row
@@ -123,6 +113,39 @@ def read(path: str | Path) -> Recording:
             signals[f"{component}.{name}"] = table[:, i].copy()
     time_ns = np.asarray(reference, dtype=np.int64)
     return Recording(time_ns / 1e9, signals, metadata, time_ns, log, units)
+
+
+class _Messages:
+    """A recording's messages by component (and its log), as they come."""
+
+    def __init__(self) -> None:
+        self.columns: dict[str, list[np.ndarray]] = {}  # per component: blocks of rows, or JSON
+        self.times: dict[str, list[int]] = {}
+        self.log: list[LogEntry] = []
+        self.units: dict[str, str] = {}
+        self.names: dict[str, list[str]] = {}
+
+    def take(self, messages) -> bool:
+        """Every message; False at the first one earlier than the message before it."""
+        last = -1
+        for schema, channel, message in messages:
+            if message.log_time < last:
+                return False
+            last = message.log_time
+            if schema is not None and schema.name == LOG_SCHEMA_NAME:
+                entry = json.loads(message.data)
+                self.log.append(LogEntry(message.log_time, entry["level"], entry["name"],
+                                         entry["message"]))
+                continue
+            if schema is not None and schema.name.startswith("foxglove."):
+                continue  # the 3D scene (/tf, /scene): hapticfmu.results.scene_reader
+            component = channel.topic.lstrip("/")
+            if component not in self.times:
+                self.names[component] = _declare(component, schema, self.units)
+            self.times.setdefault(component, []).append(message.log_time)
+            self.columns.setdefault(component, []).append(_values(message.data, schema,
+                                                                  self.names[component]))
+        return True
 
 
 def _declare(component: str, schema, units: dict[str, str]) -> list[str]:
