@@ -219,3 +219,42 @@ def test_a_sweeps_analysis_follows_the_scenarios_master(fmus, tmp_path):
 
     assert abs(peak("jacobi") - peak("gauss-seidel")) > 1e-3 * peak("gauss-seidel")
     assert result.metrics["peak_admittance"] == peak("jacobi")
+
+
+def _pool_then_os_exit(sender) -> None:
+    from orchestrator.core.pool import InstancePool
+
+    pool = InstancePool()
+    sender.send(pool._dir.name)
+    os._exit(0)  # no cleanup, as a killed process
+
+
+def test_a_pool_removes_the_folders_of_pools_whose_processes_all_died(fmus, tmp_path,
+                                                                     monkeypatch):
+    """A process killed, or ended in os._exit, cannot remove its pool's folder: the next pool
+    to start (or to close) does, and leaves alone the folder of a pool whose process lives
+    (here, this one) and a folder without an owner file."""
+    import tempfile
+
+    from orchestrator.core.pool import InstancePool
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    context = multiprocessing.get_context("fork")
+    receiver, sender = context.Pipe(duplex=False)
+    child = context.Process(target=_pool_then_os_exit, args=(sender,))
+    child.start()
+    abandoned = Path(receiver.recv())
+    child.join(60)
+    assert child.exitcode == 0 and abandoned.is_dir()  # left behind
+    unknown = tmp_path / "hapticfmu-pool-made-by-hand"
+    unknown.mkdir()
+    living = InstancePool()
+    try:
+        assert not abandoned.exists() and unknown.is_dir()
+        other = InstancePool()
+        assert Path(living._dir.name).is_dir()  # its owner lives: kept
+        other.close()
+        assert not Path(other._dir.name).exists() and Path(living._dir.name).is_dir()
+    finally:
+        living.close()
+    assert not Path(living._dir.name).exists() and unknown.is_dir()

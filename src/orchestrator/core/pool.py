@@ -3,7 +3,11 @@ extracted, loaded and instantiated again. A sweep's points and a study's runs ta
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 from ..supply.archive import file_version
@@ -18,14 +22,18 @@ class InstancePool:
     Thread-safe.
 
     A process forked from the owner inherits copies of the free instances and uses them as its
-    own; only the owner frees them and removes the extraction directory."""
+    own; only the owner frees them and removes the extraction directory. The directory's
+    ``.owner`` file is locked while the owner or a process forked from it lives: a pool that
+    starts removes the directories of pools whose processes all died (killed, or ended in
+    ``os._exit``) before they could remove their own."""
 
     def __init__(self) -> None:
-        import tempfile
         import threading
 
+        remove_abandoned_folders()
         self._owner = os.getpid()
-        self._dir = tempfile.TemporaryDirectory(prefix="hapticfmu-pool-")
+        self._dir = tempfile.TemporaryDirectory(prefix=FOLDER_PREFIX)
+        self._owner_lock = _lock_owner_file(Path(self._dir.name))
         self._free: dict[tuple, list[FmuInstance]] = {}
         self._lock = threading.Lock()
         self._made = 0
@@ -71,6 +79,44 @@ class InstancePool:
         for inst in instances:
             inst.close()
         self._dir.cleanup()
+        os.close(self._owner_lock)
+        remove_abandoned_folders()
+
+
+FOLDER_PREFIX = "hapticfmu-pool-"
+OWNER_FILE = ".owner"
+
+
+def _lock_owner_file(folder: Path) -> int:
+    """The folder's owner file, locked (flock: the kernel releases it when the last process
+    holding it dies, however it dies); made under another name and renamed, so that no
+    other process ever sees it unlocked."""
+    making = folder / (OWNER_FILE + ".new")
+    handle = os.open(making, os.O_WRONLY | os.O_CREAT | os.O_CLOEXEC, 0o600)
+    fcntl.flock(handle, fcntl.LOCK_EX)
+    os.rename(making, folder / OWNER_FILE)
+    return handle
+
+
+def remove_abandoned_folders() -> None:
+    """Remove the pool folders in the temporary directory whose owner file nobody holds
+    locked: every process that used the folder has died. (A folder without one, say still
+    being made, is left alone.)"""
+    folders: list[Path] = []
+    with contextlib.suppress(OSError), os.scandir(tempfile.gettempdir()) as entries:
+        folders = [Path(e.path) for e in entries if e.name.startswith(FOLDER_PREFIX)]
+    for folder in folders:
+        try:
+            handle = os.open(folder / OWNER_FILE, os.O_RDONLY | os.O_CLOEXEC)
+        except OSError:
+            continue  # none (yet), or another user's
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            continue  # held: its process lives
+        finally:
+            os.close(handle)  # (a lock taken is released with it)
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 _pool: InstancePool | None = None
