@@ -207,10 +207,10 @@ def metric_signals(system) -> tuple[str, str, str, str]:
 def analyse_point(result: PointResult) -> None:
     """peak_admittance and J of the point's sampled-data loop (NaN where the linear analysis
     does not model the point)."""
+    if result.loop is None or "J" in result.metrics:
+        return  # a scenario error, or analysed already (a Dask worker's): nothing to import
     from hapticfmu.analysis import LoopParams, index_frequency_domain, sampled_data_admittance
 
-    if result.loop is None or "J" in result.metrics:
-        return  # a scenario error, or analysed already
     parameters, step, master = result.loop
     metrics = result.metrics
     try:
