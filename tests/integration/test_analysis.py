@@ -18,6 +18,15 @@ from orchestrator.studies.measure import exponential_response, loop_params, meas
 OMEGAS = [1.0, 3.0, 10.0, 17.0, 30.0, 100.0, 250.0, 500.0]
 
 
+@pytest.fixture
+def command(fmus, tmp_path):
+    """``hapticfmu`` in this process (tests/helpers/cli.py): what the sweep and optimize
+    commands print, write and exit with (a real process's exit codes: test_sweep_faults)."""
+    from helpers.cli import in_process
+
+    return lambda *args: in_process(*args, cwd=tmp_path)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["paper-typical", "paper-proposed"])
 def test_empirical_admittance_matches_exact_sampled_data_within_1pct_and_1deg(fmus, scenario):
@@ -94,15 +103,15 @@ def test_reset_instances_give_a_fresh_runs_results(fmus):
     assert again == fresh
 
 
-def test_sweep_cli_writes_the_table(run_cli, tmp_path):
+def test_sweep_cli_writes_the_table(command, tmp_path):
     out = tmp_path / "t.csv"
-    proc = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time", "3",
+    proc = command("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time", "3",
                    "-j", "1", "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     lines = out.read_text().splitlines()
     assert lines[0].startswith("wall.K,stable,force_error_N,overshoot,peak_admittance,J")
     assert len(lines) == 3
-    bad = run_cli("sweep", "--set-grid", "wall.K=1:2")
+    bad = command("sweep", "--set-grid", "wall.K=1:2")
     assert bad.returncode == 2 and "--set-grid" in bad.stderr and "Traceback" not in bad.stderr
 
 
@@ -111,18 +120,18 @@ def test_sweep_cli_writes_the_table(run_cli, tmp_path):
     ("wall.K=1:2:3:4", "expected START:STOP:COUNT, two numbers and an integer"),
     ("wall.K=1:2:0", "COUNT must be at least 1"),
 ])
-def test_a_bad_grid_axis_is_one_line_that_quotes_it(run_cli, axis, message):
-    proc = run_cli("sweep", "--set-grid", axis)
+def test_a_bad_grid_axis_is_one_line_that_quotes_it(command, axis, message):
+    proc = command("sweep", "--set-grid", axis)
     assert proc.returncode == 2
     # (as typed: rich would print ":b:" as an emoji)
     assert proc.stderr.strip() == f"hapticfmu: error: --set-grid {axis}: {message}"
 
 
-def test_sweep_records_each_point_on_request(run_cli, tmp_path):
+def test_sweep_records_each_point_on_request(command, tmp_path):
     from hapticfmu.results import read
 
     mcaps = tmp_path / "points"
-    proc = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time",
+    proc = command("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time",
                    "1", "-j", "2", "--mcap-dir", str(mcaps))
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in mcaps.iterdir()) == ["wall.K_200.0.mcap", "wall.K_400.0.mcap"]
@@ -134,7 +143,7 @@ def test_sweep_records_each_point_on_request(run_cli, tmp_path):
         assert f == pytest.approx(-k * x - 1.0 * rec["plant.v"][-1], rel=1e-6, abs=1e-9)
     blocked = tmp_path / "file"
     blocked.write_text("")
-    bad = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--mcap-dir",
+    bad = command("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--mcap-dir",
                   str(blocked / "sub"))
     assert bad.returncode == 2 and "--mcap-dir" in bad.stderr and "Traceback" not in bad.stderr
 
@@ -165,8 +174,8 @@ def test_stability_boundary_cosim_agrees_with_poles_and_passivity_lies_inside(fm
         assert b.passivity_K == pytest.approx(2.0 * base.b / base.T, rel=1e-9)
 
 
-def test_optimize_cli_reports_the_curve_and_its_minimizers(run_cli):
-    proc = run_cli("optimize", "--points", "3", "--no-cosim")
+def test_optimize_cli_reports_the_curve_and_its_minimizers(command):
+    proc = command("optimize", "--points", "3", "--no-cosim")
     assert proc.returncode == 0, proc.stderr
     # J falls all the way to Bc = 10: the minimum is that end, printed as 10 (not 9.996)
     assert "minimum of Eq. 12 (continuous Yt): controller.Bc = 10, J =" in proc.stdout
@@ -175,10 +184,10 @@ def test_optimize_cli_reports_the_curve_and_its_minimizers(run_cli):
     assert "co-sim" not in proc.stdout and "nan" not in proc.stdout  # no empty columns
 
 
-def test_optimize_in_the_papers_reading_over_a_range_holding_bc_zero(run_cli):
+def test_optimize_in_the_papers_reading_over_a_range_holding_bc_zero(command):
     """Yv = s/(Bc s) as printed is improper at Bc = 0: J is infinite there, not a traceback,
     and finite (falling) above it."""
-    proc = run_cli("optimize", "--reading", "paper", "--points", "3", "--no-cosim")
+    proc = command("optimize", "--reading", "paper", "--points", "3", "--no-cosim")
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
     cells = [[c.strip() for c in line.strip("│ ").split("│")]
              for line in proc.stdout.splitlines() if line.startswith("│")]
@@ -263,10 +272,27 @@ def test_empirical_admittance_matches_for_velocity_filtering_and_jacobi(fmus, sc
         assert np.max(np.abs(gs / exact - 1)) > 0.01
 
 
-@pytest.mark.slow
-def test_a_sweep_is_identical_serial_processes_and_dask(fmus):
+@pytest.fixture(scope="module")
+def dask_scheduler(fmus):
+    """The address of a running Dask cluster of two worker processes, for the two tests below:
+    their sweeps need a cluster but are not about starting one (each start is ~5 s). Started
+    after the FMUs (the workers inherit the cache), closed with the module."""
+    import logging
+
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
+                      silence_logs=logging.CRITICAL) as cluster:  # (HTTP off 8787: see sweep_dask)
+        yield cluster.scheduler_address
+
+
+@pytest.mark.slow  # a Dask cluster's processes
+@pytest.mark.xdist_group("dask")  # one worker, one cluster
+def test_a_sweep_is_identical_serial_processes_and_dask(dask_scheduler):
     """Four points, two to each worker (16 gave the same): the order and the values of the
-    table do not depend on where a point ran."""
+    table do not depend on where a point ran. (The cluster a sweep starts for itself: the
+    tests of a killed and an interrupted Dask sweep, tests/integration/test_sweep_faults.py.)"""
     from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep
 
     points = grid_points(["wall.K=200:800:2", "controller.Bc=0,3"])
@@ -274,7 +300,7 @@ def test_a_sweep_is_identical_serial_processes_and_dask(fmus):
     job = SweepJob("paper-proposed", stop_time=2.0)  # (the overshoot has peaked by then)
     serial = run_sweep(job, points, jobs=1)
     processes = run_sweep(job, points, jobs=2)
-    dask = run_sweep(job, points, jobs=2, executor="dask")
+    dask = run_sweep(job, points, executor="dask", scheduler=dask_scheduler)
     for a, b, c in zip(serial, processes, dask, strict=True):
         assert a.point == b.point == c.point
         assert a.metrics == pytest.approx(b.metrics, nan_ok=True, rel=0, abs=0)
@@ -286,22 +312,23 @@ def test_a_sweep_is_identical_serial_processes_and_dask(fmus):
             by[(f"wall.K={K}", "controller.Bc=0.0")]["overshoot"]
 
 
-def test_the_sweep_command_on_a_running_dask_cluster(run_cli, fmus, tmp_path):
+@pytest.mark.slow
+@pytest.mark.xdist_group("dask")
+def test_the_sweep_command_on_a_running_dask_cluster(dask_scheduler, tmp_path):
     """--scheduler: the points go to a cluster the command did not start, and record to its
-    workers' file system; the table is the serial one."""
+    workers' file system; the table is the serial one. (The command line's function in this
+    process: what it prints and writes; its exit codes from a real process are
+    test_sweep_faults'.)"""
     import csv
-
-    from distributed import LocalCluster
 
     from orchestrator.studies.sweep import SweepJob, grid_points, run_sweep
 
+    from helpers.cli import in_process
+
     table, recordings = tmp_path / "sweep.csv", tmp_path / "points"
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"}
-                      ) as cluster:  # its HTTP server off 8787, which other sweeps may hold
-        proc = run_cli("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time",
-                       "1", "--executor", "dask", "--scheduler", cluster.scheduler_address,
-                       "-o", str(table), "--mcap-dir", str(recordings))
+    proc = in_process("sweep", "paper-typical", "--set-grid", "wall.K=200,400", "--stop-time",
+                      "1", "--executor", "dask", "--scheduler", dask_scheduler, "-o",
+                      str(table), "--mcap-dir", str(recordings))
     assert proc.returncode == 0, proc.stderr
     with open(table, newline="") as f:
         rows = list(csv.DictReader(f))
