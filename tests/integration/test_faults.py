@@ -1,4 +1,5 @@
-"""Faults while running, signals and atomic results, through the CLI in a subprocess."""
+"""Faults while running, signals and atomic results: the command line in this process, and in
+a subprocess for what only a process shows."""
 
 from __future__ import annotations
 
@@ -13,6 +14,16 @@ import pytest
 from mcap.reader import make_reader
 
 from hapticfmu.results import read, summarize
+
+from helpers import cli
+
+
+@pytest.fixture
+def in_process(fmus, tmp_path):
+    """``hapticfmu`` in this process (tests/helpers/cli.py): what a command says, writes and
+    exits with. The real entry point stays for what only a process shows: the signals below,
+    and an FMU's exception on a real stderr."""
+    return lambda *args, cwd=tmp_path: cli.in_process(*args, cwd=cwd)
 
 
 def _one_line(proc, code, *fragments):
@@ -40,9 +51,9 @@ def _points(path):
     (5, 0.5, "fmi2GetReal returned fatal at t = 0.501 s"),
 ])
 def test_fmu_failure_stops_the_run_and_keeps_every_completed_step(
-        run_cli, fault_scenario, tmp_path, mode, fail_time, status):
+        in_process, fault_scenario, tmp_path, mode, fail_time, status):
     out = tmp_path / "run.mcap"
-    proc = run_cli("run", str(fault_scenario(mode, fail_time)), "-o", str(out))
+    proc = in_process("run", str(fault_scenario(mode, fail_time)), "-o", str(out))
     _one_line(proc, 3, "component 'fault'", status)
     points, run = _points(out)
     assert run["outcome"].startswith("fmu-error: component 'fault'")
@@ -71,9 +82,9 @@ def test_fmu_exception_message_reaches_the_user_and_the_log_channel(run_cli, fau
     assert entry["timestamp"] == {"sec": 0, "nsec": 100_000_000}
 
 
-def test_fmu_log_messages_are_recorded_in_time_order(run_cli, fault_scenario, tmp_path):
+def test_fmu_log_messages_are_recorded_in_time_order(in_process, fault_scenario, tmp_path):
     out = tmp_path / "r.mcap"
-    run_cli("run", str(fault_scenario(1, 0.2)), "-o", str(out))
+    in_process("run", str(fault_scenario(1, 0.2)), "-o", str(out))
     (log_time, entry), = _log_messages(out)
     assert entry["message"] == "injected discard" and entry["level"] == 2
     with open(out, "rb") as f:
@@ -85,38 +96,38 @@ def test_fmu_log_messages_are_recorded_in_time_order(run_cli, fault_scenario, tm
     (3, "output 'y' = nan at t = 0.501 s"),
     (4, "exceeds the divergence bound 1e+06 at t = 0.501 s"),
 ])
-def test_divergence_is_caught_within_one_step(run_cli, fault_scenario, tmp_path, mode, expected):
+def test_divergence_is_caught_within_one_step(in_process, fault_scenario, tmp_path, mode, expected):
     out = tmp_path / "run.mcap"
-    proc = run_cli("run", str(fault_scenario(mode, 0.5)), "-o", str(out))
+    proc = in_process("run", str(fault_scenario(mode, 0.5)), "-o", str(out))
     _one_line(proc, 4, "component 'fault'", expected)
     points, run = _points(out)
     assert points == 501  # t_0 .. 0.5 s; the non-finite point 0.501 s is not recorded
     assert run["outcome"].startswith("diverged:")
 
 
-def test_unstable_wall_diverges_with_exit_code_4(run_cli, tmp_path):
+def test_unstable_wall_diverges_with_exit_code_4(in_process, tmp_path):
     out = tmp_path / "unstable.mcap"
-    proc = run_cli("run", "paper-typical", "--set", "wall.K=2e5", "-o", str(out))
+    proc = in_process("run", "paper-typical", "--set", "wall.K=2e5", "-o", str(out))
     _one_line(proc, 4, "exceeds the divergence bound")
     points, run = _points(out)
     assert 10 < points < 5001
     assert run["outcome"].startswith("diverged")
 
 
-def test_a_per_signal_bound(run_cli, fault_scenario, tmp_path):
+def test_a_per_signal_bound(in_process, fault_scenario, tmp_path):
     path = fault_scenario(0, extra='bounds = { "plant.x" = 0.005 }\n')
-    proc = run_cli("run", str(path), "-o", str(tmp_path / "b.mcap"))
+    proc = in_process("run", str(path), "-o", str(tmp_path / "b.mcap"))
     _one_line(proc, 4, "output 'x'", "exceeds its bound 0.005")
 
 
-def test_type_mismatch_is_refused(run_cli, fault_scenario):
+def test_type_mismatch_is_refused(in_process, fault_scenario):
     path = fault_scenario(0)
     path.write_text(path.read_text() + '"fault.count" = ["plant.F_h"]\n'
                     .replace('"fault.count"', '"fault.count"'))
     text = path.read_text().replace('"operator.F" = ["plant.F_h", "dob.F_h"]', "")
     path.write_text(text.replace('"fault.y" = ["zoh.F_in"]',
                                  '"fault.y" = ["zoh.F_in"]\n"operator.F" = ["dob.F_h"]'))
-    _one_line(run_cli("check", str(path)), 2, "fault.count", "Integer to Real")
+    _one_line(in_process("check", str(path)), 2, "fault.count", "Integer to Real")
 
 
 def _start_long_run(out, tmp_path, recording_under_way):
@@ -151,19 +162,19 @@ def test_signal_stops_at_the_end_of_a_step_and_finalizes_the_file(
     assert not list(tmp_path.glob("hapticfmu-run-*"))  # extraction directory removed
 
 
-def test_failed_run_replaces_output_only_with_keep_partial(run_cli, fault_scenario, tmp_path):
+def test_failed_run_replaces_output_only_with_keep_partial(in_process, fault_scenario, tmp_path):
     out = tmp_path / "result.mcap"
     out.write_bytes(b"previous result")
-    proc = run_cli("run", str(fault_scenario(2, 0.2)), "-o", str(out), "--no-keep-partial")
+    proc = in_process("run", str(fault_scenario(2, 0.2)), "-o", str(out), "--no-keep-partial")
     assert proc.returncode == 3
     assert out.read_bytes() == b"previous result"
     assert not list(tmp_path.glob("*.partial"))
-    proc = run_cli("run", str(fault_scenario(2, 0.2)), "-o", str(out))
+    proc = in_process("run", str(fault_scenario(2, 0.2)), "-o", str(out))
     assert proc.returncode == 3
     assert _points(out)[0] == 201
 
 
-def test_fmu_archive_escaping_its_directory_is_refused(run_cli, fmus, tmp_path):
+def test_fmu_archive_escaping_its_directory_is_refused(in_process, fmus, tmp_path):
     evil = tmp_path / "evil.fmu"
     with zipfile.ZipFile(fmus["wall"]) as src, zipfile.ZipFile(evil, "w") as dst:
         for item in src.infolist():
@@ -171,20 +182,20 @@ def test_fmu_archive_escaping_its_directory_is_refused(run_cli, fmus, tmp_path):
         dst.writestr("../escaped.txt", "outside")
     scenario = tmp_path / "evil.toml"
     scenario.write_text('extends = "paper-typical"\n[components.wall]\nfmu = "evil.fmu"\n')
-    _one_line(run_cli("run", str(scenario), "-o", str(tmp_path / "e.mcap")), 3,
+    _one_line(in_process("run", str(scenario), "-o", str(tmp_path / "e.mcap")), 3,
               "'../escaped.txt' escapes the FMU")
     assert not (tmp_path.parent / "escaped.txt").exists()
 
 
-def test_fmu_that_is_not_a_zip(run_cli, tmp_path):
+def test_fmu_that_is_not_a_zip(in_process, tmp_path):
     (tmp_path / "fake.fmu").write_text("not a zip")
     scenario = tmp_path / "fake.toml"
     scenario.write_text('extends = "paper-typical"\n[components.wall]\nfmu = "fake.fmu"\n')
-    _one_line(run_cli("check", str(scenario)), 3, "fake.fmu", "not a zip archive")
+    _one_line(in_process("check", str(scenario)), 3, "fake.fmu", "not a zip archive")
 
 
-def test_unwritable_output(run_cli, tmp_path):
-    _one_line(run_cli("run", "--stop-time", "0.01", "-o", str(tmp_path / "no" / "r.mcap")), 2,
+def test_unwritable_output(in_process, tmp_path):
+    _one_line(in_process("run", "--stop-time", "0.01", "-o", str(tmp_path / "no" / "r.mcap")), 2,
               "cannot write")
 
 
@@ -201,26 +212,26 @@ def test_unwritable_output(run_cli, tmp_path):
     (("sweep", "--set-grid", "wall.K=200,400", "-o", "{file}/t.csv"),
      "-o {file}/t.csv: cannot write the table: Not a directory"),
 ])
-def test_bad_command_line_values_are_one_line_errors(run_cli, tmp_path, args, message):
+def test_bad_command_line_values_are_one_line_errors(in_process, tmp_path, args, message):
     a_file, run = tmp_path / "a-file", tmp_path / "run.mcap"
     a_file.write_text("")
     if "{run}" in args:
-        assert run_cli("run", "--stop-time", "0.01", "-o", str(run)).returncode == 0
+        assert in_process("run", "--stop-time", "0.01", "-o", str(run)).returncode == 0
     fill = {"run": str(run), "file": str(a_file)}
-    line = _one_line(run_cli(*(a.format(**fill) for a in args)), 2)
+    line = _one_line(in_process(*(a.format(**fill) for a in args)), 2)
     assert line == f"hapticfmu: error: {message.format(**fill)}"
 
 
-def test_check_validates_without_running(run_cli, tmp_path):
-    proc = run_cli("check", "paper-proposed", cwd=tmp_path)
+def test_check_validates_without_running(in_process, tmp_path):
+    proc = in_process("check", "paper-proposed", cwd=tmp_path)
     assert proc.returncode == 0 and "ok" in proc.stdout
     assert not list(tmp_path.iterdir())
 
 
-def test_fmi2_error_from_a_c_fmu(run_cli, error_fmu, fault_scenario, tmp_path):
+def test_fmi2_error_from_a_c_fmu(in_process, error_fmu, fault_scenario, tmp_path):
     path = fault_scenario(0, fail_time=0.3, fmu=error_fmu)
     out = tmp_path / "err.mcap"
-    _one_line(run_cli("run", str(path), "-o", str(out)), 3,
+    _one_line(in_process("run", str(path), "-o", str(out)), 3,
               "component 'fault'", "fmi2DoStep returned error at t = 0.3 s", "injected fmi2Error")
     points, run = _points(out)
     assert points == 301 and run["outcome"].startswith("fmu-error")
@@ -241,7 +252,7 @@ def _broken_copy(src, dst, drop=None, replace=None):
     ("bad-xml", "cannot read"),
     ("no-binary", "cannot load"),
 ])
-def test_broken_fmu_contents_are_one_line_errors(run_cli, fmus, tmp_path, case, fragment):
+def test_broken_fmu_contents_are_one_line_errors(in_process, fmus, tmp_path, case, fragment):
     broken = tmp_path / f"{case}.fmu"
     if case == "bad-xml":
         _broken_copy(fmus["wall"], broken, replace=("modelDescription.xml", b"<fmiModel"))
@@ -250,12 +261,12 @@ def test_broken_fmu_contents_are_one_line_errors(run_cli, fmus, tmp_path, case, 
     scenario = tmp_path / "s.toml"
     scenario.write_text(f'extends = "paper-typical"\n[components.wall]\nfmu = "{broken.name}"\n'
                         'parameters = { K = 200.0, B = 1.0 }\n')
-    proc = run_cli("run", str(scenario), "--stop-time", "0.01", "-o", str(tmp_path / "r.mcap"))
+    proc = in_process("run", str(scenario), "--stop-time", "0.01", "-o", str(tmp_path / "r.mcap"))
     line = _one_line(proc, 3, "component 'wall'", fragment)
     assert broken.name in line
 
 
-def test_guid_mismatch_is_refused_by_the_fmu(run_cli, fmus, tmp_path):
+def test_guid_mismatch_is_refused_by_the_fmu(in_process, fmus, tmp_path):
     broken = tmp_path / "guid.fmu"
     md = zipfile.ZipFile(fmus["wall"]).read("modelDescription.xml")
     import re
@@ -266,7 +277,7 @@ def test_guid_mismatch_is_refused_by_the_fmu(run_cli, fmus, tmp_path):
     scenario = tmp_path / "s.toml"
     scenario.write_text('extends = "paper-typical"\n[components.wall]\nfmu = "guid.fmu"\n'
                         'parameters = { K = 200.0, B = 1.0 }\n')
-    proc = run_cli("run", str(scenario), "--stop-time", "0.01", "-o", str(tmp_path / "r.mcap"))
+    proc = in_process("run", str(scenario), "--stop-time", "0.01", "-o", str(tmp_path / "r.mcap"))
     _one_line(proc, 3, "component 'wall'", "fmi2Instantiate", "GUID mismatch")
 
 
