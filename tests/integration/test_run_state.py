@@ -14,6 +14,8 @@ import pytest
 
 from hapticfmu.results import read
 
+from helpers.cli import in_process
+
 MULTI_RATE = ('extends = "paper-proposed"\nname = "multi-rate"\n'
               + "".join(f"[components.{c}]\nstep = 0.004\n" for c in ("wall", "controller",
                                                                      "dob", "zoh"))
@@ -58,20 +60,25 @@ IN_PROCESS = {  # scenario, experiment, whether the saved run stops at 0.3 s or 
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_a_run_saved_and_continued_is_the_uninterrupted_run(run_cli, tmp_path, case):
+def test_a_run_saved_and_continued_is_the_uninterrupted_run(fmus, tmp_path, case):
+    """The command line in this process (its function): the state file is written and read
+    by the command itself; the tests below keep a real process each."""
+    def command(*args, cwd=tmp_path):
+        return in_process(*args, cwd=cwd)
+
     scenario, options, saved_run = CASES[case]
     if scenario is None:
         (tmp_path / "multi-rate.toml").write_text(MULTI_RATE)
         scenario = str(tmp_path / "multi-rate.toml")
     full = tmp_path / "full.mcap"
     state = tmp_path / "at03.hfstate"
-    whole = _ok(run_cli("run", scenario, *options, "--stop-time", "0.6", "-o", str(full),
+    whole = _ok(command("run", scenario, *options, "--stop-time", "0.6", "-o", str(full),
                         *(("--save-state", str(state), "--at", "0.3") if saved_run == "goes on"
                           else ())))
     if saved_run == "stops":  # saved at its last point: continued later, further
-        _ok(run_cli("run", scenario, *options, "--stop-time", "0.3", "-o",
+        _ok(command("run", scenario, *options, "--stop-time", "0.3", "-o",
                     str(tmp_path / "first.mcap"), "--save-state", str(state), "--at", "0.3"))
-    proc = _ok(run_cli("run", "--from-state", str(state), "--stop-time", "0.6", "-o",
+    proc = _ok(command("run", "--from-state", str(state), "--stop-time", "0.6", "-o",
                        str(tmp_path / "continued.mcap"), cwd=tmp_path))
     assert "300 steps from t = 0.3 s" in proc.stdout
     _same_after(full, tmp_path / "continued.mcap", 300_000_000)
@@ -81,7 +88,7 @@ def test_a_run_saved_and_continued_is_the_uninterrupted_run(run_cli, tmp_path, c
     finals = [line for line in proc.stdout.splitlines() if line.startswith("final:")]
     # the final values of a run that saved nothing (the whole run's, where it saved nothing)
     if saved_run == "goes on":
-        whole = _ok(run_cli("run", scenario, *options, "--stop-time", "0.6", "-o",
+        whole = _ok(command("run", scenario, *options, "--stop-time", "0.6", "-o",
                             str(tmp_path / "again.mcap")))
     assert finals and finals[0] in whole.stdout
 
