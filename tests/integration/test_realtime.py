@@ -108,12 +108,14 @@ def _start(tmp_path, *args):
 ])
 def test_a_stopped_paced_run_leaves_a_finalized_file_with_its_timing(
         fmus, tmp_path, recording_under_way, sig, args, code):
-    proc, out = _start(tmp_path, *args)
+    """Paced at five times real time: what a stopped run leaves does not depend on the
+    factor, and its first chunk of points is written in ~1 s rather than ~4."""
+    proc, out = _start(tmp_path, "5", *args)
     assert recording_under_way(out)  # a first chunk of points written: thousands paced
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode == code, stderr
-    assert "paced x1:" in stdout
+    assert "paced x5:" in stdout
     info = summarize(out)  # finalized: it has its summary
     rec = read(out)
     name = signal.Signals(sig).name
