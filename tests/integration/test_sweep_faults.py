@@ -14,6 +14,8 @@ import pytest
 from hapticfmu.results import summarize
 from orchestrator.studies.sweep import SweepJob, first_error, grid_points, run_sweep
 
+from helpers.cli import in_process
+
 # Every test here sweeps in worker processes, or kills or interrupts them
 pytestmark = pytest.mark.slow
 
@@ -40,13 +42,14 @@ def test_a_point_whose_fmu_fails_is_an_error_row_and_the_others_run(fmus, fault_
 
 
 def test_a_point_that_kills_its_worker_is_named_and_every_other_point_is_kept(
-        run_cli, fault_scenario, tmp_path):
-    """mode 6 kills the process at fail_time. The first two points go to the worker (the CLI
-    process computes the later ones), so the worker dies; the sweep reruns its queued points
-    one by one in processes of their own, names the one that dies, and goes on."""
+        fmus, fault_scenario, tmp_path):
+    """mode 6 kills the process at fail_time. The first two points go to the worker (the
+    sweeping process computes the later ones), so the worker dies; the sweep reruns its queued
+    points one by one in processes of their own, names the one that dies, and goes on. (The
+    command line's function in this process: the worker is forked from it all the same.)"""
     table = tmp_path / "sweep.csv"
     grid = "fault.fail_time=0.05,5,6,7"
-    proc = run_cli("sweep", str(fault_scenario(6)), "--set-grid", grid, "--stop-time", "0.2",
+    proc = in_process("sweep", str(fault_scenario(6)), "--set-grid", grid, "--stop-time", "0.2",
                    "-j", "2", "-o", str(table))
     assert proc.returncode == 3, proc.stderr
     [line] = _error_lines(proc.stderr)
@@ -128,10 +131,10 @@ def test_a_point_that_kills_its_dask_workers_is_named_and_the_others_are_kept(
     assert not fine.error and fine.metrics["stable"] == 1.0
 
 
-def test_a_sweep_that_fails_before_any_point_leaves_an_existing_table_alone(run_cli, tmp_path):
+def test_a_sweep_that_fails_before_any_point_leaves_an_existing_table_alone(fmus, tmp_path):
     table = tmp_path / "sweep.csv"
     table.write_text("an earlier sweep's table\n")
-    proc = run_cli("sweep", "--set-grid", "wall.K=200,400", "--executor", "bogus", "-o",
+    proc = in_process("sweep", "--set-grid", "wall.K=200,400", "--executor", "bogus", "-o",
                    str(table))
     assert proc.returncode == 2
     assert _error_lines(proc.stderr) == [
