@@ -23,10 +23,14 @@ from helpers.cli import in_process
 LAYOUT = ROOT / "foxglove" / "hapticfmu-1dof.json"
 
 
+# The runs through the command line in this process (its function): a real process stays for
+# the kill test below, where only a process shows what a dying run leaves.
+
+
 @pytest.fixture(scope="module")
-def default_run(run_cli, tmp_path_factory):
+def default_run(fmus, tmp_path_factory):
     out = tmp_path_factory.mktemp("default") / "run.mcap"
-    proc = run_cli("run", "--stop-time", "2", "-o", str(out))
+    proc = in_process("run", "--stop-time", "2", "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -81,9 +85,9 @@ def test_run_metadata_is_complete(default_run):
     assert len(params) == expected and params["dob.cutoff"] == "30.0"
 
 
-def test_record_filter_and_decimation(run_cli, tmp_path, mcap_js):
+def test_record_filter_and_decimation(fmus, tmp_path, mcap_js):
     out = tmp_path / "sel.mcap"
-    proc = run_cli("run", "--stop-time", "1.005", "--record", "plant.*,wall.F",
+    proc = in_process("run", "--stop-time", "1.005", "--record", "plant.*,wall.F",
                    "--record-every", "10", "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     rec = read(out)
@@ -95,8 +99,8 @@ def test_record_filter_and_decimation(run_cli, tmp_path, mcap_js):
     assert all(ch["nondecreasing"] for ch in js["channels"])
 
 
-def test_record_pattern_matching_nothing_is_an_error(run_cli, tmp_path):
-    proc = run_cli("run", "--stop-time", "0.01", "--record", "plnt.*", "-o",
+def test_record_pattern_matching_nothing_is_an_error(fmus, tmp_path):
+    proc = in_process("run", "--stop-time", "0.01", "--record", "plnt.*", "-o",
                    str(tmp_path / "x.mcap"))
     assert proc.returncode == 2 and "plnt.*" in proc.stderr and "Traceback" not in proc.stderr
     assert not list(tmp_path.iterdir())
@@ -166,14 +170,15 @@ def test_plot_writes_a_png_with_one_axis_per_unit(default_run, tmp_path):
     assert proc.returncode == 2 and "plant.q" in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_plot_defaults_to_the_x_axis_of_a_six_dof_recording(run_cli, tmp_path):
+def test_plot_defaults_to_the_x_axis_of_a_six_dof_recording(fmus, tmp_path):
     run6, only_v = tmp_path / "six.mcap", tmp_path / "v.mcap"
-    assert run_cli("run", "paper6-typical", "--stop-time", "0.01", "-o", str(run6)).returncode == 0
+    proc = in_process("run", "paper6-typical", "--stop-time", "0.01", "-o", str(run6))
+    assert proc.returncode == 0, proc.stderr
     out = tmp_path / "six.png"
     proc = in_process("plot", str(run6), "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert run_cli("run", "--stop-time", "0.01", "--record", "plant.v", "-o",
+    assert in_process("run", "--stop-time", "0.01", "--record", "plant.v", "-o",
                    str(only_v)).returncode == 0
     proc = in_process("plot", str(only_v), "-o", str(out))
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
@@ -198,12 +203,12 @@ def test_foxglove_layout_plots_signals_that_a_run_records(default_run):
         assert f"{topic}.{field}" in rec, path
 
 
-def test_fields_apart_in_the_row_are_recorded_as_they_were(run_cli, tmp_path):
+def test_fields_apart_in_the_row_are_recorded_as_they_were(fmus, tmp_path):
     """plant.x_x and plant.x_z are not adjacent in the signal row: the recording process
     gathers them (the other path slices adjacent fields); both read back bit for bit."""
     some, every = tmp_path / "some.mcap", tmp_path / "all.mcap"
     for out, extra in ((some, ["--record", "plant.x_x,plant.x_z,wall.F_rz"]), (every, [])):
-        proc = run_cli("run", "paper6-typical", "--stop-time", "0.05", *extra, "-o", str(out))
+        proc = in_process("run", "paper6-typical", "--stop-time", "0.05", *extra, "-o", str(out))
         assert proc.returncode == 0, proc.stderr
     picked, full = read(some), read(every)
     assert sorted(picked) == ["plant.x_x", "plant.x_z", "wall.F_rz"]
