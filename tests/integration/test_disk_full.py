@@ -10,6 +10,8 @@ import pytest
 
 from hapticfmu.results import read
 
+from helpers.cli import in_process
+
 
 @pytest.fixture
 def small_disk(tmp_path):
@@ -44,8 +46,9 @@ def test_a_full_disk_keeps_a_readable_file_and_exits_5(run_cli, small_disk, tmp_
     assert rec.time[-1] == pytest.approx(last) and len(rec.time) > 1000
     assert np.array_equal(rec.time_ns, np.arange(len(rec.time)) * 1_000_000)
     reference = tmp_path / "reference.mcap"
-    assert run_cli("run", "--stop-time", str(rec.time[-1]), "-o",
-                   str(reference)).returncode == 0
+    # (the reference through the command line in this process: the same points)
+    assert in_process("run", "--stop-time", str(rec.time[-1]), "-o",
+                      str(reference)).returncode == 0
     full = read(reference)
     for key in full:  # bit for bit the points of a run that stopped there (paced: + timing)
         assert np.array_equal(rec[key], full[key][:len(rec.time)]), key
