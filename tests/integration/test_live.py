@@ -21,6 +21,8 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from hapticfmu.results import read, summarize
 from hapticfmu.results.schema import schema_fields
 
+from helpers.cli import in_process
+
 # Every test here runs the command line with a live server and a client
 pytestmark = pytest.mark.slow
 
@@ -196,8 +198,9 @@ def test_a_bad_address_is_one_line_naming_it(run_cli, tmp_path):
         busy.bind(("127.0.0.1", 0))
         busy.listen()
         port = busy.getsockname()[1]
-        proc = run_cli("run", "--live", f"127.0.0.1:{port}", "--stop-time", "0.1", "-o",
-                       str(tmp_path / "x.mcap"))
+        # (the command line in this process: the refusal is the recording process's)
+        proc = in_process("run", "--live", f"127.0.0.1:{port}", "--stop-time", "0.1", "-o",
+                          str(tmp_path / "x.mcap"))
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert proc.stderr.startswith(f"hapticfmu: error: --live 127.0.0.1:{port}: cannot serve")
     assert not list(tmp_path.iterdir())  # the run never started: no file
