@@ -122,9 +122,9 @@ def test_a_point_that_kills_its_dask_workers_is_named_and_the_others_are_kept(
     # otherwise take away every distributed.* key that importing it inside the block added
 
     points = grid_points(["fault.fail_time=0.05,5"])
-    # the scheduler (in this process) gives up on the point after two dead workers, not
+    # the scheduler (in this process) gives up on the point after one dead worker, not
     # Dask's default four: each is a new worker process to start, the outcome the same
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         killer, fine = run_sweep(SweepJob(str(fault_scenario(6)), stop_time=0.2), points,
                                  jobs=2, executor="dask")
     assert killer.error == "the Dask workers running it died" and killer.error_code == 3
