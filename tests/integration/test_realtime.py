@@ -13,6 +13,7 @@ import pytest
 from hapticfmu.results import read, summarize
 from orchestrator.run_io.pacing import Pacer
 
+from helpers.cli import in_process
 from helpers.clocks import VirtualClock
 
 
@@ -61,7 +62,9 @@ def test_a_paced_run_takes_its_time_and_changes_no_value(run_cli, tmp_path):
     paced, fast = tmp_path / "paced.mcap", tmp_path / "fast.mcap"
     proc = run_cli("run", "--realtime", "2", "--stop-time", "0.6", "-o", str(paced))
     assert proc.returncode == 0, proc.stderr
-    assert run_cli("run", "--stop-time", "0.6", "-o", str(fast)).returncode == 0
+    # (the unpaced reference through the command line in this process; a paced run stays a
+    # real process: it takes the process's scheduling policy and freezes its garbage)
+    assert in_process("run", "--stop-time", "0.6", "-o", str(fast)).returncode == 0
     line = next(line for line in proc.stdout.splitlines() if line.startswith("paced x2:"))
     assert "601 points" in line and "lateness p50" in line and "overruns" in line
     rec, reference = read(paced), read(fast)
