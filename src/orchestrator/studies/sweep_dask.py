@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import logging
 import time
+import uuid
 from collections.abc import Sequence
 
 from threadpoolctl import threadpool_limits
 
-from ..errors import FmuError, ScenarioError
+from ..errors import FmuError, Interrupted, ScenarioError
 from .sweep_point import Point, PointResult, SweepControl, SweepJob
 
 
@@ -41,12 +42,15 @@ def run_dask(job: SweepJob, points: Sequence[Point], jobs: int, scheduler: str |
         raise ScenarioError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     try:
         client.run(_one_blas_thread)
-        futures = {client.submit(job, p, pure=False): p for p in points}
+        sweep, own = uuid.uuid4().hex, cluster is not None
+        futures = {client.submit(_dask_point, job, p, sweep, own, pure=False): p
+                   for p in points}
         results = {}
         remaining = dask_completed(list(futures))
         while not remaining.is_empty():
             if control.stop.is_set():
-                client.cancel(list(futures))
+                client.cancel(list(futures))  # (the points not started)
+                _stop_running_points(client, sweep, control.stopped())
                 raise control.stopped()
             if not remaining.has_ready():
                 time.sleep(0.05)
@@ -67,6 +71,52 @@ def run_dask(job: SweepJob, points: Sequence[Point], jobs: int, scheduler: str |
             cluster.close()
 
 
+# In a worker: the sweeps told to stop, with the signal that stopped each (name, exit code)
+_stopped_sweeps: dict[str, tuple[str, int] | None] = {}
+
+
+class _SweepStop:
+    """A worker's view of its sweep's stop request, set from the sweeping process."""
+
+    def __init__(self, sweep: str) -> None:
+        self.sweep = sweep
+
+    def is_set(self) -> bool:
+        return self.sweep in _stopped_sweeps
+
+
+def _dask_point(job: SweepJob, point: Point, sweep: str, own_cluster: bool) -> PointResult:
+    """``job(point)`` on a worker, ended at the end of a step when its sweep is stopped (its
+    recording finalized), as a local worker's point on a signal. A worker of the sweep's own
+    cluster (a restarted one too) will exit without the libraries' teardown."""
+    if own_cluster:
+        _exit_without_teardown()
+
+    def stopped() -> BaseException:
+        why = _stopped_sweeps.get(sweep)
+        return Interrupted(*why) if why else KeyboardInterrupt()
+
+    try:
+        return job(point, stop=_SweepStop(sweep), stop_reason=stopped)
+    except (Interrupted, KeyboardInterrupt) as exc:
+        return PointResult(point, error=f"not run: {exc}")
+
+
+def _stop_sweep(sweep: str, why: tuple[str, int] | None) -> None:
+    _stopped_sweeps[sweep] = why
+
+
+def _stop_running_points(client, sweep: str, reason: BaseException) -> None:
+    """Cancelling leaves a point already running to its end (a worker busy with one made
+    closing the cluster wait ~4 s, then killed it): each running point is told to stop at
+    the end of a step instead."""
+    why = (reason.signal_name, reason.exit_code) if isinstance(reason, Interrupted) else None
+    try:
+        client.run(_stop_sweep, sweep, why)
+    except Exception:  # noqa: BLE001 - a worker gone: its point with it
+        pass
+
+
 def _reachable(scheduler: str) -> None:
     """Refuse a malformed or refused address at once (Dask retries a refused connection for
     its whole timeout)."""
@@ -85,6 +135,34 @@ def _reachable(scheduler: str) -> None:
     except OSError as exc:
         raise ScenarioError(f"--scheduler {scheduler}: cannot connect: "
                             f"{exc.strerror or exc}") from None
+
+
+_leaving: list[bool] = []  # in a worker: whether _leave is registered
+
+
+def _exit_without_teardown() -> None:
+    """In the workers of the sweep's own cluster: leave as the command line does, without
+    the libraries' teardown (after FMU runs it hung each worker past its 4 s to exit, till
+    its nanny killed it: 4.3 s to close a cluster, 0.9 s for one that ran no FMU)."""
+    import atexit
+
+    if not _leaving:
+        _leaving.append(True)
+        atexit.register(_leave)  # run first: the interpreter's teardown after it is skipped
+
+
+def _leave() -> None:
+    import contextlib
+    import os
+    import sys
+
+    from ..core.pool import close_pool
+
+    close_pool()  # the FMU instances freed, their files removed
+    with contextlib.suppress(OSError, ValueError):
+        sys.stdout.flush()
+        sys.stderr.flush()
+    os._exit(0)
 
 
 def _one_blas_thread() -> None:
