@@ -279,12 +279,16 @@ def dask_scheduler(fmus):
     after the FMUs (the workers inherit the cache), closed with the module."""
     import logging
 
-    from distributed import LocalCluster
+    from distributed import Client, LocalCluster
+
+    from orchestrator.studies.sweep_dask import _exit_without_teardown
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
                       silence_logs=logging.CRITICAL) as cluster:  # (HTTP off 8787: see sweep_dask)
         yield cluster.scheduler_address
+        with Client(cluster) as client:  # its workers end as a sweep's own cluster's do
+            client.run(_exit_without_teardown)
 
 
 @pytest.mark.slow  # a Dask cluster's processes
