@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import signal
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -68,6 +69,10 @@ def pytest_unconfigure(config):
     its reports sent by then (pytest_sessionfinish)."""
     status = config.stash.get(_EXIT_STATUS, None)
     if status is not None:
+        # A worker's controller ends the session as soon as the reports are in: execnet then
+        # interrupts the worker's main thread (a KeyboardInterrupt), which cut this release
+        # short and left the worker's pool folder behind. Ignored, the interrupt does nothing.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         app = sys.modules.get("orchestrator.cli.app")
         if app is not None:
             app.release_instances()  # the sweeps' workers, the kept FMUs and their files
