@@ -28,8 +28,8 @@ from ..run_io.verdict import StabilityWatch
 from .analysable import LOOP, LOOP_OPTIONAL, analysis_refusal
 
 METRICS = ("stable", "force_error_N", "overshoot", "peak_admittance", "J")
-# The module of the points' analysis that imports python-control (~1 s): not the package,
-# which imports lazily and which every run's verdict loads.
+# The module of the points' analysis (what a worker that analyses its points must import): not
+# the package, which imports lazily and which every run's verdict loads.
 ANALYSIS_MODULE = "hapticfmu.analysis.transparency"
 _NEEDED = (Role.PLANT, Role.WALL)  # and the force source (operator or hand): what metrics read
 
@@ -209,10 +209,10 @@ def metric_signals(system) -> tuple[str, str, str, str]:
 def analyse_point(result: PointResult) -> None:
     """peak_admittance and J of the point's sampled-data loop (NaN where the linear analysis
     does not model the point)."""
+    if result.loop is None or "J" in result.metrics:
+        return  # a scenario error, or analysed already (a Dask worker's): nothing to import
     from hapticfmu.analysis import LoopParams, index_frequency_domain, sampled_data_admittance
 
-    if result.loop is None or "J" in result.metrics:
-        return  # a scenario error, or analysed already
     parameters, step, master = result.loop
     metrics = result.metrics
     try:
