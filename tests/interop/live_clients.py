@@ -55,9 +55,22 @@ class Hostile:
         self._threads = [threading.Thread(target=self._guarded, args=(kind,), daemon=True,
                                           name=f"hostile-{kind}-{i}")
                          for i, kind in enumerate(kinds)]
+        self._kinds = kinds
+        # set when a looping client has misbehaved once (or ended)
+        self._once = {kind: threading.Event() for kind in ("abrupt", "garbage")}
 
     def start(self) -> Hostile:
+        """The other clients first, the flooders once each looping client has misbehaved
+        once: a flood slows what the server sends everyone (the first reads of an abrupt
+        client took ~2 s on a busy machine), and a short run could end before an abrupt
+        client had dropped once."""
+        floods = [t for t, kind in zip(self._threads, self._kinds) if kind == "flood"]
         for thread in self._threads:
+            if thread not in floods:
+                thread.start()
+        for kind in set(self._kinds) & set(self._once):
+            self._once[kind].wait(30.0)
+        for thread in floods:
             thread.start()
         return self
 
@@ -76,6 +89,9 @@ class Hostile:
             self.counts[f"{kind} ended by the server"] += 1
         except Exception as exc:  # noqa: BLE001 - the test fails on it
             self.errors.append(f"{kind}: {type(exc).__name__}: {exc}")
+        finally:
+            if kind in self._once:
+                self._once[kind].set()
 
     def flood(self) -> None:
         with connect(self.url, subprotocols=[SUBPROTOCOL], open_timeout=30,
@@ -100,6 +116,7 @@ class Hostile:
                     ws.recv(timeout=30)
                 ws.socket.shutdown(socket.SHUT_RDWR)  # no close frame: the connection drops
                 self.counts["abrupt disconnects"] += 1
+                self._once["abrupt"].set()
 
     def garbage(self) -> None:
         while not self._stop.is_set():
@@ -108,3 +125,4 @@ class Hostile:
                 with contextlib.suppress(OSError):
                     raw.recv(1024)  # whatever the server answers, or its closing
             self.counts["garbage connections"] += 1
+            self._once["garbage"].set()
