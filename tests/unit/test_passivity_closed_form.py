@@ -48,18 +48,11 @@ LOOPS = [
 
 @pytest.mark.parametrize("p", LOOPS, ids=range(len(LOOPS)))
 @pytest.mark.parametrize("bd", [False, True], ids=["sampled-v", "backward-difference"])
-def test_the_largest_passive_k_is_the_bisections(p, bd):
-    expected = _by_bisection(p, bd, "K", 1e7)
-    got = _largest_passive(p, bd, "K", 1e7, POINTS)
-    assert got == pytest.approx(expected, rel=1e-12, abs=1e7 * 2.0**-59, nan_ok=True)
-
-
-@pytest.mark.parametrize("p", LOOPS, ids=range(len(LOOPS)))
-@pytest.mark.parametrize("bd", [False, True], ids=["sampled-v", "backward-difference"])
-def test_the_largest_passive_bc_is_the_bisections(p, bd):
-    expected = _by_bisection(p, bd, "Bc", 1e4)
-    got = _largest_passive(p, bd, "Bc", 1e4, POINTS)
-    assert got == pytest.approx(expected, rel=1e-12, abs=1e4 * 2.0**-59, nan_ok=True)
+@pytest.mark.parametrize(("name", "high"), [("K", 1e7), ("Bc", 1e4)], ids=["K", "Bc"])
+def test_the_largest_passive_value_is_the_bisections(p, bd, name, high):
+    expected = _by_bisection(p, bd, name, high)
+    got = _largest_passive(p, bd, name, high, POINTS)
+    assert got == pytest.approx(expected, rel=1e-12, abs=high * 2.0**-59, nan_ok=True)
 
 
 @pytest.mark.parametrize("bd", [False, True], ids=["sampled-v", "backward-difference"])
