@@ -6,9 +6,9 @@ Usage: python benchmarks/sweep_throughput.py [--stop-time S] [--jobs N] [--repea
 Serial runs in this (warmed-up) process. Local workers fork from it for the first sweep
 (paying the fork and the first touch of the memory they share with it) and are kept for the
 next sweeps. The whole command, ``hapticfmu sweep`` in a fresh process, also pays its start-up
-(~0.5 s) alone, and imports python-control (~1 s) while the workers compute, which leaves the
-analysis of their points to it. A Dask LocalCluster pays for
-its start (fresh interpreters importing numpy, scipy, control: ~1.5 s each) on every sweep; a
+(~0.5 s) alone, and imports the points' analysis (numpy and scipy, ~0.5 s) while the workers
+compute, which leaves the analysis of their points to it. A Dask LocalCluster pays for
+its start (fresh interpreters importing numpy and scipy) on every sweep; a
 cluster that is already running (``--scheduler``) pays nothing per sweep. Serial and parallel
 sweeps are timed in alternating pairs; each figure is the median of the pairs' ratios.
 """
