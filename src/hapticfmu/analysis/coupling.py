@@ -15,7 +15,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from .bisection import narrow
-from .energy import colgate_schenkel_required, energy_of_gain
+from .energy import colgate_schenkel_required, energy_of_gain, nyquist_grid
 from .loop import Coupling, LoopParams
 from .matrices import tool_step as _tool_step
 
@@ -69,7 +69,7 @@ def coupling_margin(p: LoopParams, backward_difference: bool, points: int = 2000
     if p.controller_fc > 0.0 and p.Bc:
         raise NotImplementedError("the coupling's margin is modelled with an unfiltered "
                                   "controller velocity")
-    w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)
+    w = nyquist_grid(p, points)
     theta = w * p.T
     bd = (1.0 - np.exp(-1j * theta)) / p.T
     d = bd if backward_difference else 1j * w

@@ -10,6 +10,24 @@ import numpy as np
 from .loop import LoopParams
 
 
+def nyquist_grid(p: LoopParams, points: int) -> np.ndarray:
+    """The frequencies the conditions are tried on: ``points`` evenly over (0, pi/T].
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (its T).
+    points : int
+        How many.
+
+    Returns
+    -------
+    ndarray
+        w [rad/s].
+    """
+    return np.linspace(math.pi / p.T / points, math.pi / p.T, points)
+
+
 def colgate_schenkel_required(p: LoopParams, theta: np.ndarray, g: np.ndarray) -> np.ndarray:
     """The damping the law asks of the device at each theta = w T: Colgate & Schenkel's
     T/(2(1 - cos wT)) Re{(1 - e^{-jwT}) G}; passive where b is at least this everywhere.

@@ -19,14 +19,19 @@ import numpy as np
 
 from .admittance import discrete_response, sampled_data_arrays
 from .bisection import bracket, narrow
-from .energy import colgate_schenkel_factors, colgate_schenkel_required, energy_of_gain
+from .energy import (
+    colgate_schenkel_factors,
+    colgate_schenkel_required,
+    energy_of_gain,
+    nyquist_grid,
+)
 from .loop import LoopParams
 
 
 def _up_to_nyquist(p: LoopParams, backward_difference: bool,
                    points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """w over (0, pi/T], theta = w T and G(e^{jwT}) there."""
-    w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)
+    w = nyquist_grid(p, points)
     return w, w * p.T, _force_gain(p, backward_difference, w)
 
 
@@ -225,7 +230,7 @@ def _largest_passive(p: LoopParams, backward_difference: bool, name: str, high: 
     def at(q: LoopParams, x: float) -> LoopParams:
         return replace(q, K=x) if name == "K" else replace(q, Bc=x)
 
-    w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)  # _up_to_nyquist's
+    w = nyquist_grid(p, points)  # colgate_schenkel_margin's
     velocities = _velocities(p, backward_difference, w)  # G's and the required damping's
     scale, lag = colgate_schenkel_factors(p, w * p.T)  # factors, computed once for both
     at_zero = _force_gain(at(p, 0.0), backward_difference, w, velocities)
@@ -295,7 +300,7 @@ def hand_port_margin(p: LoopParams, points: int = 20000) -> tuple[float, float]:
     """
     if max(abs(np.linalg.eigvals(sampled_data_arrays(p)[0]))) >= 1.0:
         return -math.inf, math.nan
-    w = np.linspace(math.pi / p.T / points, math.pi / p.T, points)
+    w = nyquist_grid(p, points)
     real = np.real(hand_impedance(p, w))
     i = int(np.argmin(real))
     return float(real[i]), float(w[i])
